@@ -1,0 +1,24 @@
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+
+.PHONY: setup reproduce test lint bench clean
+
+setup:
+	bash scripts/setup.sh
+
+reproduce: setup
+	. scripts/env.sh && mkdir -p out/reproduce && walker reproduce energy --plots out/reproduce && walker reproduce tracking --plots out/reproduce
+	@echo "Plots written to $(CURDIR)/out/reproduce/"
+
+test: setup
+	. scripts/env.sh && python -m pytest -q
+
+lint: setup
+	. scripts/env.sh && ruff check .
+
+bench: setup
+	. scripts/env.sh && python bench/bench_tracking_sweep.py
+
+clean:
+	rm -rf out build *.egg-info .pytest_cache .ruff_cache .hypothesis
+	find . -path ./.venv -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +

@@ -1,0 +1,3 @@
+"""Seed 1's math, ROS-free: parameters, kinematics, the constrained swing trajectory, the conserved
+energy, the kick law, the phase logic and the paper's two-mass simulator. Imports numpy and the standard
+library only (PyYAML lazily, to read parameter files)."""

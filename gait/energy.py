@@ -1,0 +1,80 @@
+"""The conserved energy of seed 1 (12a-12d), the spring energy (A5) and the midstance target (14).
+
+With the swing mass on ``p_a = C_a p_p + B_a`` and a rigid support leg, the work the swing leg does on
+the pendulum mass is (App. C-E, re-derived in docs/errata.md E3-E5)
+
+    W = -m_a [ 1/2 |C_a| |dp_p|^2 + (|C_a| C_a^-1 g) . p_p + (B_a x g) theta + int (B_a x C_a ddp_p) dtheta ]
+
+so the quantity
+
+    E = 1/2 (m_p + m_a |C_a|) |dp_p|^2 + (m_p g + m_a |C_a| C_a^-1 g) . p_p + m_a (B_a x g) theta    (12a-12c)
+
+is constant in single support up to the non-integrable remainder, which vanishes for B_a = 0
+(Condition 2, eq 12d: exact). Here ``g = (0, +g)`` points *up* (the sign that makes ``m g . p`` the
+potential energy; see errata E2), ``x`` is the planar cross product of :mod:`gait.planar` and ``theta``
+the forward lean. ``|C_a| C_a^-1 = adj(C_a)``, so no inverse is formed and a singular C_a is harmless.
+For B_a = (0, b_z) (Condition 1), ``B_a x g = 0``: (12c) and (12d) coincide and only the remainder
+separates the two conditions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .planar import cross, det2, lean_angle
+
+__all__ = [
+    "conserved_energy",
+    "mechanical_energy",
+    "midstance_leg_length",
+    "spring_energy",
+]
+
+
+def conserved_energy(p: np.ndarray, dp: np.ndarray, C: np.ndarray, B: np.ndarray,
+                     m_p: float, m_a: float, g: float) -> np.ndarray:
+    """Seed-1 energy (12a-12c) of the two-mass system, *without* the spring term (A5).
+
+    ``p``, ``dp``: pendulum position and velocity relative to the stance foot (..., 2); ``C`` (..., 2, 2)
+    and ``B`` (..., 2): the constraint of the current swing phase.
+    """
+    p = np.asarray(p, dtype=float)
+    dp = np.asarray(dp, dtype=float)
+    det_c = det2(C)
+    kinetic = 0.5 * (m_p + m_a * det_c) * np.einsum("...i,...i->...", dp, dp)
+    # (|C| C^-1 g) . p with g = (0, g): adj(C) (0, g) = g (-C01, C00)
+    adj_g_dot_p = g * (-C[..., 0, 1] * p[..., 0] + C[..., 0, 0] * p[..., 1])
+    potential = m_p * g * p[..., 1] + m_a * adj_g_dot_p
+    b_cross_g = cross(B, np.array([0.0, g]))
+    return kinetic + potential + m_a * b_cross_g * lean_angle(p)
+
+
+def spring_energy(p: np.ndarray, natural_length: float | np.ndarray, k0: float) -> np.ndarray:
+    """(A5): ``1/2 (k p)^2 / k0 = 1/2 k0 (l - |p|)^2`` while the leg is compressed, else 0."""
+    compression = np.maximum(np.asarray(natural_length) - np.linalg.norm(p, axis=-1), 0.0)
+    return 0.5 * k0 * compression**2
+
+
+def mechanical_energy(p: np.ndarray, dp: np.ndarray, p_a: np.ndarray, dp_a: np.ndarray,
+                      m_p: float, m_a: float, g: float) -> np.ndarray:
+    """Kinetic + potential energy of both masses: what seed 1 §4.1 uses for the comparison methods."""
+    kinetic = 0.5 * m_p * np.einsum("...i,...i->...", dp, dp) + 0.5 * m_a * np.einsum(
+        "...i,...i->...", dp_a, dp_a)
+    return kinetic + g * (m_p * np.asarray(p)[..., 1] + m_a * np.asarray(p_a)[..., 1])
+
+
+def midstance_leg_length(l0: float, k0: float, m_p: float, m_a: float, g: float,
+                         speed: float | np.ndarray) -> np.ndarray:
+    """Leg length at midstance with the spring loaded (errata E8).
+
+    Radial balance over the stance foot at ``theta = 0``: the spring carries both weights less the
+    pendulum's centripetal term, ``k0 (l0 - l) = (m_p + m_a) g - m_p v^2 / l`` (the swing mass's own
+    acceleration is neglected: it is a few percent of g there). Three fixed-point iterations converge
+    to < 1 µm for walking speeds.
+    """
+    speed = np.asarray(speed, dtype=float)
+    length = np.full_like(speed, l0)
+    for _ in range(3):
+        load = (m_p + m_a) * g - m_p * speed**2 / length
+        length = l0 - np.maximum(load, 0.0) / k0
+    return length

@@ -1,0 +1,69 @@
+"""Gait phases and the events between them (seed 1 Table II, Fig. 4), for N walkers at once.
+
+    DS -(i lift-off)-> SS_I -(ii midstance)-> SS_II -(iii motion fix)-> SS_III -(iv touchdown)-> DS
+
+* i, lift-off: commanded when the pendulum's lean over the new stance foot reaches ``-theta_iii`` --
+  the mirror image of event iii, so double support spans the same lean as phase III -- or when double
+  support has lasted ``ds_timeout_s``. Seed 1 leaves the end of DS open. Lifting off when the kicking
+  leg unloads lets the lift-off drift: phase I's ``C_a`` is re-solved from the state at lift-off, the
+  later the lift-off the faster the swing leg must catch up (``C_a`` grows like 1/x_p), so the target
+  energy of (14) moves while the kick chases it. A fixed lean gives the kick a fixed target
+  (docs/errata.md E9).
+* ii, midstance: the pendulum's forward lean crosses 0 (``p_p`` over the stance foot).
+* iii, motion fix: the lean reaches that of ``p_p^iii`` (13c).
+* iv, touchdown: the swing foot reaches the ground. Accepted from SS_II as well (an early touchdown of a
+  comparison trajectory), never before midstance.
+
+One transition per sample at most, so every event is seen by every consumer.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+import numpy as np
+
+__all__ = ["Event", "Phase", "advance"]
+
+
+class Phase(IntEnum):
+    DS = 0
+    SS_I = 1
+    SS_II = 2
+    SS_III = 3
+
+    @property
+    def swing_index(self) -> int:
+        """0, 1, 2 for SS_I, SS_II, SS_III: the index of ``(C_a, B_a)``; phase I's for DS."""
+        return max(int(self) - 1, 0)
+
+
+class Event(IntEnum):
+    NONE = 0
+    LIFT_OFF = 1  # i
+    MIDSTANCE = 2  # ii
+    MOTION_FIX = 3  # iii
+    TOUCHDOWN = 4  # iv
+
+
+def advance(phase: np.ndarray, theta: np.ndarray, theta_iii: np.ndarray, ds_time: np.ndarray,
+            swing_down: np.ndarray, ds_timeout_s: float = 0.5,
+            liftoff_fraction: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Next phase and the event that caused it (``Event.NONE`` where nothing happened).
+
+    ``theta``: pendulum lean over the stance foot; ``theta_iii``: lean at event iii; ``ds_time``: time
+    spent in DS; ``swing_down``: the swing foot is on the ground (only read in SS_II/SS_III).
+    """
+    phase = np.asarray(phase)
+    new = phase.copy()
+    event = np.zeros_like(phase)
+    ds, ss1, ss2, ss3 = int(Phase.DS), int(Phase.SS_I), int(Phase.SS_II), int(Phase.SS_III)
+    lift = (phase == ds) & ((theta >= -liftoff_fraction * theta_iii) | (ds_time >= ds_timeout_s))
+    mid = (phase == ss1) & (theta >= 0.0)
+    fix = (phase == ss2) & (theta >= theta_iii) & ~swing_down
+    touch = ((phase == ss2) | (phase == ss3)) & swing_down
+    for mask, nxt, ev in ((lift, ss1, Event.LIFT_OFF), (mid, ss2, Event.MIDSTANCE),
+                          (fix, ss3, Event.MOTION_FIX), (touch, ds, Event.TOUCHDOWN)):
+        new[mask] = nxt
+        event[mask] = int(ev)
+    return new, event

@@ -1,0 +1,16 @@
+# Swing-trajectory events (seed-1 Table III/V) and the kick law (eq 15) for the robot.
+/**:
+  ros__parameters:
+    la_ii_m: 0.085            # x of p_a^ii relative to p_p^ii at midstance
+    ha_ii_m: 0.280            # height of the swing-leg CoM at midstance
+    ha_iii_m: 0.032           # swing-end clearance
+    la_iv_m: 0.30             # stride
+    condition: condition_2    # B_a = 0: the exact conservative form (docs/errata.md)
+    target_speed_mps: 0.3
+    kp: 0.6                   # (m/s)/J, the paper's MuJoCo gain
+    ki: 0.0
+    kd: 0.0
+    kick_rate_max_mps: 1.0
+    lf_max_m: 0.05
+    energy_offset_j: 0.0
+    midstance_compression: true

@@ -1,0 +1,37 @@
+"""Test-session setup shared by every test.
+
+Network safety (DESIGN §5): DDS discovery must never leave the loopback interface, and each test run uses
+its own ROS domain so parallel runs (and a developer's own graph) do not see each other. These variables are
+set at import time, before any test module can import rclpy.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+# Forced, not setdefault: a developer shell with SUBNET/SYSTEM_DEFAULT discovery must not leak into tests.
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+# Per-run domain (100..199) unless the caller pins one with WALKER_TEST_DOMAIN_ID.
+os.environ["ROS_DOMAIN_ID"] = os.environ.get("WALKER_TEST_DOMAIN_ID") or str(100 + os.getpid() % 100)
+os.environ["MPLBACKEND"] = "Agg"
+
+# The editable install normally makes the project importable; fall back to the repo root (e.g. plain `pytest`
+# from a checkout whose new top-level package is not yet known to the editable finder).
+if any(
+    (REPO_ROOT / pkg / "__init__.py").is_file() and importlib.util.find_spec(pkg) is None
+    for pkg in ("gait", "trials", "msgs_py", "nodes", "sim_bridge", "hardware_bridge")
+):
+    sys.path.insert(0, str(REPO_ROOT))
+
+
+@pytest.fixture(scope="session")
+def repo_root() -> Path:
+    """Absolute path of the repository root."""
+    return REPO_ROOT

@@ -1,0 +1,105 @@
+"""The constrained trajectory (10) through the events (13a-13c), and the comparison curves."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gait.planar import lean_angle, rotation
+from gait.trajectory import ConstrainedSwing, CurveSwing, seed1_events, solve_constraint
+
+events_args = st.tuples(
+    st.floats(-0.1, 0.1),  # la_ii
+    st.floats(0.02, 0.3),  # ha_ii
+    st.floats(0.005, 0.05),  # ha_iii
+    st.floats(0.15, 0.45),  # la_iv
+    st.floats(0.4, 0.55),  # l_s
+)
+lift_lean = st.floats(-0.45, -0.1)
+
+
+@settings(max_examples=150, deadline=None)
+@given(events_args, lift_lean, st.sampled_from(["condition_1", "condition_2"]), st.floats(-0.5, 0.5))
+def test_constraint_hits_every_event(args, lean, condition, czz):
+    la_ii, ha_ii, ha_iii, la_iv, l_s = args
+    ev = seed1_events(la_ii, ha_ii, ha_iii, la_iv, np.array([l_s]))
+    swing = ConstrainedSwing(ev, condition, czz)
+    p_lift = l_s * np.array([[np.sin(lean), np.cos(lean)]])
+    a_lift = np.array([[-la_iv, 0.0]])
+    swing.lift_off(np.array([0]), p_lift, a_lift)
+    for phase, (p_s, p_e, a_s, a_e) in enumerate([(p_lift, ev.pp_ii, a_lift, ev.pa_ii),
+                                                  (ev.pp_ii, ev.pp_iii, ev.pa_ii, ev.pa_iii),
+                                                  (ev.pp_iii, ev.pp_iv, ev.pa_iii, ev.pa_iv)]):
+        ph = np.array([phase])
+        for p, a in ((p_s, a_s), (p_e, a_e)):
+            got, J, h = swing.evaluate(p, np.zeros_like(p), ph)
+            assert np.allclose(got, a, atol=1e-9)
+        C, B = swing.coefficients(ph)
+        if condition == "condition_2":
+            assert np.all(B == 0)
+        else:
+            assert B[0, 0] == 0 and C[0, 1, 1] == pytest.approx(czz)
+
+
+@settings(max_examples=100, deadline=None)
+@given(events_args)
+def test_corrected_beta_gives_the_clearance_and_keeps_leg_length(args):
+    """(13c) with beta = asin(h_iii / l_iv): event iii is event iv rotated, the foot at height h_iii."""
+    la_ii, ha_ii, ha_iii, la_iv, l_s = args
+    ev = seed1_events(la_ii, ha_ii, ha_iii, la_iv, l_s)
+    assert ev.pa_iii[..., 1] == pytest.approx(ha_iii)
+    assert np.linalg.norm(ev.pp_iii) == pytest.approx(l_s)
+    assert np.linalg.norm(ev.pp_iv - ev.pa_iv) == pytest.approx(l_s)  # touchdown leg = l_s (13b)
+    assert float(lean_angle(ev.pp_iv) - lean_angle(ev.pp_iii)) == pytest.approx(np.arcsin(ha_iii / la_iv))
+
+
+def test_printed_beta_has_no_angle():
+    """The print's asin(l_iv / h_iii) is asin(24.6) for Table IV: the erratum is real."""
+    assert 0.30 / 0.0122 > 1
+
+
+def test_condition_1_with_czz_zero_has_a_moderate_bz():
+    ev = seed1_events(0.0, 0.09, 0.0122, 0.30, 0.49)
+    C, B = solve_constraint(ev.pp_ii, ev.pp_iii, ev.pa_ii, ev.pa_iii, "condition_1", 0.0)
+    assert 0.0 < B[1] < 0.2
+    C4, B4 = solve_constraint(ev.pp_ii, ev.pp_iii, ev.pa_ii, ev.pa_iii, "condition_1", 4.0)
+    assert abs(B4[1]) > 1.0  # putting the height on z_p needs a huge centre offset
+
+
+def test_degenerate_events_are_refused():
+    p = np.array([0.0, 0.5])
+    with pytest.raises(ValueError, match="collinear"):
+        solve_constraint(p, 2 * p, p, p)
+    with pytest.raises(ValueError, match="unknown constraint condition"):
+        solve_constraint(p, np.array([0.1, 0.5]), p, p, "condition_9")
+    with pytest.raises(ValueError, match="stride"):
+        seed1_events(0, 0.1, 0.01, 1.2, 0.5)
+
+
+@pytest.mark.parametrize("method", ["cubic_spline", "bezier"])
+def test_comparison_curves_pass_through_the_events(method):
+    ev = seed1_events(0.0, 0.09, 0.0122, 0.30, np.array([0.49]))
+    curve = CurveSwing(ev, method, 0.5)
+    p_lift = np.array([[-0.15, 0.466]])
+    a_lift = np.array([[-0.30, 0.0]])
+    curve.lift_off(np.array([0]), p_lift, a_lift)
+    for p, a in ((p_lift, a_lift), (ev.pp_ii, ev.pa_ii), (ev.pp_iii, ev.pa_iii), (ev.pp_iv, ev.pa_iv)):
+        assert np.allclose(curve.position(p), a, atol=1e-9)
+
+
+def test_curve_derivatives_match_finite_differences_of_a_motion():
+    ev = seed1_events(0.0, 0.09, 0.0122, 0.30, np.array([0.49]))
+    curve = CurveSwing(ev, "bezier", 0.5)
+    curve.lift_off(np.array([0]), np.array([[-0.15, 0.466]]), np.array([[-0.30, 0.0]]))
+    path = lambda t: np.array([[0.3 * t - 0.1, 0.48 + 0.01 * t**2]])  # noqa: E731
+    t, dt = 0.2, 1e-4
+    p, dp = path(t), (path(t + dt) - path(t - dt)) / (2 * dt)
+    ddp = (path(t + dt) - 2 * path(t) + path(t - dt)) / dt**2
+    _, J, h = curve.evaluate(p, dp, np.array([0]))
+    a = lambda s: curve.position(path(s))  # noqa: E731
+    dda = (a(t + dt) - 2 * a(t) + a(t - dt)) / dt**2
+    assert np.allclose(J[0] @ ddp[0] + h[0], dda[0], atol=1e-3)
+
+
+def test_rotation_is_ccw():
+    assert np.allclose(rotation(np.pi / 2) @ [1.0, 0.0], [0.0, 1.0])

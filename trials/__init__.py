@@ -1,0 +1,1 @@
+"""Walking trials: the `walker` command line, reproductions, recording and reports."""
