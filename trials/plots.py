@@ -15,6 +15,8 @@ from gait.trajectory import PHASE_NAMES  # noqa: E402
 
 LABELS = {"condition_1": "proposed, Condition 1", "condition_2": "proposed, Condition 2",
           "linear_length": "linear length (App. F)", "cubic_spline": "cubic spline", "bezier": "Bézier"}
+COLORS = {"condition_1": "tab:red", "condition_2": "tab:orange", "linear_length": "tab:blue",
+          "cubic_spline": "tab:green", "bezier": "tab:purple"}
 
 
 def plot_energy(traces: dict[str, dict], out_dir: Path, speed: float) -> Path:
@@ -33,7 +35,8 @@ def plot_energy(traces: dict[str, dict], out_dir: Path, speed: float) -> Path:
         for ax, ph in zip(axes, (Phase.SS_I, Phase.SS_II), strict=True):
             m = phase[sl] == ph
             if m.any():
-                ax.plot(t[sl][m] - t[sl][m][0], e[sl][m] - e[sl][m][0], label=LABELS.get(method, method))
+                ax.plot(t[sl][m] - t[sl][m][0], e[sl][m] - e[sl][m][0], label=LABELS.get(method, method),
+                        color=COLORS.get(method))
     for ax, name in zip(axes, PHASE_NAMES[:2], strict=True):
         ax.set_title(f"swing phase ({name})")
         ax.set_xlabel("time in phase [s]")
