@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gait.params import RobotParams
+from gait.planar import cross
 
 __all__ = [
     "KinematicsError",
@@ -63,11 +64,6 @@ class KinematicsError(ValueError):
 def _vec(x, z) -> np.ndarray:
     """Stack x and z (broadcast together) into (..., 2)."""
     return np.stack(np.broadcast_arrays(np.asarray(x, float), np.asarray(z, float)), axis=-1)
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Planar cross product ``a_x b_z - a_z b_x`` (the CCW component)."""
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -286,7 +282,7 @@ def swing_leg_ik_velocity(robot: RobotParams, hip_rel, p_a, d_hip_rel, d_p_a, pi
     d = np.asarray(p_a, float) - np.asarray(hip_rel, float)
     dd = np.asarray(d_p_a, float) - np.asarray(d_hip_rel, float)
     dist2 = _dot(d, d)
-    d_hip = _cross(d, dd) / dist2 - np.asarray(d_pitch, float)
+    d_hip = -cross(d, dd) / dist2 - np.asarray(d_pitch, float)  # CCW rate = -(y-component cross)
     k = _com_slope(robot)
     d_len = _dot(d, dd) / (np.sqrt(dist2) * k) if k != 0.0 else np.zeros_like(dist2)
     d_hip, d_len = np.broadcast_arrays(d_hip, d_len)
