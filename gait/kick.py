@@ -42,11 +42,13 @@ class KickLaw:
     def __init__(self, gains: KickGains, n: int = 1):
         self.gains = gains
         self.lf = np.zeros(n)
+        self.rate = np.zeros(n)  # the dl_f/dt applied over the last step
         self.integral = np.zeros(n)
         self.prev_err = np.full(n, np.nan)
 
     def reset(self, idx: np.ndarray | slice = slice(None)) -> None:
         self.lf[idx] = 0.0
+        self.rate[idx] = 0.0
         self.integral[idx] = 0.0
         self.prev_err[idx] = np.nan
 
@@ -65,5 +67,6 @@ class KickLaw:
         new_lf = np.clip(self.lf + rate * dt, g.lf_min_m, g.lf_max_m)
         rate = np.where(active, (new_lf - self.lf) / dt, 0.0)  # the rate actually applied
         self.lf = new_lf
+        self.rate = rate
         self.prev_err = np.where(active, e_err, self.prev_err)
         return rate

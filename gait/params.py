@@ -120,8 +120,9 @@ class GaitParams:
     la_iv_m: float = spec(0.30, "m", "stride: x of p_a^iv (13b)", lo=0.0, lo_open=True)
     condition: str = spec("condition_2", "", "holonomic-constraint form: condition_2 (B_a = 0, exact) "
                           "or condition_1 (B_a = (0, b_z))", choices=("condition_1", "condition_2"))
-    condition1_czz: float = spec(0.0, "1", "Condition 1's fifth equation: the fixed C_a[1, 1] "
-                                 "(dz_a/dz_p) of every phase; see docs/errata.md E6", lo=-10.0, hi=10.0)
+    condition1_bz_m: float = spec(0.03, "m", "Condition 1's fifth equation: the height b_z of the "
+                                  "ellipse centre, B_a = (0, b_z), in every phase (docs/errata.md E6)",
+                                  lo=-1.0, hi=1.0)
     target_speed_mps: float = spec(0.3, "m/s", "midstance horizontal speed to track", lo=0.0, hi=2.0)
     liftoff_lean_fraction: float = spec(1.0, "1", "lift-off when the pendulum's lean over the new stance "
                                         "foot reaches -fraction * theta_iii (gait.phase)", lo=0.0,

@@ -14,11 +14,11 @@ unknowns of ``(C_a, B_a)`` per phase are fixed by the phase's start and end even
 equations.
 
 * Condition 2 (``B_a = 0``): ``C_a [p_s p_e] = [a_s a_e]`` -- unique.
-* Condition 1 (``B_a = (0, b_z)``): five unknowns. Our fifth equation fixes ``C_a[1, 1] = dz_a/dz_p``
-  (``GaitParams.condition1_czz``, default 0: the swing height is then linear in the pendulum's x and
-  ``b_z`` is the swing height over the stance foot, ~0.1 m). Fixing ``C_a[1, 0] = 0`` instead would
-  put the whole height change on ``z_p``, which moves by only ~2 cm in a step, and give
-  ``|b_z| ~ 2 m``: the non-integrable remainder of (E1) then breaks conservation (tested).
+* Condition 1 (``B_a = (0, b_z)``): five unknowns. Our fifth equation is the one the paper's own words
+  suggest ("an ellipse centred at an arbitrary position along the z-axis"): ``b_z``, the height of the
+  ellipse centre, is a design parameter (``GaitParams.condition1_bz_m``, default 0.03 m), and then
+  ``C_a [p_s p_e] = [a_s - B_a, a_e - B_a]``. The non-integrable remainder of (E1) grows with ``b_z``
+  (tested): 0.03 m keeps the drift at the Condition-2 level, ~2 m breaks conservation.
 
 **Comparisons (§4.1, App. F):** linear length interpolation (F1a/F1b), a natural cubic spline and a
 cubic Bézier through the same four events, all parametrised by the pendulum's x (the paper gives no
@@ -111,33 +111,26 @@ def seed1_events(la_ii: float, ha_ii: float, ha_iii: float, la_iv: float,
 
 
 def solve_constraint(p_s: np.ndarray, p_e: np.ndarray, a_s: np.ndarray, a_e: np.ndarray,
-                     condition: str = "condition_2", czz: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+                     condition: str = "condition_2", bz: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """``(C_a, B_a)`` of eq (10) through the phase's start and end events.
 
     ``p_*`` are pendulum positions, ``a_*`` swing-mass positions, shapes (..., 2). Returns C (..., 2, 2)
-    and B (..., 2). Raises ValueError when the events do not determine the constraint (pendulum start
-    and end collinear with the foot, or -- Condition 1 -- the same pendulum x at both ends).
+    and B (..., 2). ``bz``: the ellipse-centre height of Condition 1. Raises ValueError when the events do
+    not determine the constraint (pendulum start and end collinear with the foot).
     """
     p_s, p_e, a_s, a_e = (np.asarray(v, dtype=float) for v in (p_s, p_e, a_s, a_e))
     P = np.stack([p_s, p_e], axis=-1)  # columns: the two pendulum events
-    A = np.stack([a_s, a_e], axis=-1)
     if np.any(np.abs(det2(P)) < 1e-12):
         raise ValueError("pendulum start and end positions are collinear with the stance foot")
     if condition == "condition_2":
-        return A @ inv2(P), np.zeros(np.shape(a_s))
-    if condition != "condition_1":
+        B = np.zeros(np.shape(a_s))
+    elif condition == "condition_1":
+        B = np.zeros(np.shape(a_s))
+        B[..., 1] = bz
+    else:
         raise ValueError(f"unknown constraint condition {condition!r} (condition_1 or condition_2)")
-    dx = p_s[..., 0] - p_e[..., 0]
-    if np.any(np.abs(dx) < 1e-12):
-        raise ValueError("Condition 1 needs the pendulum x to change over the phase")
-    row_x = np.einsum("...j,...jk->...k", A[..., 0, :], inv2(P))
-    rhs_s = a_s[..., 1] - czz * p_s[..., 1]
-    rhs_e = a_e[..., 1] - czz * p_e[..., 1]
-    czx = (rhs_s - rhs_e) / dx
-    bz = rhs_s - czx * p_s[..., 0]
-    C = np.stack([row_x, np.stack([czx, czz * np.ones_like(czx)], axis=-1)], axis=-2)
-    B = np.stack([np.zeros_like(bz), bz], axis=-1)
-    return C, B
+    A = np.stack([a_s - B, a_e - B], axis=-1)
+    return A @ inv2(P), B
 
 
 class ConstrainedSwing:
@@ -149,18 +142,18 @@ class ConstrainedSwing:
 
     analytic = True
 
-    def __init__(self, events: SwingEvents, condition: str = "condition_2", czz: float = 0.0):
+    def __init__(self, events: SwingEvents, condition: str = "condition_2", bz: float = 0.0):
         self.events = events
         self.condition = condition
-        self.czz = czz
+        self.bz = bz
         n_shape = np.shape(events.pp_ii)[:-1]
         self.C = np.zeros(n_shape + (3, 2, 2))
         self.B = np.zeros(n_shape + (3, 2))
         ev = events
         self.C[..., 1, :, :], self.B[..., 1, :] = solve_constraint(ev.pp_ii, ev.pp_iii, ev.pa_ii, ev.pa_iii,
-                                                                 condition, czz)
+                                                                 condition, bz)
         self.C[..., 2, :, :], self.B[..., 2, :] = solve_constraint(ev.pp_iii, ev.pp_iv, ev.pa_iii, ev.pa_iv,
-                                                                 condition, czz)
+                                                                 condition, bz)
         self.C[..., 0, :, :] = self.C[..., 1, :, :]
         self.B[..., 0, :] = self.B[..., 1, :]
 
@@ -168,7 +161,7 @@ class ConstrainedSwing:
                   ) -> tuple[np.ndarray, np.ndarray]:
         """``(C, B)`` of phase I for lift-off at ``p_lift`` with the swing mass at ``a_lift`` (not stored)."""
         ev = self.events
-        return solve_constraint(p_lift, ev.pp_ii[idx], a_lift, ev.pa_ii[idx], self.condition, self.czz)
+        return solve_constraint(p_lift, ev.pp_ii[idx], a_lift, ev.pa_ii[idx], self.condition, self.bz)
 
     def lift_off(self, idx: np.ndarray, p_lift: np.ndarray, a_lift: np.ndarray) -> None:
         """Fix phase I for walkers ``idx`` at their lift-off."""
@@ -236,16 +229,20 @@ class CurveSwing:
         return np.einsum("nk,nkd->nd", _bernstein(s[:, None])[:, 0], self.values)
 
     def _linear_length(self, p: np.ndarray) -> np.ndarray:
-        """(F1a), (F1b): foot x runs (1 + K) times as fast as the pendulum; the swing leg (hip to foot)
-        shortens to l_min as the foot passes under the hip, then lengthens to l_max."""
+        """(F1a), (F1b): the foot's x runs (1 + K) times as fast as the pendulum's; the swing-leg length
+        shortens to l_min as the foot passes under the hip, then lengthens to l_max 0.25 m ahead of it.
+
+        The length is read as the hip's height over the foot (errata E10): read as the hip-to-foot
+        distance, a 0.5 m leg under a 0.48 m hip never reaches the floor again. The foot stays on the
+        floor while the leg is longer than the hip is high.
+        """
         xp, zp = p[:, 0], p[:, 1]
         xa = (1.0 + self.K_RATIO) * (xp - self.lift_p[:, 0]) + self.lift_a[:, 0]
         behind = xa <= xp
         ref = np.where(behind, np.abs(xp - self.lift_a[:, 0]), self.LL_REACH_M)
         ratio = np.abs(xp - xa) / np.maximum(ref, 1e-9)
         l_sw = np.minimum((self.ll_max - self.LL_MIN_M) * ratio + self.LL_MIN_M, self.ll_max)
-        dx = np.clip(xa - xp, -l_sw, l_sw)
-        return np.stack([xa, zp - np.sqrt(l_sw**2 - dx**2)], axis=-1)
+        return np.stack([xa, np.maximum(zp - l_sw, 0.0)], axis=-1)
 
     def evaluate(self, p: np.ndarray, dp: np.ndarray, phase: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

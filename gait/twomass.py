@@ -42,6 +42,7 @@ from .planar import cross, lean_angle, perp, solve2
 from .trajectory import METHODS, PROPOSED_METHODS, ConstrainedSwing, CurveSwing, seed1_events
 
 _DS, _SS_I = int(Phase.DS), int(Phase.SS_I)
+_EYE = np.eye(2)
 
 __all__ = ["SimResult", "StepRecord", "TwoMassSim", "rigid_ss_acceleration", "simulate_rigid_ss"]
 
@@ -97,11 +98,12 @@ class TwoMassSim:
             self.l_mid = np.full(n, r.l0_m)
         self.events = seed1_events(gait.la_ii_m, gait.ha_ii_m, gait.ha_iii_m, gait.la_iv_m, self.l_mid)
         if method in PROPOSED_METHODS:
-            self.traj = ConstrainedSwing(self.events, method, gait.condition1_czz)
+            self.traj = ConstrainedSwing(self.events, method, gait.condition1_bz_m)
         else:
             self.traj = CurveSwing(self.events, method, r.l0_m)
         self.kick = KickLaw(KickGains.from_gait(gait), n)
         self.rows = np.arange(n)
+        self._l0 = np.full(n, robot.l0_m)
         self._reset_state()
 
     # -- state -------------------------------------------------------------------------------------
@@ -134,13 +136,21 @@ class TwoMassSim:
         radius = np.hypot(rel[:, 0], rel[:, 1])
         return radius[:, None] * np.stack([np.sin(lean), np.cos(lean)], axis=-1)
 
-    def _leg_force(self, rel: np.ndarray, vel: np.ndarray, natural: np.ndarray) -> np.ndarray:
-        """Spring (A3) + damper (A4) of a leg from its foot to the pendulum, zero when not compressed."""
+    def _leg_force(self, rel: np.ndarray, vel: np.ndarray, natural: np.ndarray,
+                   natural_rate: np.ndarray | float = 0.0) -> np.ndarray:
+        """Spring (A3) + damper (A4) of a leg from its foot to the pendulum, zero when not compressed.
+
+        The damper sits in parallel with the spring, so it acts on the spring's deflection rate,
+        ``d(l0 + l_f - |p|)/dt``; with ``l_f`` still (every leg but a kicking one) that is (A4) as printed.
+        (A4) read literally would also damp the kick's own extension (docs/errata.md E12).
+        """
         r = self.robot
         dist = np.sqrt(rel[:, 0] ** 2 + rel[:, 1] ** 2)
         compressed = dist < natural
         radial_speed = (rel[:, 0] * vel[:, 0] + rel[:, 1] * vel[:, 1]) / dist
-        mag = np.where(compressed, r.k0_npm * (natural - dist) - r.c0_nspm * radial_speed, 0.0)
+        deflection_rate = natural_rate - radial_speed
+        mag = np.where(compressed, r.k0_npm * (natural - dist) + r.c0_nspm * deflection_rate, 0.0)
+        mag = np.maximum(mag, 0.0)  # a foot pushes, never pulls
         return (mag / dist)[:, None] * rel
 
     def _swing_effect(self, rel, vel):
@@ -170,40 +180,38 @@ class TwoMassSim:
         """Advance every walker by one Euler step."""
         r, dt = self.robot, self.sim.dt_s
         g = np.array([0.0, r.g_mps2])
-        alive = ~self.fell
-        ds = (self.phase == _DS) & alive
+        ds = (self.phase == _DS) & ~self.fell
+        any_ds = bool(ds.any())
         rel = self.pos - self.foot
-        rel_rear = self.pos - self.rear
-        if np.any(ds):  # phase I and the target (14) follow the state until lift-off
+        if any_ds:  # phase I and the target (14) follow the state until lift-off
             self._plan_double_support(self.rows[ds], rel)
-        f_stance = self._leg_force(rel, self.vel, np.full(self.n, r.l0_m))
-        f_rear = self._leg_force(rel_rear, self.vel, r.l0_m + self.kick.lf)
+        f_stance = self._leg_force(rel, self.vel, self._l0)
         p_a, J, h = self._swing_effect(rel, self.vel)
 
         # single support: (m_p I - m_a K J) ddp = -m_p g + f_s + m_a K (h + g), K = M_tau - I
         d = rel - p_a
         dist2 = rel[:, 0] ** 2 + rel[:, 1] ** 2
         cross_row = np.stack([d[:, 1], -d[:, 0]], axis=-1)  # (d x w) = cross_row . w
-        m_tau = perp(rel)[:, :, None] * cross_row[:, None, :] / dist2[:, None, None]
-        K = m_tau - np.eye(2)
-        lhs = r.m_p_kg * np.eye(2) - r.m_a_kg * np.einsum("nij,njk->nik", K, J)
+        K = perp(rel)[:, :, None] * cross_row[:, None, :] / dist2[:, None, None] - _EYE
+        lhs = r.m_p_kg * _EYE - r.m_a_kg * np.einsum("nij,njk->nik", K, J)
         rhs = -r.m_p_kg * g + f_stance + r.m_a_kg * np.einsum("nij,nj->ni", K, h + g)
-        acc_ss = solve2(lhs, rhs)
-        acc_ds = (f_stance + f_rear) / r.m_p_kg - g
-        acc = np.where(ds[:, None], acc_ds, acc_ss)
+        acc = solve2(lhs, rhs)
 
-        # the kick (15), on the energy (14) of the state at this sample
-        swing_idx = np.maximum(self.phase - 1, 0)
-        # The rear spring's energy is not counted: what it still holds at lift-off is lost with the foot.
-        e_cur = self._energy(rel, self.vel, p_a, J, swing_idx) + spring_energy(rel, r.l0_m, r.k0_npm)
-        if np.any(ds):
+        e_cur = None
+        if any_ds or self.record:
+            swing_idx = np.maximum(self.phase - 1, 0)
+            e_cur = self._energy(rel, self.vel, p_a, J, swing_idx) + spring_energy(rel, r.l0_m, r.k0_npm)
+        if any_ds:
+            # double support: both legs push, the rear one with the kick (15) on the energy error (14)
+            f_rear = self._leg_force(self.pos - self.rear, self.vel, r.l0_m + self.kick.lf, self.kick.rate)
+            acc = np.where(ds[:, None], (f_stance + f_rear) / r.m_p_kg - g, acc)
             self.kick.step(self.e_target - e_cur, dt, ds)
-
         if self.record:
             self._record(rel, p_a, e_cur, f_stance)
 
         # semi-implicit Euler
-        acc[self.fell] = 0.0
+        if self.fell.any():
+            acc[self.fell] = 0.0
         self.vel = self.vel + acc * dt
         self.pos = self.pos + self.vel * dt
         self.swing_pos = p_a

@@ -6,6 +6,7 @@
     ha_iii_m: 0.032           # swing-end clearance
     la_iv_m: 0.30             # stride
     condition: condition_2    # B_a = 0: the exact conservative form (docs/errata.md)
+    condition1_bz_m: 0.03     # ellipse-centre height when condition_1 is chosen
     target_speed_mps: 0.3
     kp: 0.6                   # (m/s)/J, the paper's MuJoCo gain
     ki: 0.0

@@ -14,9 +14,9 @@ M_P, M_A, G, L = 10.0, 1.0, 9.81, 0.5
 EV = seed1_events(0.0, 0.09, 0.0122, 0.30, L)
 
 
-def _phase_one(lean=-0.30, condition="condition_2", czz=0.0):
+def _phase_one(lean=-0.30, condition="condition_2", bz=0.0):
     p0 = L * np.array([np.sin(lean), np.cos(lean)])
-    return p0, solve_constraint(p0, EV.pp_ii, np.array([-0.30, 0.0]), EV.pa_ii, condition, czz)
+    return p0, solve_constraint(p0, EV.pp_ii, np.array([-0.30, 0.0]), EV.pa_ii, condition, bz)
 
 
 def _rigid_variation(C, B, p0, speed, t_end=0.15):
@@ -45,11 +45,11 @@ def test_condition_2_invariant_in_phases_two_and_three():
 
 def test_condition_1_is_approximate_and_a_large_bz_breaks_it():
     """(E2): the non-integrable remainder grows with b_z -- why our fifth equation keeps b_z small."""
-    p0, (C, B) = _phase_one(condition="condition_1", czz=0.0)
+    p0, (C, B) = _phase_one(condition="condition_1", bz=0.03)
     small = _rigid_variation(C, B, p0, 0.8)
-    p0, (C4, B4) = _phase_one(condition="condition_1", czz=4.0)
-    large = _rigid_variation(C4, B4, p0, 0.8)
-    assert small < 0.1
+    p0, (C2, B2) = _phase_one(condition="condition_1", bz=-1.9)
+    large = _rigid_variation(C2, B2, p0, 0.8)
+    assert 1e-6 < small < 0.03  # approximate, unlike Condition 2
     assert large > 10 * small
 
 

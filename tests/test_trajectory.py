@@ -19,11 +19,11 @@ lift_lean = st.floats(-0.45, -0.1)
 
 
 @settings(max_examples=150, deadline=None)
-@given(events_args, lift_lean, st.sampled_from(["condition_1", "condition_2"]), st.floats(-0.5, 0.5))
-def test_constraint_hits_every_event(args, lean, condition, czz):
+@given(events_args, lift_lean, st.sampled_from(["condition_1", "condition_2"]), st.floats(-0.3, 0.3))
+def test_constraint_hits_every_event(args, lean, condition, bz):
     la_ii, ha_ii, ha_iii, la_iv, l_s = args
     ev = seed1_events(la_ii, ha_ii, ha_iii, la_iv, np.array([l_s]))
-    swing = ConstrainedSwing(ev, condition, czz)
+    swing = ConstrainedSwing(ev, condition, bz)
     p_lift = l_s * np.array([[np.sin(lean), np.cos(lean)]])
     a_lift = np.array([[-la_iv, 0.0]])
     swing.lift_off(np.array([0]), p_lift, a_lift)
@@ -38,7 +38,7 @@ def test_constraint_hits_every_event(args, lean, condition, czz):
         if condition == "condition_2":
             assert np.all(B == 0)
         else:
-            assert B[0, 0] == 0 and C[0, 1, 1] == pytest.approx(czz)
+            assert B[0, 0] == 0 and B[0, 1] == pytest.approx(bz)
 
 
 @settings(max_examples=100, deadline=None)
@@ -58,20 +58,12 @@ def test_printed_beta_has_no_angle():
     assert 0.30 / 0.0122 > 1
 
 
-def test_condition_1_with_czz_zero_has_a_moderate_bz():
-    ev = seed1_events(0.0, 0.09, 0.0122, 0.30, 0.49)
-    C, B = solve_constraint(ev.pp_ii, ev.pp_iii, ev.pa_ii, ev.pa_iii, "condition_1", 0.0)
-    assert 0.0 < B[1] < 0.2
-    C4, B4 = solve_constraint(ev.pp_ii, ev.pp_iii, ev.pa_ii, ev.pa_iii, "condition_1", 4.0)
-    assert abs(B4[1]) > 1.0  # putting the height on z_p needs a huge centre offset
-
-
 def test_degenerate_events_are_refused():
     p = np.array([0.0, 0.5])
     with pytest.raises(ValueError, match="collinear"):
         solve_constraint(p, 2 * p, p, p)
     with pytest.raises(ValueError, match="unknown constraint condition"):
-        solve_constraint(p, np.array([0.1, 0.5]), p, p, "condition_9")
+        solve_constraint(np.array([0.1, 0.5]), p, p, p, "condition_9")
     with pytest.raises(ValueError, match="stride"):
         seed1_events(0, 0.1, 0.01, 1.2, 0.5)
 

@@ -41,7 +41,7 @@ def test_proposed_methods_stay_far_below_the_comparison(energy_report):
             ours = energy_report[method][phase]["max_min_J"]
             theirs = comparison[phase]["max_min_J"]
             assert theirs >= 0.3
-            assert ours * 5 < theirs, (method, phase, ours, theirs)
+            assert ours * 10 < theirs, (method, phase, ours, theirs)  # an order of magnitude
 
 
 def test_walks_and_tracks_without_falling(table_iv):
@@ -50,14 +50,15 @@ def test_walks_and_tracks_without_falling(table_iv):
     for r in results:
         v = r.steady_speeds()
         assert not r.fell and len(r.steps) >= 4
-        assert abs(v.mean() - r.target_speed) < 0.06  # before the paper's offset calibration
-        assert v.std() < 0.01
+        assert abs(v.mean() - r.target_speed) < 0.01  # no offset calibration needed
+        assert v.std() < 0.005
 
 
 def test_speed_follows_the_target_monotonically(table_iv):
-    results = TwoMassSim(*table_iv, [0.15, 0.25, 0.35, 0.45], "condition_2").run(5.0)
+    results = TwoMassSim(*table_iv, [0.1, 0.15, 0.25, 0.35, 0.5], "condition_2").run(5.0)
     means = [r.steady_speeds().mean() for r in results]
-    assert np.all(np.diff(means) > 0.05)
+    assert not any(r.fell for r in results)
+    assert np.all(np.diff(means) > 0.04)
 
 
 def test_deterministic(table_iv):
