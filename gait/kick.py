@@ -56,17 +56,19 @@ class KickLaw:
         """Advance by ``dt``; return the commanded rate dl_f/dt (0 where not ``active``)."""
         g = self.gains
         e_err = np.asarray(e_err, dtype=float)
-        deriv = np.where(np.isnan(self.prev_err), 0.0, (e_err - self.prev_err) / dt)
-        raw = g.kp * e_err + g.ki * (self.integral + e_err * dt) + g.kd * deriv
-        rate = np.clip(raw, -g.rate_max_mps, g.rate_max_mps)
-        pushing_up = (raw > 0) & ((raw > g.rate_max_mps) | (self.lf >= g.lf_max_m))
-        pushing_down = (raw < 0) & ((raw < -g.rate_max_mps) | (self.lf <= g.lf_min_m))
-        integrate = active & ~(pushing_up & (e_err > 0)) & ~(pushing_down & (e_err < 0))
-        self.integral = np.where(integrate, self.integral + e_err * dt, self.integral)
-        rate = np.where(active, rate, 0.0)
+        raw = g.kp * e_err
+        if g.kd:
+            raw = raw + g.kd * np.where(np.isnan(self.prev_err), 0.0, (e_err - self.prev_err) / dt)
+            self.prev_err = np.where(active, e_err, self.prev_err)
+        if g.ki:
+            raw = raw + g.ki * (self.integral + e_err * dt)
+            pushing_up = (raw > 0) & ((raw > g.rate_max_mps) | (self.lf >= g.lf_max_m))
+            pushing_down = (raw < 0) & ((raw < -g.rate_max_mps) | (self.lf <= g.lf_min_m))
+            integrate = active & ~(pushing_up & (e_err > 0)) & ~(pushing_down & (e_err < 0))
+            self.integral = np.where(integrate, self.integral + e_err * dt, self.integral)
+        rate = np.where(active, np.clip(raw, -g.rate_max_mps, g.rate_max_mps), 0.0)
         new_lf = np.clip(self.lf + rate * dt, g.lf_min_m, g.lf_max_m)
         rate = np.where(active, (new_lf - self.lf) / dt, 0.0)  # the rate actually applied
         self.lf = new_lf
         self.rate = rate
-        self.prev_err = np.where(active, e_err, self.prev_err)
         return rate
