@@ -1,0 +1,199 @@
+"""The walker's own topic payloads as typed records, and their self-describing wire form.
+
+Each record is a frozen dataclass of scalar fields (floats, ints, bools). On the wire it is a
+``std_msgs/Float64MultiArray`` whose layout carries the labels, so ``ros2 topic echo``, bag tools and
+Foxglove show named fields without a generated interface package:
+
+    layout.dim[0]   label "walker_state/1"  size N  stride N     <- schema name / version, field count
+    layout.dim[1:]  label "<field>"         size 1  stride 1     <- one per field, in order
+    data            N float64 values, in the same order
+
+Every record starts with ``stamp_sec`` and ``stamp_nanosec``: the stamp of the sensor sample it was
+computed from, so a consumer can tell how old it is and a bridge can measure sensor->command latency.
+Both are exact in float64.
+
+:func:`decode` never trusts the message: a wrong schema, a missing, extra or mislabelled field, a short
+payload or a NaN/inf value raises :class:`CodecError` naming the topic and the field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, ClassVar, TypeVar
+
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+__all__ = [
+    "CodecError",
+    "EnergyStatus",
+    "WalkerPhase",
+    "WalkerPlan",
+    "WalkerState",
+    "decode",
+    "encode",
+]
+
+
+class CodecError(ValueError):
+    """A message that does not match its topic's contract. ``topic`` and ``field`` name the culprit."""
+
+    def __init__(self, topic: str, field: str | None, reason: str):
+        self.topic, self.field, self.reason = topic, field, reason
+        where = f"{topic}: field {field!r}" if field else topic
+        super().__init__(f"{where}: {reason}")
+
+
+@dataclass(frozen=True)
+class _Record:
+    """Base of the walker records: a schema name and a stamp."""
+
+    SCHEMA: ClassVar[str] = ""
+    stamp_sec: int = 0
+    stamp_nanosec: int = 0
+
+    @property
+    def stamp_s(self) -> float:
+        return self.stamp_sec + 1e-9 * self.stamp_nanosec
+
+
+@dataclass(frozen=True)
+class WalkerState(_Record):
+    """``/walker/state``: the seed-1 model state, relative to the stance foot (state_estimator)."""
+
+    SCHEMA: ClassVar[str] = "walker_state/1"
+    stance_left: bool = True
+    x_p_m: float = 0.0
+    z_p_m: float = 0.0
+    dx_p_mps: float = 0.0
+    dz_p_mps: float = 0.0
+    x_a_m: float = 0.0
+    z_a_m: float = 0.0
+    dx_a_mps: float = 0.0
+    dz_a_mps: float = 0.0
+    stance_foot_x_m: float = 0.0
+    rear_foot_x_m: float = 0.0
+    stance_spring_m: float = 0.0
+    rear_spring_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class WalkerPhase(_Record):
+    """``/walker/phase``: gait phase (gait.phase.Phase) and the event that entered it (phase_detector)."""
+
+    SCHEMA: ClassVar[str] = "walker_phase/1"
+    phase: int = 0
+    event: int = 0
+    step_index: int = 0
+    time_in_phase_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class WalkerPlan(_Record):
+    """``/walker/plan``: one step's constraint (10) per swing phase and the kick target (energy_planner).
+
+    ``c<k>_<row><col>`` is ``C_a`` of swing phase k (1 = I, 2 = II, 3 = III), ``b<k>_<x|z>`` its ``B_a``.
+    """
+
+    SCHEMA: ClassVar[str] = "walker_plan/1"
+    step_index: int = 0
+    stance_left: bool = True
+    target_speed_mps: float = 0.0
+    target_energy_j: float = 0.0
+    support_length_m: float = 0.0
+    theta_iii_rad: float = 0.0
+    c1_xx: float = 1.0
+    c1_xz: float = 0.0
+    c1_zx: float = 0.0
+    c1_zz: float = 1.0
+    b1_x: float = 0.0
+    b1_z: float = 0.0
+    c2_xx: float = 1.0
+    c2_xz: float = 0.0
+    c2_zx: float = 0.0
+    c2_zz: float = 1.0
+    b2_x: float = 0.0
+    b2_z: float = 0.0
+    c3_xx: float = 1.0
+    c3_xz: float = 0.0
+    c3_zx: float = 0.0
+    c3_zz: float = 1.0
+    b3_x: float = 0.0
+    b3_z: float = 0.0
+
+    def constraint(self, swing_phase: int) -> tuple[tuple[tuple[float, float], tuple[float, float]],
+                                                      tuple[float, float]]:
+        """``(C_a, B_a)`` of swing phase 1, 2 or 3 as nested tuples."""
+        if swing_phase not in (1, 2, 3):
+            raise ValueError(f"swing phase must be 1, 2 or 3, got {swing_phase}")
+        g = lambda name: getattr(self, f"{name[0]}{swing_phase}_{name[1:]}")  # noqa: E731
+        return ((g("cxx"), g("cxz")), (g("czx"), g("czz"))), (g("bx"), g("bz"))
+
+
+@dataclass(frozen=True)
+class EnergyStatus(_Record):
+    """``/walker/energy``: the energies of (14) and the kick of (15) (kick_controller)."""
+
+    SCHEMA: ClassVar[str] = "walker_energy/1"
+    step_index: int = 0
+    energy_j: float = 0.0
+    target_energy_j: float = 0.0
+    energy_error_j: float = 0.0
+    kick_rate_mps: float = 0.0
+    kick_displacement_m: float = 0.0
+
+
+_R = TypeVar("_R", bound=_Record)
+
+
+def _fields(cls: type[_Record]) -> list[dataclasses.Field]:
+    return list(dataclasses.fields(cls))
+
+
+def encode(record: _Record) -> Float64MultiArray:
+    """The record as a labelled Float64MultiArray."""
+    fields = _fields(type(record))
+    msg = Float64MultiArray()
+    n = len(fields)
+    msg.layout.dim = [MultiArrayDimension(label=record.SCHEMA, size=n, stride=n)] + [
+        MultiArrayDimension(label=f.name, size=1, stride=1) for f in fields]
+    msg.data = [float(getattr(record, f.name)) for f in fields]
+    return msg
+
+
+def _convert(f: dataclasses.Field, value: float, topic: str) -> Any:
+    if not math.isfinite(value):
+        raise CodecError(topic, f.name, f"value is {value}: not a finite number")
+    kind = type(f.default)
+    if kind is bool:
+        if value not in (0.0, 1.0):
+            raise CodecError(topic, f.name, f"boolean must be 0 or 1, got {value}")
+        return bool(value)
+    if kind is int:
+        if value != int(value):
+            raise CodecError(topic, f.name, f"integer field holds {value}")
+        return int(value)
+    return value
+
+
+def decode(cls: type[_R], msg: Float64MultiArray, topic: str) -> _R:
+    """Check ``msg`` against ``cls``'s contract and build the record; raise CodecError otherwise."""
+    fields = _fields(cls)
+    dims = list(msg.layout.dim)
+    if not dims or dims[0].label != cls.SCHEMA:
+        got = dims[0].label if dims else "no layout"
+        raise CodecError(topic, None, f"expected schema {cls.SCHEMA!r}, got {got!r}")
+    labels = [d.label for d in dims[1:]]
+    for k, f in enumerate(fields):
+        if k >= len(labels):
+            raise CodecError(topic, f.name, "missing from the layout")
+        if labels[k] != f.name:
+            raise CodecError(topic, f.name, f"layout has {labels[k]!r} in its place")
+    if len(labels) > len(fields):
+        raise CodecError(topic, labels[len(fields)], f"not a field of {cls.SCHEMA}")
+    data = msg.data
+    if len(data) != len(fields):
+        missing = fields[len(data)].name if len(data) < len(fields) else None
+        raise CodecError(topic, missing, f"payload has {len(data)} values, the schema {len(fields)}")
+    return cls(**{f.name: _convert(f, float(v), topic) for f, v in zip(fields, data, strict=True)})

@@ -1,0 +1,41 @@
+"""Topic names and QoS profiles: the public contract of the node graph (DESIGN §4).
+
+Control streams (joint states, model state, phase, energy, joint commands) are best effort with depth 1:
+a late sample is worth less than the next one, and no publisher may block on a slow subscriber. Plans
+and diagnostics are reliable; the latest plan is transient-local so a node (re)started mid-walk gets it
+at once.
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+
+__all__ = [
+    "CLOCK", "CMD_VEL", "CONTROL_QOS", "DIAGNOSTICS", "DIAGNOSTICS_QOS", "ENERGY", "JOINT_COMMANDS",
+    "JOINT_STATES", "PHASE", "PLAN", "PLAN_QOS", "STATE", "TOPIC_QOS", "USER_QOS",
+]
+
+JOINT_STATES = "/joint_states"
+STATE = "/walker/state"
+PHASE = "/walker/phase"
+PLAN = "/walker/plan"
+ENERGY = "/walker/energy"
+JOINT_COMMANDS = "/joint_commands"
+CMD_VEL = "/cmd_vel"
+DIAGNOSTICS = "/diagnostics"
+CLOCK = "/clock"
+
+CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
+                         durability=DurabilityPolicy.VOLATILE)
+PLAN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                             reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+USER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+#: topic -> QoS, for recorders and tests
+TOPIC_QOS = {
+    JOINT_STATES: CONTROL_QOS, STATE: CONTROL_QOS, PHASE: CONTROL_QOS, ENERGY: CONTROL_QOS,
+    JOINT_COMMANDS: CONTROL_QOS, PLAN: PLAN_QOS, DIAGNOSTICS: DIAGNOSTICS_QOS, CMD_VEL: USER_QOS,
+    CLOCK: qos_profile_sensor_data,
+}

@@ -1,0 +1,121 @@
+"""Topic codecs: round trips (hypothesis) and named rejection of malformed messages."""
+
+import dataclasses
+import math
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from msgs_py.joints import (
+    ACTUATED_JOINTS,
+    JOINT_NAMES,
+    JointCommand,
+    JointSample,
+    decode_joint_command,
+    decode_joint_state,
+    encode_joint_command,
+    encode_joint_state,
+)
+from msgs_py.records import CodecError, EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, decode, encode
+from msgs_py.topics import CONTROL_QOS, PLAN_QOS, TOPIC_QOS
+
+RECORDS = (WalkerState, WalkerPhase, WalkerPlan, EnergyStatus)
+finite = st.floats(allow_nan=False, allow_infinity=False, min_value=-1e9, max_value=1e9)
+
+
+def _strategy(cls):
+    kw = {}
+    for f in dataclasses.fields(cls):
+        if f.name == "stamp_nanosec":
+            kw[f.name] = st.integers(0, 999_999_999)
+        elif isinstance(f.default, bool):
+            kw[f.name] = st.booleans()
+        elif isinstance(f.default, int):
+            kw[f.name] = st.integers(0, 2**31)
+        else:
+            kw[f.name] = finite
+    return st.builds(cls, **kw)
+
+
+@pytest.mark.parametrize("cls", RECORDS)
+@given(data=st.data())
+def test_records_round_trip(cls, data):
+    rec = data.draw(_strategy(cls))
+    assert decode(cls, encode(rec), "/t") == rec
+
+
+def test_labels_travel_in_the_message():
+    msg = encode(WalkerPlan(step_index=3, target_energy_j=58.4))
+    assert msg.layout.dim[0].label == "walker_plan/1"
+    labels = [d.label for d in msg.layout.dim[1:]]
+    assert labels[:4] == ["stamp_sec", "stamp_nanosec", "step_index", "stance_left"]
+    assert msg.data[labels.index("target_energy_j")] == 58.4
+
+
+def test_rejections_name_topic_and_field():
+    msg = encode(WalkerState(x_p_m=0.1))
+    bad = encode(WalkerState())
+    bad.data[3] = math.nan  # x_p_m
+    with pytest.raises(CodecError, match=r"/walker/state: field 'x_p_m': value is nan"):
+        decode(WalkerState, bad, "/walker/state")
+    short = encode(WalkerState())
+    short.data = list(short.data)[:-1]
+    with pytest.raises(CodecError, match=r"payload has 14 values, the schema 15"):
+        decode(WalkerState, short, "/walker/state")
+    msg.layout.dim[3].label = "stance"
+    with pytest.raises(CodecError, match=r"field 'stance_left': layout has 'stance'"):
+        decode(WalkerState, msg, "/walker/state")
+    with pytest.raises(CodecError, match=r"expected schema 'walker_phase/1', got 'walker_state/1'"):
+        decode(WalkerPhase, encode(WalkerState()), "/walker/phase")
+    frac = encode(WalkerPhase())
+    frac.data[2] = 1.5
+    with pytest.raises(CodecError, match=r"'phase': integer field holds 1.5"):
+        decode(WalkerPhase, frac, "/walker/phase")
+
+
+def test_plan_constraint_accessor():
+    plan = WalkerPlan(c2_xx=2.0, c2_zx=0.5, b2_z=0.03)
+    assert plan.constraint(2) == (((2.0, 0.0), (0.5, 1.0)), (0.0, 0.03))
+    with pytest.raises(ValueError):
+        plan.constraint(4)
+
+
+joint_values = st.dictionaries(st.sampled_from(JOINT_NAMES), finite, min_size=1)
+
+
+@given(joint_values, st.integers(0, 2**31), st.integers(0, 999_999_999))
+def test_joint_state_round_trip(pos, sec, nsec):
+    vel = {k: v / 2 for k, v in pos.items()}
+    sample = JointSample(sec, nsec, pos, vel)
+    assert decode_joint_state(encode_joint_state(sample)) == sample
+
+
+@given(st.dictionaries(st.sampled_from(ACTUATED_JOINTS), finite, min_size=1), st.booleans())
+def test_joint_command_round_trip(effort, with_velocity):
+    vel = {k: 0.0 for k in effort} if with_velocity else {}
+    cmd = JointCommand(5, 7, velocity=vel, effort=effort)
+    assert decode_joint_command(encode_joint_command(cmd)) == cmd
+
+
+def test_joint_messages_are_checked_by_name():
+    msg = encode_joint_state(JointSample(0, 0, {"left_hip": 0.1}, {"left_hip": 0.0}))
+    msg.name = ["left_knee"]
+    with pytest.raises(CodecError, match=r"/joint_states: field 'left_knee': unknown joint"):
+        decode_joint_state(msg)
+    msg = encode_joint_command(JointCommand(0, 0, effort={"left_hip": 1.0, "right_hip": 2.0}))
+    msg.effort = [1.0, float("inf")]
+    with pytest.raises(CodecError, match=r"'right_hip': effort is inf"):
+        decode_joint_command(msg)
+    msg.effort = [1.0]
+    with pytest.raises(CodecError, match=r"'effort': 1 values for 2 joints"):
+        decode_joint_command(msg)
+    cmd = encode_joint_command(JointCommand(0, 0, effort={"boom_x": 1.0}))
+    with pytest.raises(CodecError, match="'boom_x': unknown joint"):  # not actuated: never commanded
+        decode_joint_command(cmd)
+
+
+def test_qos_contract():
+    assert CONTROL_QOS.depth == 1 and CONTROL_QOS.reliability.name == "BEST_EFFORT"
+    assert PLAN_QOS.durability.name == "TRANSIENT_LOCAL" and PLAN_QOS.reliability.name == "RELIABLE"
+    assert set(TOPIC_QOS) >= {"/joint_states", "/walker/state", "/walker/plan", "/joint_commands"}
