@@ -127,7 +127,7 @@ class GaitParams:
     liftoff_lean_fraction: float = spec(1.0, "1", "lift-off when the pendulum's lean over the new stance "
                                         "foot reaches -fraction * theta_iii (gait.phase)", lo=0.0,
                                         lo_open=True, hi=1.0)
-    kp: float = spec(0.5, "(m/s)/J", "kick law proportional gain, eq (15)", lo=0.0)
+    kp: float = spec(0.6, "(m/s)/J", "kick law proportional gain, eq (15)", lo=0.0)
     ki: float = spec(0.0, "(m/s)/(J*s)", "kick law integral gain, eq (15)", lo=0.0)
     kd: float = spec(0.0, "m/J", "kick law derivative gain, eq (15)", lo=0.0)
     kick_rate_max_mps: float = spec(1.0, "m/s", "limit on |dl_f/dt|", lo=0.0, lo_open=True)

@@ -34,12 +34,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .energy import conserved_energy, mechanical_energy, midstance_leg_length, spring_energy
+from .energy import conserved_energy, mechanical_energy, spring_energy
 from .kick import KickGains, KickLaw
 from .params import GaitParams, NumericalSimParams, RobotParams
 from .phase import Event, Phase, advance
 from .planar import cross, lean_angle, perp, solve2
-from .trajectory import METHODS, PROPOSED_METHODS, ConstrainedSwing, CurveSwing, seed1_events
+from .planner import StepPlanner, liftoff_pose
+from .trajectory import METHODS, PROPOSED_METHODS, ConstrainedSwing, CurveSwing
 
 _DS, _SS_I = int(Phase.DS), int(Phase.SS_I)
 _EYE = np.eye(2)
@@ -91,16 +92,13 @@ class TwoMassSim:
         self.n = n = len(self.targets)
         self.record = record
         self.offset = gait.energy_offset_j if energy_offset_j is None else energy_offset_j
-        r = robot
-        if gait.midstance_compression:
-            self.l_mid = midstance_leg_length(r.l0_m, r.k0_npm, r.m_p_kg, r.m_a_kg, r.g_mps2, self.targets)
-        else:
-            self.l_mid = np.full(n, r.l0_m)
-        self.events = seed1_events(gait.la_ii_m, gait.ha_ii_m, gait.ha_iii_m, gait.la_iv_m, self.l_mid)
+        planner = StepPlanner(robot, gait)
+        self.l_mid = planner.support_length(self.targets)
+        self.events = planner.events(self.targets)
         if method in PROPOSED_METHODS:
             self.traj = ConstrainedSwing(self.events, method, gait.condition1_bz_m)
         else:
-            self.traj = CurveSwing(self.events, method, r.l0_m)
+            self.traj = CurveSwing(self.events, method, robot.l0_m)
         self.kick = KickLaw(KickGains.from_gait(gait), n)
         self.rows = np.arange(n)
         self._l0 = np.full(n, robot.l0_m)
@@ -130,12 +128,6 @@ class TwoMassSim:
         self.e_target = np.zeros(n)
 
     # -- physics -----------------------------------------------------------------------------------
-    def _liftoff_position(self, rel: np.ndarray, idx: np.ndarray) -> np.ndarray:
-        """Where the pendulum will be at lift-off: the current leg length at lean -theta_iii."""
-        lean = -self.gait.liftoff_lean_fraction * self.events.theta_iii[idx]
-        radius = np.hypot(rel[:, 0], rel[:, 1])
-        return radius[:, None] * np.stack([np.sin(lean), np.cos(lean)], axis=-1)
-
     def _leg_force(self, rel: np.ndarray, vel: np.ndarray, natural: np.ndarray,
                    natural_rate: np.ndarray | float = 0.0) -> np.ndarray:
         """Spring (A3) + damper (A4) of a leg from its foot to the pendulum, zero when not compressed.
@@ -265,7 +257,8 @@ class TwoMassSim:
         -theta_iii) at the touchdown leg length -- and fix the DS target energy (14) with that plan. The
         actual lift-off re-solves phase I from the measured state. (Re-planning at every DS sample from the
         current leg length tracks 0.002 m/s closer at 0.1 m/s and costs 40 % more time.)"""
-        self.traj.lift_off(idx, self._liftoff_position(rel[idx], idx), self.rear[idx] - self.foot[idx])
+        p_lift = liftoff_pose(rel[idx], self.events.theta_iii[idx], self.gait.liftoff_lean_fraction)
+        self.traj.lift_off(idx, p_lift, self.rear[idx] - self.foot[idx])
         self.e_target[idx] = self.target_energy()[idx]
 
     def _record(self, rel, p_a, e_cur, f_stance) -> None:

@@ -1,0 +1,1 @@
+"""The walker graph: one thin rclpy node per file."""

@@ -1,0 +1,149 @@
+"""What every walker node shares: parameters from the gait/ dataclasses, input rejection counting on
+``/diagnostics``, and the ``main()`` of a Jazzy node.
+
+Parameters: each field of a ``gait.params`` dataclass becomes a ROS parameter with its default, unit,
+description and range (the same table that validates the YAML files), and a set that the dataclass
+refuses -- wrong type, out of range, a stride longer than two legs -- is refused with the reason, so
+``ros2 param set /energy_planner la_iv_m 2.0`` answers ``la_iv_m: stride 2.0 m is longer than two legs``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections import Counter
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from gait.params import ParamError, from_mapping, param_specs
+from msgs_py.topics import DIAGNOSTICS, DIAGNOSTICS_QOS
+
+__all__ = ["WalkerNode", "run_node"]
+
+_BIG = 1e300  # ROS ranges need both ends
+
+
+class WalkerNode(Node):
+    """A node whose parameters are gait/ dataclasses, validated on every set."""
+
+    def __init__(self, name: str, param_classes: Sequence[type], **kwargs: Any):
+        super().__init__(name, **kwargs)
+        self._param_classes = tuple(param_classes)
+        for cls in self._param_classes:
+            for pname, spec in param_specs(cls).items():
+                self.declare_parameter(pname, spec["default"], _descriptor(spec))
+        self.config = self._build({})  # raises ParamError at start-up for a bad --params-file
+        self._on_config: list[Callable[[tuple], None]] = []
+        self.add_on_set_parameters_callback(self._validate)
+        self.rejected: Counter[str] = Counter()
+        self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
+        self.create_timer(1.0, self._publish_diagnostics)
+
+    # -- parameters ------------------------------------------------------------------------------------
+    def _build(self, changes: dict[str, Any]) -> tuple:
+        """The dataclasses from the current parameters with ``changes`` applied; ParamError if refused."""
+        configs = []
+        for cls in self._param_classes:
+            names = param_specs(cls)
+            values = {n: changes.get(n, self.get_parameter(n).value) for n in names}
+            configs.append(from_mapping(cls, values, f"{self.get_name()} parameters"))
+        for cfg in configs:  # cross checks, e.g. the gait against the robot
+            for other in configs:
+                check = getattr(cfg, "validate_against", None)
+                if check is not None and type(other).__name__ == "RobotParams":
+                    check(other)
+        return tuple(configs)
+
+    def _validate(self, params: list[Parameter]) -> SetParametersResult:
+        try:
+            config = self._build({p.name: p.value for p in params})
+        except ParamError as err:
+            reason = str(err).split("parameters: ", 1)[-1]
+            self.get_logger().warning(f"refused parameter change: {reason}")
+            return SetParametersResult(successful=False, reason=reason)
+        self.config = config
+        for callback in self._on_config:
+            callback(config)
+        return SetParametersResult(successful=True)
+
+    def on_config(self, callback: Callable[[tuple], None]) -> None:
+        """Call ``callback(config)`` after every accepted parameter change."""
+        self._on_config.append(callback)
+
+    # -- bad input -------------------------------------------------------------------------------------
+    def reject(self, topic: str, err: Exception) -> None:
+        """Count and log (throttled) a message that is not acted on."""
+        self.rejected[topic] += 1
+        self.get_logger().warning(f"rejected input on {topic}: {err}", throttle_duration_sec=1.0)
+
+    def diagnostic_values(self) -> dict[str, str]:
+        """Extra key/values for this node's diagnostic status (override)."""
+        return {}
+
+    def _publish_diagnostics(self) -> None:
+        status = DiagnosticStatus(name=self.get_fully_qualified_name(), hardware_id="intermittent_walker")
+        total = sum(self.rejected.values())
+        status.level = DiagnosticStatus.WARN if total else DiagnosticStatus.OK
+        status.message = f"{total} input message(s) rejected" if total else "ok"
+        values = {f"rejected {topic}": str(n) for topic, n in sorted(self.rejected.items())}
+        values.update(self.diagnostic_values())
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(msg)
+
+
+def _descriptor(spec: dict) -> ParameterDescriptor:
+    unit = f" [{spec['unit']}]" if spec.get("unit") else ""
+    desc = ParameterDescriptor(description=f"{spec['doc']}{unit}")
+    default, lo, hi = spec["default"], spec.get("lo"), spec.get("hi")
+    if isinstance(default, float) and (lo is not None or hi is not None):
+        desc.floating_point_range = [FloatingPointRange(from_value=float(lo if lo is not None else -_BIG),
+                                                        to_value=float(hi if hi is not None else _BIG))]
+    elif isinstance(default, int) and not isinstance(default, bool) and (lo is not None or hi is not None):
+        desc.integer_range = [IntegerRange(from_value=int(lo if lo is not None else -(2**62)),
+                                           to_value=int(hi if hi is not None else 2**62))]
+    if spec.get("choices"):
+        desc.additional_constraints = f"one of: {', '.join(spec['choices'])}"
+    return desc
+
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """Jazzy ``main()``: init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown; returns the
+    exit status (2 for a parameter error, named).
+
+    Executor: single-threaded by default. ``WALKER_EXECUTOR=events`` selects rclpy's EventsExecutor, but
+    in rclpy 7.1.6 (the PyPI Jazzy wheel) its ``spin()`` does not return on SIGINT/SIGTERM -- checked
+    here with rclpy's own signal handlers and with Python ones -- so a node on it must be killed; a clean
+    Ctrl-C matters more on a robot than the executor's lower overhead.
+    """
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = factory()
+        except ParamError as err:
+            print(f"parameter error: {err}", file=sys.stderr)
+            return 2
+        executor = SingleThreadedExecutor()
+        if os.environ.get("WALKER_EXECUTOR", "single") == "events":
+            from rclpy.experimental import EventsExecutor
+
+            node.get_logger().warning("EventsExecutor: Ctrl-C will not stop this node (rclpy 7.1.6)")
+            executor = EventsExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

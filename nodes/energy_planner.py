@@ -1,0 +1,105 @@
+"""``energy_planner``: once per step, the swing constraint (10) and the kick target (14) -> ``/walker/plan``.
+
+Subscribes ``/walker/state`` and ``/walker/phase`` (plans at every touchdown, event iv, from the state of
+that sample) and ``/cmd_vel`` (``linear.x`` is the target speed; it takes effect at the next step). The
+plan is reliable and transient-local: a kick or swing node started mid-walk gets the current one at once.
+The math is gait.planner.StepPlanner.
+
+    ros2 run intermittent_walker energy_planner --ros-args --params-file params/robot.yaml \\
+        --params-file params/gait.yaml
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from geometry_msgs.msg import Twist
+from std_msgs.msg import Float64MultiArray
+
+from gait.params import GaitParams, RobotParams
+from gait.phase import Event, Phase
+from gait.planner import StepPlanner
+from msgs_py.records import CodecError, WalkerPhase, WalkerPlan, WalkerState, decode, encode
+from msgs_py.topics import CMD_VEL, CONTROL_QOS, PHASE, PLAN, PLAN_QOS, STATE, USER_QOS
+from nodes._base import WalkerNode, run_node
+
+MAX_SPEED_MPS = 2.0
+
+
+class EnergyPlanner(WalkerNode):
+    def __init__(self, **kwargs):
+        super().__init__("energy_planner", (RobotParams, GaitParams), **kwargs)
+        self._planner = self._make_planner(self.config)
+        self.on_config(lambda cfg: setattr(self, "_planner", self._make_planner(cfg)))
+        self.target_speed = self.config[1].target_speed_mps
+        self.state: WalkerState | None = None
+        self.step_index = 0
+        self.plans_published = 0
+        self._pub = self.create_publisher(Float64MultiArray, PLAN, PLAN_QOS)
+        self.create_subscription(Float64MultiArray, STATE, self._on_state, CONTROL_QOS)
+        self.create_subscription(Float64MultiArray, PHASE, self._on_phase, CONTROL_QOS)
+        self.create_subscription(Twist, CMD_VEL, self._on_cmd_vel, USER_QOS)
+
+    @staticmethod
+    def _make_planner(config: tuple) -> StepPlanner:
+        robot, gait = config
+        return StepPlanner(robot, gait)
+
+    def _on_state(self, msg: Float64MultiArray) -> None:
+        try:
+            self.state = decode(WalkerState, msg, STATE)
+        except CodecError as err:
+            self.reject(STATE, err)
+
+    def _on_cmd_vel(self, msg: Twist) -> None:
+        v = msg.linear.x
+        if not (math.isfinite(v) and 0.0 <= v <= MAX_SPEED_MPS):
+            self.reject(CMD_VEL, ValueError(f"linear.x = {v} m/s outside [0, {MAX_SPEED_MPS}]"))
+            return
+        self.target_speed = v
+
+    def _on_phase(self, msg: Float64MultiArray) -> None:
+        try:
+            phase = decode(WalkerPhase, msg, PHASE)
+        except CodecError as err:
+            self.reject(PHASE, err)
+            return
+        if phase.phase == Phase.DS and phase.event == Event.TOUCHDOWN:
+            self.step_index = phase.step_index
+            self.publish_plan()
+
+    def publish_plan(self) -> WalkerPlan | None:
+        """Plan from the latest state and publish it; None (and a warning) without a state yet."""
+        s = self.state
+        if s is None:
+            self.get_logger().warning("touchdown before any /walker/state: no plan",
+                                      throttle_duration_sec=1.0)
+            return None
+        p_rel = np.array([s.x_p_m, s.z_p_m])
+        rear_rel = np.array([s.rear_foot_x_m - s.stance_foot_x_m, 0.0])
+        plan = self._planner.plan(p_rel, rear_rel, self.target_speed)
+        fields = {}
+        for k in range(3):
+            (cxx, cxz), (czx, czz) = plan.C[k]
+            fields.update({f"c{k + 1}_xx": cxx, f"c{k + 1}_xz": cxz, f"c{k + 1}_zx": czx, f"c{k + 1}_zz": czz,
+                           f"b{k + 1}_x": plan.B[k][0], f"b{k + 1}_z": plan.B[k][1]})
+        record = WalkerPlan(stamp_sec=s.stamp_sec, stamp_nanosec=s.stamp_nanosec, step_index=self.step_index,
+                            stance_left=s.stance_left, target_speed_mps=plan.target_speed_mps,
+                            target_energy_j=plan.target_energy_j, support_length_m=plan.support_length_m,
+                            theta_iii_rad=plan.theta_iii_rad, **{k: float(v) for k, v in fields.items()})
+        self._pub.publish(encode(record))
+        self.plans_published += 1
+        return record
+
+    def diagnostic_values(self) -> dict[str, str]:
+        return {"plans published": str(self.plans_published),
+                "target speed [m/s]": f"{self.target_speed:.3f}"}
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(EnergyPlanner, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,100 @@
+"""energy_planner in-process with real rclpy: plans at touchdown, refuses bad parameters and bad input."""
+
+import math
+import time
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from geometry_msgs.msg import Twist  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from gait.phase import Event, Phase  # noqa: E402
+from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, decode, encode  # noqa: E402
+from msgs_py.topics import CMD_VEL, CONTROL_QOS, PHASE, PLAN, PLAN_QOS, STATE, USER_QOS  # noqa: E402
+from nodes.energy_planner import EnergyPlanner  # noqa: E402
+
+
+@pytest.fixture
+def graph():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    planner = EnergyPlanner(context=context)
+    probe = rclpy.create_node("probe", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(planner)
+    executor.add_node(probe)
+    plans = []
+    probe.create_subscription(Float64MultiArray, PLAN, lambda m: plans.append(decode(WalkerPlan, m, PLAN)),
+                              PLAN_QOS)
+    pubs = {STATE: probe.create_publisher(Float64MultiArray, STATE, CONTROL_QOS),
+            PHASE: probe.create_publisher(Float64MultiArray, PHASE, CONTROL_QOS),
+            CMD_VEL: probe.create_publisher(Twist, CMD_VEL, USER_QOS)}
+
+    def spin_until(cond, timeout=10.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not cond():
+            executor.spin_once(timeout_sec=0.02)
+        return cond()
+
+    spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()))
+    try:
+        yield planner, pubs, plans, spin_until
+    finally:
+        executor.shutdown()
+        planner.destroy_node()
+        probe.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+STATE_AT_TOUCHDOWN = WalkerState(stamp_sec=12, stamp_nanosec=500, x_p_m=-0.15, z_p_m=0.46,
+                                 dx_p_mps=0.7, stance_foot_x_m=1.2, rear_foot_x_m=0.9)
+TOUCHDOWN = WalkerPhase(stamp_sec=12, stamp_nanosec=500, phase=int(Phase.DS), event=int(Event.TOUCHDOWN),
+                        step_index=4)
+
+
+def test_plans_at_touchdown_with_the_sample_stamp(graph):
+    planner, pubs, plans, spin_until = graph
+    pubs[STATE].publish(encode(STATE_AT_TOUCHDOWN))
+    assert spin_until(lambda: planner.state is not None)
+    pubs[PHASE].publish(encode(TOUCHDOWN))
+    assert spin_until(lambda: plans)
+    plan = plans[-1]
+    assert (plan.stamp_sec, plan.stamp_nanosec, plan.step_index) == (12, 500, 4)
+    assert plan.target_speed_mps == pytest.approx(0.3)  # params default
+    (cxx, cxz), (czx, czz) = plan.constraint(1)[0]
+    assert math.isfinite(cxx * czz - cxz * czx) and plan.target_energy_j > 0
+
+
+def test_cmd_vel_sets_the_next_target_and_bad_speeds_are_counted(graph):
+    planner, pubs, plans, spin_until = graph
+    pubs[CMD_VEL].publish(Twist(linear=Twist().linear.__class__(x=0.42)))
+    assert spin_until(lambda: planner.target_speed == pytest.approx(0.42))
+    pubs[CMD_VEL].publish(Twist(linear=Twist().linear.__class__(x=float("nan"))))
+    assert spin_until(lambda: planner.rejected[CMD_VEL] == 1)
+    assert planner.target_speed == pytest.approx(0.42)
+
+
+def test_nan_state_is_rejected_and_never_planned_from(graph):
+    planner, pubs, plans, spin_until = graph
+    bad = encode(STATE_AT_TOUCHDOWN)
+    bad.data[3] = float("nan")
+    pubs[STATE].publish(bad)
+    assert spin_until(lambda: planner.rejected[STATE] == 1)
+    assert planner.state is None
+    pubs[PHASE].publish(encode(TOUCHDOWN))
+    spin_until(lambda: plans, timeout=0.5)
+    assert plans == []
+
+
+def test_parameters_are_validated_on_set(graph):
+    planner, *_ = graph
+    ok = planner.set_parameters([Parameter("target_speed_mps", value=0.25)])[0]
+    assert ok.successful and planner.config[1].target_speed_mps == 0.25
+    res = planner.set_parameters([Parameter("la_iv_m", value=2.0)])[0]
+    assert not res.successful and "la_iv_m: stride 2.0 m is longer than two legs" in res.reason
+    res = planner.set_parameters([Parameter("kp", value=-1.0)])[0]
+    assert not res.successful
+    assert planner.config[1].la_iv_m == 0.30 and planner.config[1].kp == 0.6

@@ -1,0 +1,72 @@
+"""`ros2 run intermittent_walker <node>` layout, and a node started the way ros2 run starts it."""
+
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from ament_index_python.packages import get_package_prefix, get_package_share_directory  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+
+NODES = ["energy_planner"]
+
+
+def _executable(name):
+    return os.path.join(get_package_prefix("intermittent_walker"), "lib", "intermittent_walker", name)
+
+
+@pytest.mark.parametrize("name", NODES)
+def test_ament_index_finds_every_node(name):
+    exe = _executable(name)
+    assert os.access(exe, os.X_OK), exe
+    share = get_package_share_directory("intermittent_walker")
+    assert os.path.isfile(os.path.join(share, "package.xml"))
+    assert os.path.isfile(os.path.join(share, "params", "gait.yaml"))
+
+
+def _start(args):
+    return subprocess.Popen([_executable("energy_planner"), *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def test_node_runs_with_params_files_and_stops_cleanly_on_sigint(repo_root):
+    params = ["--ros-args", "--params-file", str(repo_root / "params/robot.yaml"),
+              "--params-file", str(repo_root / "params/gait.yaml"), "-p", "target_speed_mps:=0.35"]
+    proc = _start(params)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    probe = rclpy.create_node("run_probe", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(probe)
+    try:
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline and "energy_planner" not in probe.get_node_names():
+            executor.spin_once(timeout_sec=0.1)
+            assert proc.poll() is None, proc.communicate()
+        assert "energy_planner" in probe.get_node_names()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=20) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        executor.shutdown()
+        probe.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_bad_params_file_names_the_key(tmp_path):
+    bad = tmp_path / "gait.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    la_iv_m: 2.0\n")
+    proc = _start(["--ros-args", "--params-file", str(bad)])
+    try:
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 2
+    assert "la_iv_m: stride 2.0 m is longer than two legs" in err
