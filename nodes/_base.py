@@ -68,13 +68,14 @@ class WalkerNode(Node):
             reason = str(err).split("parameters: ", 1)[-1]
             self.get_logger().warning(f"refused parameter change: {reason}")
             return SetParametersResult(successful=False, reason=reason)
-        self.config = config
         for callback in self._on_config:
             callback(config)
+        self.config = config
         return SetParametersResult(successful=True)
 
     def on_config(self, callback: Callable[[tuple], None]) -> None:
-        """Call ``callback(config)`` after every accepted parameter change."""
+        """Call ``callback(new_config)`` on every accepted parameter change, while ``self.config`` still
+        holds the old one."""
         self._on_config.append(callback)
 
     # -- bad input -------------------------------------------------------------------------------------

@@ -31,8 +31,8 @@ class EnergyPlanner(WalkerNode):
     def __init__(self, **kwargs):
         super().__init__("energy_planner", (RobotParams, GaitParams), **kwargs)
         self._planner = self._make_planner(self.config)
-        self.on_config(lambda cfg: setattr(self, "_planner", self._make_planner(cfg)))
         self.target_speed = self.config[1].target_speed_mps
+        self.on_config(self._apply_config)
         self.state: WalkerState | None = None
         self.step_index = 0
         self.plans_published = 0
@@ -40,6 +40,12 @@ class EnergyPlanner(WalkerNode):
         self.create_subscription(Float64MultiArray, STATE, self._on_state, CONTROL_QOS)
         self.create_subscription(Float64MultiArray, PHASE, self._on_phase, CONTROL_QOS)
         self.create_subscription(Twist, CMD_VEL, self._on_cmd_vel, USER_QOS)
+
+    def _apply_config(self, config: tuple) -> None:
+        """A parameter change: new planner; a new ``target_speed_mps`` sets the target (as /cmd_vel does)."""
+        self._planner = self._make_planner(config)
+        if config[1].target_speed_mps != self.config[1].target_speed_mps:
+            self.target_speed = config[1].target_speed_mps
 
     @staticmethod
     def _make_planner(config: tuple) -> StepPlanner:

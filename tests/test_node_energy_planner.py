@@ -93,6 +93,7 @@ def test_parameters_are_validated_on_set(graph):
     planner, *_ = graph
     ok = planner.set_parameters([Parameter("target_speed_mps", value=0.25)])[0]
     assert ok.successful and planner.config[1].target_speed_mps == 0.25
+    assert planner.target_speed == 0.25  # takes effect for the next plan
     res = planner.set_parameters([Parameter("la_iv_m", value=2.0)])[0]
     assert not res.successful and "la_iv_m: stride 2.0 m is longer than two legs" in res.reason
     res = planner.set_parameters([Parameter("kp", value=-1.0)])[0]
