@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 __all__ = [
+    "EstimatorParams",
     "GaitParams",
     "NumericalSimParams",
     "ParamError",
@@ -153,6 +154,19 @@ class GaitParams:
 
 
 @dataclass(frozen=True)
+class EstimatorParams:
+    """Contact detection of the state estimator (gait.estimator)."""
+
+    contact_on_m: float = spec(0.002, "m", "spring compression above which a foot is on the ground", lo=0.0)
+    contact_off_m: float = spec(0.001, "m", "compression below which it has left (hysteresis)", lo=0.0)
+
+    def __post_init__(self) -> None:
+        if self.contact_off_m > self.contact_on_m:
+            raise ParamError(f"contact_off_m ({self.contact_off_m}) must not exceed contact_on_m "
+                             f"({self.contact_on_m})")
+
+
+@dataclass(frozen=True)
 class NumericalSimParams:
     """The seed-1 two-mass numerical simulation (§4.1, App. A)."""
 
@@ -161,7 +175,7 @@ class NumericalSimParams:
     fall_height_m: float = spec(0.25, "m", "pendulum height below which the walker has fallen", lo=0.0)
 
 
-_P = TypeVar("_P", RobotParams, GaitParams, NumericalSimParams)
+_P = TypeVar("_P", RobotParams, GaitParams, EstimatorParams, NumericalSimParams)
 
 
 def param_specs(cls: type) -> dict[str, Mapping[str, Any]]:

@@ -1,0 +1,62 @@
+"""``state_estimator``: ``/joint_states`` -> ``/walker/state``, one model state per sensor sample.
+
+Which leg stands (spring contact with hysteresis), and the pendulum and swing masses over its foot; the
+math is gait.estimator.StateEstimator. Each state carries the stamp of the joint sample it came from.
+
+    ros2 run intermittent_walker state_estimator --ros-args --params-file params/robot.yaml
+"""
+
+from __future__ import annotations
+
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from gait.estimator import StateEstimator
+from gait.params import EstimatorParams, RobotParams
+from msgs_py.joints import decode_joint_state
+from msgs_py.records import WalkerState, encode
+from msgs_py.topics import CONTROL_QOS, JOINT_STATES, STATE
+from nodes._base import WalkerNode, run_node
+
+
+class StateEstimatorNode(WalkerNode):
+    def __init__(self, **kwargs):
+        super().__init__("state_estimator", (RobotParams, EstimatorParams), **kwargs)
+        self._estimator = self._make(self.config)
+        self.on_config(lambda cfg: setattr(self, "_estimator", self._make(cfg)))
+        self.published = 0
+        self._pub = self.create_publisher(Float64MultiArray, STATE, CONTROL_QOS)
+        self.create_subscription(JointState, JOINT_STATES, self._on_joint_states, CONTROL_QOS)
+
+    @staticmethod
+    def _make(config: tuple) -> StateEstimator:
+        robot, est = config
+        return StateEstimator(robot, est.contact_on_m, est.contact_off_m)
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        try:
+            sample = decode_joint_state(msg, JOINT_STATES)
+            s = self._estimator.update(sample.position, sample.velocity)
+        except ValueError as err:  # CodecError, or a joint missing from the sample
+            self.reject(JOINT_STATES, err)
+            return
+        vectors = (s.p_p, s.dp_p, s.p_a, s.dp_a)
+        (x_p, z_p), (dx_p, dz_p), (x_a, z_a), (dx_a, dz_a) = (map(float, v) for v in vectors)
+        state = WalkerState(
+            stamp_sec=sample.stamp_sec, stamp_nanosec=sample.stamp_nanosec, stance_left=s.stance_left,
+            x_p_m=x_p, z_p_m=z_p, dx_p_mps=dx_p, dz_p_mps=dz_p, x_a_m=x_a, z_a_m=z_a, dx_a_mps=dx_a,
+            dz_a_mps=dz_a, stance_foot_x_m=s.stance_foot_x, rear_foot_x_m=s.rear_foot_x,
+            stance_spring_m=s.stance_spring, rear_spring_m=s.rear_spring)
+        self._pub.publish(encode(state))
+        self.published += 1
+
+    def diagnostic_values(self) -> dict[str, str]:
+        return {"states published": str(self.published)}
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(StateEstimatorNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

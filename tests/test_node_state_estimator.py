@@ -1,0 +1,68 @@
+"""state_estimator in-process: one stamped /walker/state per /joint_states sample; bad samples counted."""
+
+import time
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from msgs_py.joints import JointSample, encode_joint_state  # noqa: E402
+from msgs_py.records import WalkerState, decode  # noqa: E402
+from msgs_py.topics import CONTROL_QOS, JOINT_STATES, STATE  # noqa: E402
+from nodes.state_estimator import StateEstimatorNode  # noqa: E402
+
+POS = {"boom_x": 1.0, "boom_z": 0.45, "boom_pitch": 0.0, "left_hip": 0.2, "right_hip": -0.2, "left_leg": 0.0,
+       "right_leg": 0.0, "left_spring": 0.0, "right_spring": 0.01}
+
+
+@pytest.fixture
+def graph():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = StateEstimatorNode(context=context)
+    probe = rclpy.create_node("probe", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    for n in (node, probe):
+        executor.add_node(n)
+    states = []
+    probe.create_subscription(Float64MultiArray, STATE,
+                              lambda m: states.append(decode(WalkerState, m, STATE)), CONTROL_QOS)
+    pub = probe.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
+
+    def spin_until(cond, timeout=10.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not cond():
+            executor.spin_once(timeout_sec=0.02)
+        return cond()
+
+    spin_until(lambda: pub.get_subscription_count() and node.count_subscribers(STATE))
+    try:
+        yield node, pub, states, spin_until
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        probe.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_state_per_sample_with_its_stamp(graph):
+    node, pub, states, spin_until = graph
+    pub.publish(encode_joint_state(JointSample(7, 123, POS, {k: 0.0 for k in POS})))
+    assert spin_until(lambda: states)
+    s = states[-1]
+    assert (s.stamp_sec, s.stamp_nanosec, s.stance_left) == (7, 123, False)
+    assert s.z_p_m > 0.3
+
+
+def test_bad_samples_are_rejected_and_counted(graph):
+    node, pub, states, spin_until = graph
+    bad = dict(POS, left_hip=float("nan"))
+    pub.publish(encode_joint_state(JointSample(1, 0, bad, {})))
+    assert spin_until(lambda: node.rejected[JOINT_STATES] == 1)  # depth 1: one message at a time
+    missing = {k: v for k, v in POS.items() if k != "right_leg"}
+    pub.publish(encode_joint_state(JointSample(2, 0, missing, {})))
+    assert spin_until(lambda: node.rejected[JOINT_STATES] == 2)
+    assert states == []
