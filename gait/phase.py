@@ -23,7 +23,7 @@ from enum import IntEnum
 
 import numpy as np
 
-__all__ = ["Event", "Phase", "advance"]
+__all__ = ["Event", "Phase", "PhaseTracker", "advance"]
 
 
 class Phase(IntEnum):
@@ -67,3 +67,36 @@ def advance(phase: np.ndarray, theta: np.ndarray, theta_iii: np.ndarray, ds_time
         new[mask] = nxt
         event[mask] = int(ev)
     return new, event
+
+
+class PhaseTracker:
+    """One walker's phase from a stream of samples (the phase_detector node): :func:`advance` plus the
+    time bookkeeping. Starts in double support (standing on both feet)."""
+
+    def __init__(self, theta_iii: float, liftoff_fraction: float = 1.0, ds_timeout_s: float = 0.5):
+        self.theta_iii = theta_iii
+        self.liftoff_fraction = liftoff_fraction
+        self.ds_timeout_s = ds_timeout_s
+        self.phase = Phase.DS
+        self.step_index = 0
+        self._t_phase: float | None = None
+
+    def time_in_phase(self, t_s: float) -> float:
+        return 0.0 if self._t_phase is None else t_s - self._t_phase
+
+    def update(self, t_s: float, theta: float, swing_down: bool) -> tuple[Phase, Event]:
+        """Advance with the sample at ``t_s`` (s): pendulum lean ``theta`` over the stance foot and
+        whether the swing foot is on the ground."""
+        if self._t_phase is None:
+            self._t_phase = t_s
+        ds_time = self.time_in_phase(t_s) if self.phase == Phase.DS else 0.0
+        new, event = advance(np.array([int(self.phase)]), np.array([theta]), np.array([self.theta_iii]),
+                             np.array([ds_time]), np.array([swing_down]), self.ds_timeout_s,
+                             self.liftoff_fraction)
+        event = Event(int(event[0]))
+        if event != Event.NONE:
+            self.phase = Phase(int(new[0]))
+            self._t_phase = t_s
+            if event == Event.TOUCHDOWN:
+                self.step_index += 1
+        return self.phase, event

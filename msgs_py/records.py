@@ -76,6 +76,12 @@ class WalkerState(_Record):
     rear_foot_x_m: float = 0.0
     stance_spring_m: float = 0.0
     rear_spring_m: float = 0.0
+    contact_left: bool = False
+    contact_right: bool = False
+
+    @property
+    def double_support(self) -> bool:
+        return self.contact_left and self.contact_right
 
 
 @dataclass(frozen=True)

@@ -46,7 +46,8 @@ class StateEstimatorNode(WalkerNode):
             stamp_sec=sample.stamp_sec, stamp_nanosec=sample.stamp_nanosec, stance_left=s.stance_left,
             x_p_m=x_p, z_p_m=z_p, dx_p_mps=dx_p, dz_p_mps=dz_p, x_a_m=x_a, z_a_m=z_a, dx_a_mps=dx_a,
             dz_a_mps=dz_a, stance_foot_x_m=s.stance_foot_x, rear_foot_x_m=s.rear_foot_x,
-            stance_spring_m=s.stance_spring, rear_spring_m=s.rear_spring)
+            stance_spring_m=s.stance_spring, rear_spring_m=s.rear_spring, contact_left=s.contact_left,
+            contact_right=s.contact_right)
         self._pub.publish(encode(state))
         self.published += 1
 

@@ -61,7 +61,7 @@ def test_rejections_name_topic_and_field():
         decode(WalkerState, bad, "/walker/state")
     short = encode(WalkerState())
     short.data = list(short.data)[:-1]
-    with pytest.raises(CodecError, match=r"payload has 14 values, the schema 15"):
+    with pytest.raises(CodecError, match=r"payload has 16 values, the schema 17"):
         decode(WalkerState, short, "/walker/state")
     msg.layout.dim[3].label = "stance"
     with pytest.raises(CodecError, match=r"field 'stance_left': layout has 'stance'"):

@@ -1,6 +1,7 @@
 """Phase logic: DS -> SS_I -> SS_II -> SS_III -> DS with events i-iv."""
 
 import numpy as np
+import pytest
 
 from gait.phase import Event, Phase, advance
 
@@ -34,3 +35,17 @@ def test_one_transition_per_sample_batch():
     new, ev = advance(phase, theta, np.full(4, THETA_III), np.zeros(4), np.zeros(4, bool))
     assert new.tolist() == [Phase.SS_I, Phase.SS_II, Phase.SS_III, Phase.SS_III]
     assert ev.tolist() == [Event.LIFT_OFF, Event.MIDSTANCE, Event.MOTION_FIX, Event.NONE]
+
+
+def test_tracker_walks_a_step_and_counts_it():
+    from gait.phase import PhaseTracker
+
+    tr = PhaseTracker(theta_iii=THETA_III)
+    seq = [(0.00, -0.30, True), (0.02, -0.25, True), (0.30, 0.01, False), (0.55, 0.27, False),
+           (0.60, 0.29, True)]
+    got = [tr.update(t, th, down) for t, th, down in seq]
+    assert [e for _, e in got] == [Event.NONE, Event.LIFT_OFF, Event.MIDSTANCE, Event.MOTION_FIX,
+                                   Event.TOUCHDOWN]
+    assert tr.phase == Phase.DS and tr.step_index == 1
+    assert tr.time_in_phase(0.65) == pytest.approx(0.05)
+    assert tr.update(1.2, -0.30, True) == (Phase.SS_I, Event.LIFT_OFF)  # DS timeout (0.5 s)

@@ -1,0 +1,71 @@
+"""``phase_detector``: ``/walker/state`` -> ``/walker/phase`` (DS, SS I-III and events i-iv), per sample.
+
+Lift-off (i) is commanded at lean ``-theta_iii`` over the new stance foot, midstance (ii) at lean 0,
+motion fix (iii) at ``theta_iii``, touchdown (iv) when the swing foot lands (both feet in contact after
+midstance). ``theta_iii`` comes from the latest ``/walker/plan`` (from the gait parameters before the
+first one). The math is gait.phase.PhaseTracker; each phase message carries its state's stamp.
+
+    ros2 run intermittent_walker phase_detector --ros-args --params-file params/robot.yaml \\
+        --params-file params/gait.yaml
+"""
+
+from __future__ import annotations
+
+import math
+
+from std_msgs.msg import Float64MultiArray
+
+from gait.params import GaitParams, RobotParams
+from gait.phase import Event, PhaseTracker
+from gait.planner import StepPlanner
+from msgs_py.records import CodecError, WalkerPhase, WalkerPlan, WalkerState, decode, encode
+from msgs_py.topics import CONTROL_QOS, PHASE, PLAN, PLAN_QOS, STATE
+from nodes._base import WalkerNode, run_node
+
+
+class PhaseDetector(WalkerNode):
+    def __init__(self, **kwargs):
+        super().__init__("phase_detector", (RobotParams, GaitParams), **kwargs)
+        robot, gait = self.config
+        theta_iii = float(StepPlanner(robot, gait).events(gait.target_speed_mps).theta_iii)
+        self.tracker = PhaseTracker(theta_iii, gait.liftoff_lean_fraction)
+        self.on_config(self._apply_config)
+        self.events_seen = 0
+        self._pub = self.create_publisher(Float64MultiArray, PHASE, CONTROL_QOS)
+        self.create_subscription(Float64MultiArray, STATE, self._on_state, CONTROL_QOS)
+        self.create_subscription(Float64MultiArray, PLAN, self._on_plan, PLAN_QOS)
+
+    def _apply_config(self, config: tuple) -> None:
+        self.tracker.liftoff_fraction = config[1].liftoff_lean_fraction
+
+    def _on_plan(self, msg: Float64MultiArray) -> None:
+        try:
+            self.tracker.theta_iii = decode(WalkerPlan, msg, PLAN).theta_iii_rad
+        except CodecError as err:
+            self.reject(PLAN, err)
+
+    def _on_state(self, msg: Float64MultiArray) -> None:
+        try:
+            s = decode(WalkerState, msg, STATE)
+        except CodecError as err:
+            self.reject(STATE, err)
+            return
+        theta = math.atan2(s.x_p_m, s.z_p_m)
+        phase, event = self.tracker.update(s.stamp_s, theta, s.double_support)
+        if event != Event.NONE:
+            self.events_seen += 1
+        self._pub.publish(encode(WalkerPhase(
+            stamp_sec=s.stamp_sec, stamp_nanosec=s.stamp_nanosec, phase=int(phase), event=int(event),
+            step_index=self.tracker.step_index, time_in_phase_s=self.tracker.time_in_phase(s.stamp_s))))
+
+    def diagnostic_values(self) -> dict[str, str]:
+        return {"phase": self.tracker.phase.name, "step": str(self.tracker.step_index),
+                "events": str(self.events_seen)}
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(PhaseDetector, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,83 @@
+"""phase_detector + energy_planner in one process, fed a synthetic step of /walker/state samples:
+the phase sequence DS -> SS I -> II -> III -> DS, and a plan for the next step at touchdown."""
+
+import math
+import time
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from gait.phase import Event, Phase  # noqa: E402
+from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, decode, encode  # noqa: E402
+from msgs_py.topics import CONTROL_QOS, PHASE, PLAN, PLAN_QOS, STATE  # noqa: E402
+from nodes.energy_planner import EnergyPlanner  # noqa: E402
+from nodes.phase_detector import PhaseDetector  # noqa: E402
+
+L = 0.47
+
+
+def synthetic_step():
+    """States of one step at 100 Hz: DS behind the front foot, SS over it, then the next touchdown."""
+    out = []
+    for k, lean in enumerate(x / 100 for x in range(-30, 31)):
+        both_down = lean < -0.25 or lean >= 0.30
+        stance_left = lean < 0.30  # the right foot lands at the end and becomes the stance foot
+        if lean >= 0.30:
+            lean -= 0.60  # seen from the new stance foot
+        t = 10.0 + 0.01 * k
+        out.append(WalkerState(stamp_sec=int(t), stamp_nanosec=round((t % 1) * 1e9), stance_left=stance_left,
+                               x_p_m=L * math.sin(lean), z_p_m=L * math.cos(lean), dx_p_mps=0.3,
+                               stance_foot_x_m=1.0, rear_foot_x_m=0.7, contact_left=True,
+                               contact_right=both_down))
+    return out
+
+
+@pytest.fixture
+def graph():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    nodes = [PhaseDetector(context=context), EnergyPlanner(context=context)]
+    probe = rclpy.create_node("probe", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    for n in (*nodes, probe):
+        executor.add_node(n)
+    phases, plans = [], []
+    probe.create_subscription(Float64MultiArray, PHASE,
+                              lambda m: phases.append(decode(WalkerPhase, m, PHASE)), CONTROL_QOS)
+    probe.create_subscription(Float64MultiArray, PLAN, lambda m: plans.append(decode(WalkerPlan, m, PLAN)),
+                              PLAN_QOS)
+    pub = probe.create_publisher(Float64MultiArray, STATE, CONTROL_QOS)
+
+    def spin_until(cond, timeout=10.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not cond():
+            executor.spin_once(timeout_sec=0.01)
+        return cond()
+
+    spin_until(lambda: pub.get_subscription_count() >= 2 and probe.count_publishers(PHASE))
+    try:
+        yield pub, phases, plans, spin_until
+    finally:
+        executor.shutdown()
+        for n in (*nodes, probe):
+            n.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_phase_sequence_and_plan_at_touchdown(graph):
+    pub, phases, plans, spin_until = graph
+    for state in synthetic_step():
+        n = len(phases)
+        pub.publish(encode(state))
+        assert spin_until(lambda n=n: len(phases) > n)  # one phase message per state, in order
+    events = [(Phase(p.phase), Event(p.event)) for p in phases if p.event]
+    assert events == [(Phase.SS_I, Event.LIFT_OFF), (Phase.SS_II, Event.MIDSTANCE),
+                      (Phase.SS_III, Event.MOTION_FIX), (Phase.DS, Event.TOUCHDOWN)]
+    assert phases[-1].step_index == 1
+    assert spin_until(lambda: plans)
+    touchdown = next(p for p in phases if p.event == Event.TOUCHDOWN)
+    assert (plans[-1].stamp_sec, plans[-1].stamp_nanosec) == (touchdown.stamp_sec, touchdown.stamp_nanosec)
+    assert plans[-1].step_index == 1 and not plans[-1].stance_left
