@@ -1,0 +1,110 @@
+"""kick_controller in-process: the kick (15) on the energy error (14) in DS, zero input in SS, live gains."""
+
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from gait.params import GaitParams, RobotParams  # noqa: E402
+from gait.phase import Event, Phase  # noqa: E402
+from gait.planner import StepPlanner  # noqa: E402
+from msgs_py.joints import decode_joint_command  # noqa: E402
+from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, decode, encode  # noqa: E402
+from msgs_py.topics import CONTROL_QOS, ENERGY, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, STATE  # noqa: E402
+from nodes.kick_controller import KickController  # noqa: E402
+
+
+def make_plan(target_offset_j):
+    plan = StepPlanner(RobotParams(), GaitParams()).plan(np.array([-0.15, 0.46]), np.array([-0.30, 0.0]), 0.3)
+    fields = {}
+    for k in range(3):
+        (cxx, cxz), (czx, czz) = plan.C[k]
+        fields.update({f"c{k+1}_xx": cxx, f"c{k+1}_xz": cxz, f"c{k+1}_zx": czx, f"c{k+1}_zz": czz,
+                       f"b{k+1}_x": plan.B[k][0], f"b{k+1}_z": plan.B[k][1]})
+    return WalkerPlan(step_index=2, target_energy_j=plan.target_energy_j + target_offset_j,
+                      theta_iii_rad=plan.theta_iii_rad, **{k: float(v) for k, v in fields.items()})
+
+
+@pytest.fixture
+def graph():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = KickController(context=context)
+    probe = rclpy.create_node("probe", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    for n in (node, probe):
+        executor.add_node(n)
+    cmds, energies = [], []
+    probe.create_subscription(JointState, JOINT_COMMANDS, lambda m: cmds.append(decode_joint_command(m)),
+                              CONTROL_QOS)
+    probe.create_subscription(Float64MultiArray, ENERGY,
+                              lambda m: energies.append(decode(EnergyStatus, m, ENERGY)), CONTROL_QOS)
+    pubs = {t: probe.create_publisher(Float64MultiArray, t, q)
+            for t, q in ((STATE, CONTROL_QOS), (PHASE, CONTROL_QOS), (PLAN, PLAN_QOS))}
+
+    def spin_until(cond, timeout=10.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not cond():
+            executor.spin_once(timeout_sec=0.01)
+        return cond()
+
+    spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()))
+    try:
+        yield node, pubs, cmds, energies, spin_until
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        probe.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def state(t, stance_left=True):
+    return WalkerState(stamp_sec=int(t), stamp_nanosec=round((t % 1) * 1e9), stance_left=stance_left,
+                       x_p_m=-0.14, z_p_m=0.46, dx_p_mps=0.5, stance_spring_m=0.01)
+
+
+def test_kick_pushes_the_rear_leg_by_the_energy_error(graph):
+    node, pubs, cmds, energies, spin_until = graph
+    pubs[PLAN].publish(encode(make_plan(target_offset_j=0.0)))
+    assert spin_until(lambda: node.plan is not None)
+    pubs[PHASE].publish(encode(WalkerPhase(phase=int(Phase.DS), event=int(Event.TOUCHDOWN))))
+    spin_until(lambda: False, timeout=0.1)
+    pubs[STATE].publish(encode(state(3.000)))  # the first sample only sets the clock (dt unknown)
+    assert spin_until(lambda: node._last_t == 3.0)
+    pubs[STATE].publish(encode(state(3.002)))
+    assert spin_until(lambda: energies and cmds)
+    e = energies[-1]
+    assert e.energy_error_j == pytest.approx(e.target_energy_j - node.energy_now(state(3.002)))
+    gains = node.law.gains
+    assert e.kick_rate_mps == pytest.approx(np.clip(gains.kp * e.energy_error_j, -gains.rate_max_mps,
+                                                    gains.rate_max_mps) if e.kick_displacement_m > 0 else 0.0)
+    cmd = cmds[-1]
+    assert list(cmd.velocity) == ["right_leg"]  # stance left: the right (rear) leg kicks
+    assert (cmd.stamp_sec, cmd.stamp_nanosec) == (3, 2_000_000)
+
+
+def test_zero_input_in_single_support(graph):
+    node, pubs, cmds, energies, spin_until = graph
+    pubs[PLAN].publish(encode(make_plan(target_offset_j=5.0)))  # large error: would kick hard in DS
+    assert spin_until(lambda: node.plan is not None)
+    pubs[PHASE].publish(encode(WalkerPhase(phase=int(Phase.SS_I), event=int(Event.LIFT_OFF))))
+    assert spin_until(lambda: node.phase == Phase.SS_I)
+    pubs[STATE].publish(encode(state(4.0)))
+    assert spin_until(lambda: node._last_t == 4.0)
+    pubs[STATE].publish(encode(state(4.002)))
+    assert spin_until(lambda: cmds)
+    assert cmds[-1].velocity == {"left_leg": 0.0}  # the stance leg holds
+
+
+def test_gains_change_live_and_bad_gains_are_refused(graph):
+    node, *_ = graph
+    assert node.set_parameters([Parameter("kp", value=0.8)])[0].successful
+    assert node.law.gains.kp == 0.8
+    res = node.set_parameters([Parameter("kp", value=-1.0)])[0]
+    assert not res.successful and "kp" in res.reason and node.law.gains.kp == 0.8
