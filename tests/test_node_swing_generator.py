@@ -1,0 +1,84 @@
+"""swing_generator in-process: position+velocity targets for the swing hip and leg in SS, silence in DS."""
+
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from gait.phase import Phase  # noqa: E402
+from gait.swing import swing_target  # noqa: E402
+from msgs_py.joints import decode_joint_command  # noqa: E402
+from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, encode  # noqa: E402
+from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, STATE  # noqa: E402
+from nodes.swing_generator import SwingGenerator  # noqa: E402
+
+TABLE_IV = {"m_p_kg": 10.0, "m_a_kg": 1.0, "l0_m": 0.5, "leg_min_m": 0.3, "leg_max_m": 0.6,
+            "leg_com_at_l0_m": 0.25, "swing_mass_at_foot": True}
+
+
+@pytest.fixture
+def graph():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = SwingGenerator(context=context,
+                          parameter_overrides=[Parameter(k, value=v) for k, v in TABLE_IV.items()])
+    probe = rclpy.create_node("probe", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    for n in (node, probe):
+        executor.add_node(n)
+    cmds = []
+    probe.create_subscription(JointState, JOINT_COMMANDS, lambda m: cmds.append(decode_joint_command(m)),
+                              CONTROL_QOS)
+    pubs = {t: probe.create_publisher(Float64MultiArray, t, q)
+            for t, q in ((STATE, CONTROL_QOS), (PHASE, CONTROL_QOS), (PLAN, PLAN_QOS))}
+
+    def spin_until(cond, timeout=10.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not cond():
+            executor.spin_once(timeout_sec=0.01)
+        return cond()
+
+    spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()))
+    try:
+        yield node, pubs, cmds, spin_until
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        probe.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+PLAN_MSG = WalkerPlan(c2_xx=2.0, c2_xz=0.0, c2_zx=0.0, c2_zz=0.2, b2_x=0.0, b2_z=0.0)
+STATE_MSG = WalkerState(stamp_sec=9, stamp_nanosec=5, stance_left=True, x_p_m=0.05, z_p_m=0.48, dx_p_mps=0.3)
+
+
+def test_single_support_commands_the_swing_leg(graph):
+    node, pubs, cmds, spin_until = graph
+    pubs[PLAN].publish(encode(PLAN_MSG))
+    pubs[PHASE].publish(encode(WalkerPhase(phase=int(Phase.SS_II))))
+    assert spin_until(lambda: node.plan is not None and node.phase == Phase.SS_II)
+    pubs[STATE].publish(encode(STATE_MSG))
+    assert spin_until(lambda: cmds)
+    cmd = cmds[-1]
+    assert set(cmd.position) == {"right_hip", "right_leg"} == set(cmd.velocity)
+    assert (cmd.stamp_sec, cmd.stamp_nanosec) == (9, 5)
+    robot = node.config[0]
+    C, B = (np.array(m) for m in PLAN_MSG.constraint(2))
+    t = swing_target(robot, C, B, np.array([0.05, 0.48]), np.array([0.3, 0.0]))
+    assert cmd.position["right_hip"] == pytest.approx(t.hip_rad)
+    assert cmd.position["right_leg"] == pytest.approx(t.length_m - robot.l0_m)
+
+
+def test_double_support_is_left_to_the_kick(graph):
+    node, pubs, cmds, spin_until = graph
+    pubs[PLAN].publish(encode(PLAN_MSG))
+    assert spin_until(lambda: node.plan is not None)
+    pubs[STATE].publish(encode(STATE_MSG))
+    spin_until(lambda: cmds, timeout=0.5)
+    assert cmds == [] and node.phase == Phase.DS
