@@ -1,8 +1,9 @@
 """``energy_planner``: once per step, the swing constraint (10) and the kick target (14) -> ``/walker/plan``.
 
 Subscribes ``/walker/state`` and ``/walker/phase`` (plans at every touchdown, event iv, from the state of
-that sample) and ``/cmd_vel`` (``linear.x`` is the target speed; it takes effect at the next step). The
-plan is reliable and transient-local: a kick or swing node started mid-walk gets the current one at once.
+that sample, and once at start-up in double support) and ``/cmd_vel`` (``linear.x`` is the target speed;
+it takes effect at the next step). The plan is reliable and transient-local: a kick or swing node started
+mid-walk gets the current one at once.
 The math is gait.planner.StepPlanner.
 
     ros2 run intermittent_walker energy_planner --ros-args --params-file params/robot.yaml \\
@@ -71,9 +72,13 @@ class EnergyPlanner(WalkerNode):
         except CodecError as err:
             self.reject(PHASE, err)
             return
-        if phase.phase == Phase.DS and phase.event == Event.TOUCHDOWN:
+        if phase.phase != Phase.DS:
+            return
+        if phase.event == Event.TOUCHDOWN:
             self.step_index = phase.step_index
             self.publish_plan()
+        elif self.plans_published == 0 and self.state is not None:
+            self.publish_plan()  # standing in double support at start-up: plan the first step
 
     def publish_plan(self) -> WalkerPlan | None:
         """Plan from the latest state and publish it; None (and a warning) without a state yet."""

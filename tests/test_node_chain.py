@@ -77,7 +77,8 @@ def test_phase_sequence_and_plan_at_touchdown(graph):
     assert events == [(Phase.SS_I, Event.LIFT_OFF), (Phase.SS_II, Event.MIDSTANCE),
                       (Phase.SS_III, Event.MOTION_FIX), (Phase.DS, Event.TOUCHDOWN)]
     assert phases[-1].step_index == 1
-    assert spin_until(lambda: plans)
+    assert spin_until(lambda: len(plans) == 2)
+    assert plans[0].step_index == 0 and plans[0].stance_left  # planned at start-up, standing in DS
     touchdown = next(p for p in phases if p.event == Event.TOUCHDOWN)
-    assert (plans[-1].stamp_sec, plans[-1].stamp_nanosec) == (touchdown.stamp_sec, touchdown.stamp_nanosec)
-    assert plans[-1].step_index == 1 and not plans[-1].stance_left
+    assert (plans[1].stamp_sec, plans[1].stamp_nanosec) == (touchdown.stamp_sec, touchdown.stamp_nanosec)
+    assert plans[1].step_index == 1 and not plans[1].stance_left

@@ -3,6 +3,7 @@
     walker reproduce energy   [--speed 0.2] [--duration 6] [--methods ...] [--json] [--plots DIR]
     walker reproduce tracking [--targets 0.1:0.5:0.02] [--duration 10] [--offset auto|none|J]
                               [--methods ...] [--json] [--plots DIR]
+    walker graph [--composed] [--params-file F ...] [--ros-args ...]
 
 With ``--json`` stdout holds only the JSON document; progress goes to stderr. Exit status: 0 on success,
 2 on a usage or parameter error (the message names the file and key).
@@ -86,7 +87,25 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--offset", type=_offset, default="auto",
                     help="target-energy offset: auto (calibrate at 0.3 m/s, as seed 1 §4.1.2), none (the "
                          "gait file's energy_offset_j) or a value in J (default: auto)")
+    gr = sub.add_parser("graph", help="run the five controller nodes (separate processes, or --composed)")
+    gr.add_argument("--composed", action="store_true", help="all nodes in one process, one executor")
+    gr.add_argument("--params-file", dest="params_files", type=Path, action="append",
+                    help="ROS params file, repeatable (default: params/robot.yaml and params/gait.yaml)")
+    gr.add_argument("ros_args", nargs=argparse.REMAINDER,
+                    help="--ros-args ... passed to every node (e.g. --ros-args -p use_sim_time:=true)")
     return parser
+
+
+def _graph(args) -> int:
+    from trials.graph import run_composed, run_separate
+
+    files = args.params_files or [PARAMS_DIR / "robot.yaml", PARAMS_DIR / "gait.yaml"]
+    for f in files:
+        if not f.is_file():
+            print(f"walker graph: params file {f} not found", file=sys.stderr)
+            return 2
+    extra = args.ros_args[1:] if args.ros_args[:1] == ["--ros-args"] else args.ros_args
+    return run_composed(files, extra) if args.composed else run_separate(files, extra)
 
 
 def _load(args) -> tuple[RobotParams, GaitParams, NumericalSimParams]:
@@ -145,6 +164,8 @@ def _num(x) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.command == "graph":
+        return _graph(args)
     t0 = time.perf_counter()
     try:
         if args.command == "reproduce":

@@ -1,0 +1,118 @@
+"""The five nodes as separate processes (`walker graph`), driven by a scripted fake bridge that plays the
+joint states of one walking step: the phase sequence, the plans and the command stream come back."""
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from gait.params import RobotParams  # noqa: E402
+from gait.phase import Event  # noqa: E402
+from msgs_py.joints import JointSample, decode_joint_command, encode_joint_state  # noqa: E402
+from msgs_py.records import WalkerPhase, WalkerPlan, decode  # noqa: E402
+from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, PHASE, PLAN, PLAN_QOS  # noqa: E402
+from trials.graph import NODES  # noqa: E402
+
+L0 = RobotParams().l0_m
+SPRING = 0.01  # a loaded leg's compression, m
+
+
+def step_samples(rate_hz=50.0):
+    """One step over the left foot at x = 1: double support, single support, the right foot lands ahead."""
+    out = []
+    leans = [x / 100 for x in range(-30, 33, 2)]
+    for k, lean in enumerate(leans):
+        l_st = L0 - SPRING
+        right_down = lean < -0.26 or lean >= 0.28
+        swing_phi = -0.35 + 0.70 * k / (len(leans) - 1)
+        pos = {"boom_x": 1.0 + l_st * math.sin(lean), "boom_z": l_st * math.cos(lean), "boom_pitch": 0.0,
+               "left_hip": -lean, "left_leg": 0.0, "left_spring": SPRING,
+               "right_hip": swing_phi, "right_leg": 0.0 if right_down else -0.06,
+               "right_spring": SPRING if right_down else 0.0}
+        vel = {"boom_x": 0.3, "boom_z": 0.0}
+        t = 20.0 + k / rate_hz
+        out.append(JointSample(int(t), round((t % 1) * 1e9), pos, vel))
+    return out
+
+
+@pytest.fixture
+def graph(repo_root):
+    env = dict(os.environ)
+    proc = subprocess.Popen([sys.executable, "-m", "trials.cli", "graph"], cwd=repo_root, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    probe = rclpy.create_node("fake_bridge", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(probe)
+    got = {"phase": [], "plan": [], "cmd": []}
+    probe.create_subscription(Float64MultiArray, PHASE,
+                              lambda m: got["phase"].append(decode(WalkerPhase, m, PHASE)), CONTROL_QOS)
+    probe.create_subscription(Float64MultiArray, PLAN,
+                              lambda m: got["plan"].append(decode(WalkerPlan, m, PLAN)), PLAN_QOS)
+    probe.create_subscription(JointState, JOINT_COMMANDS,
+                              lambda m: got["cmd"].append(decode_joint_command(m)), CONTROL_QOS)
+    pub = probe.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
+
+    def spin_for(seconds, cond=lambda: False):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and not cond():
+            executor.spin_once(timeout_sec=0.005)
+        return cond()
+
+    try:
+        ready = spin_for(60.0, lambda: set(NODES) <= set(probe.get_node_names())
+                         and probe.count_publishers(JOINT_COMMANDS) >= 2 and pub.get_subscription_count())
+        assert ready, f"graph did not come up: {probe.get_node_names()}"
+        yield proc, pub, got, spin_for
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        executor.shutdown()
+        probe.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_a_step_through_the_multiprocess_graph(graph):
+    proc, pub, got, spin_for = graph
+    samples = step_samples()
+    for s in samples:
+        pub.publish(encode_joint_state(s))
+        spin_for(0.02)  # 50 Hz, wall-paced: the chain has time for each sample (best effort, depth 1)
+    spin_for(3.0, lambda: len(got["plan"]) >= 2)
+    events = [Event(p.event) for p in got["phase"] if p.event]
+    assert events == [Event.LIFT_OFF, Event.MIDSTANCE, Event.MOTION_FIX, Event.TOUCHDOWN]
+    assert [p.step_index for p in got["plan"]][:2] == [0, 1]  # start-up plan, then the touchdown plan
+    stamps = {(s.stamp_sec, s.stamp_nanosec) for s in samples}
+    assert got["cmd"] and all((c.stamp_sec, c.stamp_nanosec) in stamps for c in got["cmd"])
+    kick = [c for c in got["cmd"] if set(c.velocity) == {"right_leg"} and not c.position]
+    swing = [c for c in got["cmd"] if set(c.position) == {"right_hip", "right_leg"}]
+    assert kick, "no kick command in double support"
+    assert swing, "no swing-leg command in single support"
+    assert proc.poll() is None
+
+
+def test_the_graph_stops_when_a_node_dies(graph):
+    proc, pub, got, spin_for = graph
+    children = [int(p) for p in subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True,
+                                               text=True).stdout.split()]
+    assert len(children) == len(NODES)
+    os.kill(children[0], signal.SIGKILL)
+    assert proc.wait(timeout=30) == 1
+    for pid in children:
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)

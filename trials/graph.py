@@ -1,0 +1,128 @@
+"""``walker graph``: the five controller nodes, as separate processes or composed in one.
+
+Separate processes (the default) are started as ``python -m nodes.<name> --ros-args --params-file ...``;
+their output is prefixed with the node name. The graph stops as a whole: on Ctrl-C or SIGTERM every child
+gets SIGINT (then SIGTERM, then SIGKILL if it lingers), and when any child dies the others are stopped and
+the exit status names it. ``--composed`` runs all five in one process on one executor (the lowest latency).
+
+ROS discovery stays on this machine unless the caller chose otherwise: ``ROS_AUTOMATIC_DISCOVERY_RANGE``
+defaults to ``LOCALHOST`` for the children.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+NODES = ("state_estimator", "phase_detector", "energy_planner", "kick_controller", "swing_generator")
+STOP_GRACE_S = 5.0
+
+
+def node_command(name: str, params_files: Sequence[Path], ros_args: Sequence[str] = ()) -> list[str]:
+    cmd = [sys.executable, "-m", f"nodes.{name}", "--ros-args"]
+    for f in params_files:
+        cmd += ["--params-file", str(f)]
+    return cmd + list(ros_args)
+
+
+def _pump(name: str, stream, out) -> None:
+    for line in iter(stream.readline, ""):
+        out.write(f"[{name}] {line}")
+        out.flush()
+
+
+def _stop(procs: dict[str, subprocess.Popen], log) -> None:
+    """SIGINT every live child, then SIGTERM, then SIGKILL, each after STOP_GRACE_S."""
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+        live = {n: p for n, p in procs.items() if p.poll() is None}
+        if not live:
+            return
+        for p in live.values():
+            p.send_signal(sig)
+        deadline = time.monotonic() + STOP_GRACE_S
+        while time.monotonic() < deadline and any(p.poll() is None for p in live.values()):
+            time.sleep(0.05)
+        if sig != signal.SIGKILL:
+            for n, p in live.items():
+                if p.poll() is None:
+                    log(f"{n} (pid {p.pid}) still running after {signal.Signals(sig).name}")
+
+
+def run_separate(params_files: Sequence[Path], ros_args: Sequence[str] = (), nodes: Sequence[str] = NODES,
+                 out=sys.stderr, log=None) -> int:
+    """Run the nodes as child processes until Ctrl-C/SIGTERM (status 0) or a child's death (status 1)."""
+    log = log or (lambda msg: print(f"[walker graph] {msg}", file=out, flush=True))
+    env = dict(os.environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    procs: dict[str, subprocess.Popen] = {}
+    stop = threading.Event()
+    # Own handlers for both: a shell starts background jobs with SIGINT ignored, and Ctrl-C must still work.
+    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    status = 0
+    try:
+        for name in nodes:
+            p = subprocess.Popen(node_command(name, params_files, ros_args), stdout=subprocess.PIPE,
+                                 stderr=subprocess.STDOUT, text=True, env=env)
+            procs[name] = p
+            threading.Thread(target=_pump, args=(name, p.stdout, out), daemon=True).start()
+            log(f"started {name} (pid {p.pid})")
+        while not stop.is_set():
+            dead = [(n, p.returncode) for n, p in procs.items() if p.poll() is not None]
+            if dead:
+                log("; ".join(f"{n} exited with status {rc}" for n, rc in dead) + ": stopping the graph")
+                status = 1
+                break
+            stop.wait(0.1)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        _stop(procs, log)
+        log("stopped")
+    return status
+
+
+def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nodes: Sequence[str] = NODES
+                 ) -> int:
+    """All nodes in this process on one single-threaded executor."""
+    import importlib
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    from gait.params import ParamError
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    factories = {"state_estimator": ("nodes.state_estimator", "StateEstimatorNode"),
+                 "phase_detector": ("nodes.phase_detector", "PhaseDetector"),
+                 "energy_planner": ("nodes.energy_planner", "EnergyPlanner"),
+                 "kick_controller": ("nodes.kick_controller", "KickController"),
+                 "swing_generator": ("nodes.swing_generator", "SwingGenerator")}
+    argv = ["walker", "--ros-args"] + [a for f in params_files for a in ("--params-file", str(f))]
+    rclpy.init(args=argv + list(ros_args))
+    created = []
+    try:
+        executor = SingleThreadedExecutor()
+        for name in nodes:
+            module, cls = factories[name]
+            node = getattr(importlib.import_module(module), cls)()
+            created.append(node)
+            executor.add_node(node)
+        executor.spin()
+    except ParamError as err:
+        print(f"walker graph: parameter error: {err}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for node in created:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
