@@ -1,7 +1,7 @@
 SHELL := /bin/bash
 .SHELLFLAGS := -eu -o pipefail -c
 
-.PHONY: setup reproduce test lint bench clean
+.PHONY: setup reproduce test lint bench bench-latency clean
 
 setup:
 	bash scripts/setup.sh
@@ -18,6 +18,9 @@ lint: setup
 
 bench: setup
 	. scripts/env.sh && python bench/bench_tracking_sweep.py
+
+bench-latency: setup
+	. scripts/env.sh && python bench/bench_graph_latency.py --duration 60
 
 clean:
 	rm -rf out build *.egg-info .pytest_cache .ruff_cache .hypothesis

@@ -1,0 +1,170 @@
+"""Benchmark: sensor -> command latency through the node graph, against a DDS relay floor.
+
+A fake bridge in this process publishes ``/joint_states`` (a robot standing on both feet, legs apart, so
+the graph plans a step and the kick controller answers every sample) at 500 Hz and 1 kHz, and times the
+first ``/joint_commands`` message answering each sample against that sample's stamp. The chain is three
+hops: bridge -> state_estimator -> kick_controller -> bridge. The floor is the same three hops through two
+relay processes that only copy a ``JointState`` on. Modes: the graph as separate processes, and
+``--composed``.
+
+Prints what it measured (p50 / p99 / max latency, late samples = latency over one period, samples lost);
+it is a figure, not a pass/fail test. Goals from issue 3: multi-process p99 <= one period at 500 Hz,
+composed at 1 kHz with < 0.1 % late.
+
+    python bench/bench_graph_latency.py [--duration 60] [--rates 500 1000] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+import rclpy  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+from msgs_py.joints import JointSample, encode_joint_state  # noqa: E402
+from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+STANDING = {"boom_x": 0.0, "boom_z": 0.45, "boom_pitch": 0.0, "left_hip": 0.33, "right_hip": -0.33,
+            "left_leg": 0.0, "right_leg": 0.0, "left_spring": 0.01, "right_spring": 0.01}
+RELAY = """
+import os, sys, rclpy
+from rclpy.executors import SingleThreadedExecutor
+from sensor_msgs.msg import JointState
+from msgs_py.topics import CONTROL_QOS
+rclpy.init()
+node = rclpy.create_node(sys.argv[3])
+pub = node.create_publisher(JointState, sys.argv[2], CONTROL_QOS)
+node.create_subscription(JointState, sys.argv[1], pub.publish, CONTROL_QOS)
+ex = SingleThreadedExecutor(); ex.add_node(node)
+try:
+    ex.spin()
+except BaseException:
+    pass
+finally:
+    rclpy.try_shutdown()
+"""
+
+
+def _start(cmd: list[str]) -> subprocess.Popen:
+    return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def _stop(procs: list[subprocess.Popen]) -> None:
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in procs:
+        try:
+            p.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def measure(out_topic: str, in_topic: str, rate_hz: float, duration_s: float, warmup_s: float = 3.0) -> dict:
+    """Publish joint states on ``out_topic`` at ``rate_hz``; time what comes back on ``in_topic``."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("bench_bridge", context=context)
+    pub = node.create_publisher(JointState, out_topic, CONTROL_QOS)
+    clock = node.get_clock()
+    first_reply: dict[int, float] = {}  # sample stamp (ns) -> latency (s) of its first answer
+    sent = {"n": 0, "measuring": False}
+
+    def on_reply(msg: JointState) -> None:
+        if sent["measuring"]:
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            first_reply.setdefault(stamp, (clock.now().nanoseconds - stamp) * 1e-9)
+
+    def tick() -> None:
+        now = clock.now().nanoseconds
+        pub.publish(encode_joint_state(JointSample(now // 1_000_000_000, now % 1_000_000_000, STANDING,
+                                                   {k: 0.0 for k in STANDING})))
+        if sent["measuring"]:
+            sent["n"] += 1
+
+    node.create_subscription(JointState, in_topic, on_reply, CONTROL_QOS)
+    node.create_timer(1.0 / rate_hz, tick)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        end = time.monotonic() + warmup_s
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.01)
+        sent["measuring"] = True
+        end = time.monotonic() + duration_s
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.01)
+        sent["measuring"] = False
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    lat = np.array(list(first_reply.values()))
+    period = 1.0 / rate_hz
+    if len(lat) == 0:
+        return {"rate_hz": rate_hz, "sent": sent["n"], "received": 0}
+    return {"rate_hz": rate_hz, "sent": sent["n"], "received": len(lat),
+            "lost_pct": round(100.0 * max(sent["n"] - len(lat), 0) / max(sent["n"], 1), 3),
+            "p50_ms": round(float(np.percentile(lat, 50)) * 1e3, 3),
+            "p99_ms": round(float(np.percentile(lat, 99)) * 1e3, 3),
+            "max_ms": round(float(lat.max()) * 1e3, 3),
+            "late_pct": round(100.0 * float(np.mean(lat > period)), 3)}
+
+
+def run(mode: str, rate_hz: float, duration_s: float) -> dict:
+    if mode == "floor":
+        procs = [_start([sys.executable, "-c", RELAY, "/bench/a", "/bench/b", "relay_a"]),
+                 _start([sys.executable, "-c", RELAY, "/bench/b", "/bench/c", "relay_b"])]
+        topics = ("/bench/a", "/bench/c")
+    else:
+        procs = [_start([sys.executable, "-m", "trials.cli", "graph", *(["--composed"] if mode == "composed"
+                                                                       else [])])]
+        topics = (JOINT_STATES, JOINT_COMMANDS)
+    try:
+        time.sleep(4.0)  # let the processes start and discover each other
+        return {"mode": mode, **measure(*topics, rate_hz, duration_s)}
+    finally:
+        _stop(procs)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=60.0, help="measured seconds per case (default 60)")
+    ap.add_argument("--rates", type=float, nargs="+", default=[500.0, 1000.0])
+    ap.add_argument("--modes", nargs="+", default=["floor", "separate", "composed"],
+                    choices=["floor", "separate", "composed"])
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    rows = []
+    for rate in args.rates:
+        floor = None
+        for mode in args.modes:
+            row = run(mode, rate, args.duration)
+            if mode == "floor":
+                floor = row
+            elif floor and floor.get("p50_ms") and row.get("p50_ms"):
+                row["p50_over_floor"] = round(row["p50_ms"] / floor["p50_ms"], 2)
+                row["p99_over_floor"] = round(row["p99_ms"] / floor["p99_ms"], 2)
+            rows.append(row)
+            if not args.json:
+                print(" ".join(f"{k}={v}" for k, v in row.items()), flush=True)
+    if args.json:
+        print(json.dumps({"benchmark": "graph_latency", "duration_s": args.duration, "results": rows}))
+
+
+if __name__ == "__main__":
+    main()
