@@ -51,8 +51,11 @@ class WalkerNode(Node):
         """The dataclasses from the current parameters with ``changes`` applied; ParamError if refused."""
         configs = []
         for cls in self._param_classes:
-            names = param_specs(cls)
-            values = {n: changes.get(n, self.get_parameter(n).value) for n in names}
+            specs = param_specs(cls)
+            values = {n: changes.get(n, self.get_parameter(n).value) for n in specs}
+            for n, spec in specs.items():  # `-p cpu_affinity:=1` arrives as an integer
+                if isinstance(spec["default"], str) and isinstance(values[n], int | float):
+                    values[n] = str(values[n])
             configs.append(from_mapping(cls, values, f"{self.get_name()} parameters"))
         for cfg in configs:  # cross checks, e.g. the gait against the robot
             for other in configs:
@@ -88,6 +91,16 @@ class WalkerNode(Node):
         """Extra key/values for this node's diagnostic status (override)."""
         return {}
 
+    def apply_realtime(self) -> None:
+        """Apply this node's RealtimeParams, if it has them (called once start-up is done)."""
+        from nodes._realtime import RealtimeParams, apply_realtime
+
+        rt = next((c for c in self.config if isinstance(c, RealtimeParams)), None)
+        if rt is not None:
+            applied = apply_realtime(rt, self.get_logger().warning)
+            if applied:
+                self.get_logger().info(f"real-time options: {', '.join(applied)}")
+
     def _publish_diagnostics(self) -> None:
         status = DiagnosticStatus(name=self.get_fully_qualified_name(), hardware_id="intermittent_walker")
         total = sum(self.rejected.values())
@@ -113,6 +126,8 @@ def _descriptor(spec: dict) -> ParameterDescriptor:
                                            to_value=int(hi if hi is not None else 2**62))]
     if spec.get("choices"):
         desc.additional_constraints = f"one of: {', '.join(spec['choices'])}"
+    if isinstance(default, str):
+        desc.dynamic_typing = True  # a text parameter may arrive parsed as a number; _build converts it
     return desc
 
 
@@ -133,6 +148,8 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         except ParamError as err:
             print(f"parameter error: {err}", file=sys.stderr)
             return 2
+        if isinstance(node, WalkerNode):
+            node.apply_realtime()
         executor = SingleThreadedExecutor()
         if os.environ.get("WALKER_EXECUTOR", "single") == "events":
             from rclpy.experimental import EventsExecutor

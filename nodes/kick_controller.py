@@ -26,11 +26,12 @@ from msgs_py.joints import JointCommand, encode_joint_command
 from msgs_py.records import CodecError, EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, decode, encode
 from msgs_py.topics import CONTROL_QOS, ENERGY, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, STATE
 from nodes._base import WalkerNode, run_node
+from nodes._realtime import RealtimeParams
 
 
 class KickController(WalkerNode):
     def __init__(self, **kwargs):
-        super().__init__("kick_controller", (RobotParams, GaitParams), **kwargs)
+        super().__init__("kick_controller", (RobotParams, GaitParams, RealtimeParams), **kwargs)
         self.law = KickLaw(KickGains.from_gait(self.config[1]))
         self.on_config(self._apply_config)
         self.plan: WalkerPlan | None = None

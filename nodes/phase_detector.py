@@ -21,12 +21,13 @@ from gait.planner import StepPlanner
 from msgs_py.records import CodecError, WalkerPhase, WalkerPlan, WalkerState, decode, encode
 from msgs_py.topics import CONTROL_QOS, PHASE, PLAN, PLAN_QOS, STATE
 from nodes._base import WalkerNode, run_node
+from nodes._realtime import RealtimeParams
 
 
 class PhaseDetector(WalkerNode):
     def __init__(self, **kwargs):
-        super().__init__("phase_detector", (RobotParams, GaitParams), **kwargs)
-        robot, gait = self.config
+        super().__init__("phase_detector", (RobotParams, GaitParams, RealtimeParams), **kwargs)
+        robot, gait = self.config[0], self.config[1]
         theta_iii = float(StepPlanner(robot, gait).events(gait.target_speed_mps).theta_iii)
         self.tracker = PhaseTracker(theta_iii, gait.liftoff_lean_fraction)
         self.on_config(self._apply_config)

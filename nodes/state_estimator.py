@@ -17,11 +17,12 @@ from msgs_py.joints import decode_joint_state
 from msgs_py.records import WalkerState, encode
 from msgs_py.topics import CONTROL_QOS, JOINT_STATES, STATE
 from nodes._base import WalkerNode, run_node
+from nodes._realtime import RealtimeParams
 
 
 class StateEstimatorNode(WalkerNode):
     def __init__(self, **kwargs):
-        super().__init__("state_estimator", (RobotParams, EstimatorParams), **kwargs)
+        super().__init__("state_estimator", (RobotParams, EstimatorParams, RealtimeParams), **kwargs)
         self._estimator = self._make(self.config)
         self.on_config(lambda cfg: setattr(self, "_estimator", self._make(cfg)))
         self.published = 0
@@ -30,7 +31,7 @@ class StateEstimatorNode(WalkerNode):
 
     @staticmethod
     def _make(config: tuple) -> StateEstimator:
-        robot, est = config
+        robot, est = config[0], config[1]
         return StateEstimator(robot, est.contact_on_m, est.contact_off_m)
 
     def _on_joint_states(self, msg: JointState) -> None:

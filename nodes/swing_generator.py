@@ -22,11 +22,12 @@ from msgs_py.joints import JointCommand, encode_joint_command
 from msgs_py.records import CodecError, WalkerPhase, WalkerPlan, WalkerState, decode
 from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, STATE
 from nodes._base import WalkerNode, run_node
+from nodes._realtime import RealtimeParams
 
 
 class SwingGenerator(WalkerNode):
     def __init__(self, **kwargs):
-        super().__init__("swing_generator", (RobotParams,), **kwargs)
+        super().__init__("swing_generator", (RobotParams, RealtimeParams), **kwargs)
         self.plan: WalkerPlan | None = None
         self.phase = Phase.DS
         self.commands = 0

@@ -115,6 +115,7 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
             node = getattr(importlib.import_module(module), cls)()
             created.append(node)
             executor.add_node(node)
+        created[0].apply_realtime()  # one process: the first node's real-time options serve them all
         executor.spin()
     except ParamError as err:
         print(f"walker graph: parameter error: {err}", file=sys.stderr)

@@ -1,0 +1,61 @@
+"""Real-time options: applied at start-up, each refusal one named warning, the node runs on."""
+
+import gc
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from gait.params import ParamError, from_mapping
+from nodes._realtime import RealtimeParams, apply_realtime
+
+
+def test_refusals_are_named_and_harmless():
+    warnings = []
+    applied = apply_realtime(RealtimeParams(cpu_affinity="4095"), warnings.append)
+    assert applied == [] and len(warnings) == 1 and "cpu_affinity '4095' refused" in warnings[0]
+
+
+def test_gc_freeze():
+    before = gc.get_freeze_count()
+    try:
+        assert apply_realtime(RealtimeParams(gc_freeze=True), pytest.fail) == ["gc_freeze"]
+        assert gc.get_freeze_count() >= before
+    finally:
+        gc.unfreeze()
+
+
+def test_bad_affinity_is_a_parameter_error():
+    with pytest.raises(ParamError, match="cpu_affinity: expected comma-separated CPU ids"):
+        from_mapping(RealtimeParams, {"cpu_affinity": "a,b"})
+    with pytest.raises(ParamError, match="rt_priority: must be <= 99"):
+        from_mapping(RealtimeParams, {"rt_priority": 120})
+
+
+def test_a_node_starts_with_realtime_options(repo_root):
+    """SCHED_FIFO takes effect where allowed (root here) or is refused with a warning; either way the node
+    is up and says which."""
+    cmd = [sys.executable, "-m", "nodes.kick_controller", "--ros-args", "-p", "rt_priority:=5",
+           "-p", "cpu_affinity:=4095", "-p", "gc_freeze:=true"]
+    proc = subprocess.Popen(cmd, cwd=repo_root, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        lines = []
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and not any("real-time options" in ln for ln in lines):
+            line = proc.stdout.readline()
+            if not line:
+                break
+            lines.append(line)
+        text = "".join(lines)
+        assert "cpu_affinity '4095' refused" in text
+        assert "SCHED_FIFO 5" in text or "rt_priority 5 refused" in text
+        assert "gc_freeze" in text
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
