@@ -21,8 +21,10 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from std_msgs.msg import Float64MultiArray
 
 from gait.params import ParamError, from_mapping, param_specs
+from msgs_py.records import CodecError, decode
 from msgs_py.topics import DIAGNOSTICS, DIAGNOSTICS_QOS
 
 __all__ = ["WalkerNode", "run_node"]
@@ -81,7 +83,20 @@ class WalkerNode(Node):
         holds the old one."""
         self._on_config.append(callback)
 
-    # -- bad input -------------------------------------------------------------------------------------
+    # -- input -----------------------------------------------------------------------------------------
+    def subscribe_record(self, cls: type, topic: str, qos, callback: Callable[[Any], None]) -> None:
+        """Subscribe to a msgs_py record topic: ``callback(record)`` for a valid message; a malformed one
+        is rejected (counted, logged) and never reaches the callback."""
+        def on_message(msg: Float64MultiArray) -> None:
+            try:
+                record = decode(cls, msg, topic)
+            except CodecError as err:
+                self.reject(topic, err)
+                return
+            callback(record)
+
+        self.create_subscription(Float64MultiArray, topic, on_message, qos)
+
     def reject(self, topic: str, err: Exception) -> None:
         """Count and log (throttled) a message that is not acted on."""
         self.rejected[topic] += 1

@@ -20,12 +20,24 @@ from std_msgs.msg import Float64MultiArray
 
 from gait.params import GaitParams, RobotParams
 from gait.phase import Event, Phase
-from gait.planner import StepPlanner
-from msgs_py.records import CodecError, WalkerPhase, WalkerPlan, WalkerState, decode, encode
+from gait.planner import StepPlan, StepPlanner
+from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, encode
 from msgs_py.topics import CMD_VEL, CONTROL_QOS, PHASE, PLAN, PLAN_QOS, STATE, USER_QOS
 from nodes._base import WalkerNode, run_node
 
 MAX_SPEED_MPS = 2.0
+
+
+def plan_record(plan: StepPlan, **meta) -> WalkerPlan:
+    """The ``/walker/plan`` record of a gait.planner.StepPlan; ``meta``: stamp, step index, stance side."""
+    fields = {}
+    for k in range(3):
+        (cxx, cxz), (czx, czz) = plan.C[k]
+        fields.update({f"c{k + 1}_xx": cxx, f"c{k + 1}_xz": cxz, f"c{k + 1}_zx": czx, f"c{k + 1}_zz": czz,
+                       f"b{k + 1}_x": plan.B[k][0], f"b{k + 1}_z": plan.B[k][1]})
+    return WalkerPlan(target_speed_mps=plan.target_speed_mps, target_energy_j=plan.target_energy_j,
+                      support_length_m=plan.support_length_m, theta_iii_rad=plan.theta_iii_rad,
+                      **{k: float(v) for k, v in fields.items()}, **meta)
 
 
 class EnergyPlanner(WalkerNode):
@@ -38,8 +50,8 @@ class EnergyPlanner(WalkerNode):
         self.step_index = 0
         self.plans_published = 0
         self._pub = self.create_publisher(Float64MultiArray, PLAN, PLAN_QOS)
-        self.create_subscription(Float64MultiArray, STATE, self._on_state, CONTROL_QOS)
-        self.create_subscription(Float64MultiArray, PHASE, self._on_phase, CONTROL_QOS)
+        self.subscribe_record(WalkerState, STATE, CONTROL_QOS, self._on_state)
+        self.subscribe_record(WalkerPhase, PHASE, CONTROL_QOS, self._on_phase)
         self.create_subscription(Twist, CMD_VEL, self._on_cmd_vel, USER_QOS)
 
     def _apply_config(self, config: tuple) -> None:
@@ -53,11 +65,8 @@ class EnergyPlanner(WalkerNode):
         robot, gait = config
         return StepPlanner(robot, gait)
 
-    def _on_state(self, msg: Float64MultiArray) -> None:
-        try:
-            self.state = decode(WalkerState, msg, STATE)
-        except CodecError as err:
-            self.reject(STATE, err)
+    def _on_state(self, state: WalkerState) -> None:
+        self.state = state
 
     def _on_cmd_vel(self, msg: Twist) -> None:
         v = msg.linear.x
@@ -66,12 +75,7 @@ class EnergyPlanner(WalkerNode):
             return
         self.target_speed = v
 
-    def _on_phase(self, msg: Float64MultiArray) -> None:
-        try:
-            phase = decode(WalkerPhase, msg, PHASE)
-        except CodecError as err:
-            self.reject(PHASE, err)
-            return
+    def _on_phase(self, phase: WalkerPhase) -> None:
         if phase.phase != Phase.DS:
             return
         if phase.event == Event.TOUCHDOWN:
@@ -90,15 +94,8 @@ class EnergyPlanner(WalkerNode):
         p_rel = np.array([s.x_p_m, s.z_p_m])
         rear_rel = np.array([s.rear_foot_x_m - s.stance_foot_x_m, 0.0])
         plan = self._planner.plan(p_rel, rear_rel, self.target_speed)
-        fields = {}
-        for k in range(3):
-            (cxx, cxz), (czx, czz) = plan.C[k]
-            fields.update({f"c{k + 1}_xx": cxx, f"c{k + 1}_xz": cxz, f"c{k + 1}_zx": czx, f"c{k + 1}_zz": czz,
-                           f"b{k + 1}_x": plan.B[k][0], f"b{k + 1}_z": plan.B[k][1]})
-        record = WalkerPlan(stamp_sec=s.stamp_sec, stamp_nanosec=s.stamp_nanosec, step_index=self.step_index,
-                            stance_left=s.stance_left, target_speed_mps=plan.target_speed_mps,
-                            target_energy_j=plan.target_energy_j, support_length_m=plan.support_length_m,
-                            theta_iii_rad=plan.theta_iii_rad, **{k: float(v) for k, v in fields.items()})
+        record = plan_record(plan, stamp_sec=s.stamp_sec, stamp_nanosec=s.stamp_nanosec,
+                             step_index=self.step_index, stance_left=s.stance_left)
         self._pub.publish(encode(record))
         self.plans_published += 1
         return record

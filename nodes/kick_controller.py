@@ -23,7 +23,7 @@ from gait.kick import KickGains, KickLaw
 from gait.params import GaitParams, RobotParams
 from gait.phase import Event, Phase
 from msgs_py.joints import JointCommand, encode_joint_command
-from msgs_py.records import CodecError, EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, decode, encode
+from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, encode
 from msgs_py.topics import CONTROL_QOS, ENERGY, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, STATE
 from nodes._base import WalkerNode, run_node
 from nodes._realtime import RealtimeParams
@@ -40,25 +40,17 @@ class KickController(WalkerNode):
         self.commands = 0
         self._cmd_pub = self.create_publisher(JointState, JOINT_COMMANDS, CONTROL_QOS)
         self._energy_pub = self.create_publisher(Float64MultiArray, ENERGY, CONTROL_QOS)
-        self.create_subscription(Float64MultiArray, PLAN, self._on_plan, PLAN_QOS)
-        self.create_subscription(Float64MultiArray, PHASE, self._on_phase, CONTROL_QOS)
-        self.create_subscription(Float64MultiArray, STATE, self._on_state, CONTROL_QOS)
+        self.subscribe_record(WalkerPlan, PLAN, PLAN_QOS, self._on_plan)
+        self.subscribe_record(WalkerPhase, PHASE, CONTROL_QOS, self._on_phase)
+        self.subscribe_record(WalkerState, STATE, CONTROL_QOS, self._on_state)
 
     def _apply_config(self, config: tuple) -> None:
         self.law.gains = KickGains.from_gait(config[1])  # live gains; the law keeps its state
 
-    def _on_plan(self, msg: Float64MultiArray) -> None:
-        try:
-            self.plan = decode(WalkerPlan, msg, PLAN)
-        except CodecError as err:
-            self.reject(PLAN, err)
+    def _on_plan(self, plan: WalkerPlan) -> None:
+        self.plan = plan
 
-    def _on_phase(self, msg: Float64MultiArray) -> None:
-        try:
-            ph = decode(WalkerPhase, msg, PHASE)
-        except CodecError as err:
-            self.reject(PHASE, err)
-            return
+    def _on_phase(self, ph: WalkerPhase) -> None:
         if ph.event in (Event.TOUCHDOWN, Event.LIFT_OFF):
             self.law.reset()  # a new double support starts from l_f = 0; SS has zero input
         self.phase = Phase(ph.phase)
@@ -71,12 +63,7 @@ class KickController(WalkerNode):
                              robot.m_p_kg, robot.m_a_kg, robot.g_mps2)
         return float(e) + 0.5 * robot.k0_npm * max(s.stance_spring_m, 0.0) ** 2
 
-    def _on_state(self, msg: Float64MultiArray) -> None:
-        try:
-            s = decode(WalkerState, msg, STATE)
-        except CodecError as err:
-            self.reject(STATE, err)
-            return
+    def _on_state(self, s: WalkerState) -> None:
         dt = 0.0 if self._last_t is None else s.stamp_s - self._last_t
         self._last_t = s.stamp_s
         if self.plan is None or dt <= 0.0:

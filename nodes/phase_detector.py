@@ -18,7 +18,7 @@ from std_msgs.msg import Float64MultiArray
 from gait.params import GaitParams, RobotParams
 from gait.phase import Event, PhaseTracker
 from gait.planner import StepPlanner
-from msgs_py.records import CodecError, WalkerPhase, WalkerPlan, WalkerState, decode, encode
+from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, encode
 from msgs_py.topics import CONTROL_QOS, PHASE, PLAN, PLAN_QOS, STATE
 from nodes._base import WalkerNode, run_node
 from nodes._realtime import RealtimeParams
@@ -33,24 +33,16 @@ class PhaseDetector(WalkerNode):
         self.on_config(self._apply_config)
         self.events_seen = 0
         self._pub = self.create_publisher(Float64MultiArray, PHASE, CONTROL_QOS)
-        self.create_subscription(Float64MultiArray, STATE, self._on_state, CONTROL_QOS)
-        self.create_subscription(Float64MultiArray, PLAN, self._on_plan, PLAN_QOS)
+        self.subscribe_record(WalkerState, STATE, CONTROL_QOS, self._on_state)
+        self.subscribe_record(WalkerPlan, PLAN, PLAN_QOS, self._on_plan)
 
     def _apply_config(self, config: tuple) -> None:
         self.tracker.liftoff_fraction = config[1].liftoff_lean_fraction
 
-    def _on_plan(self, msg: Float64MultiArray) -> None:
-        try:
-            self.tracker.theta_iii = decode(WalkerPlan, msg, PLAN).theta_iii_rad
-        except CodecError as err:
-            self.reject(PLAN, err)
+    def _on_plan(self, plan: WalkerPlan) -> None:
+        self.tracker.theta_iii = plan.theta_iii_rad
 
-    def _on_state(self, msg: Float64MultiArray) -> None:
-        try:
-            s = decode(WalkerState, msg, STATE)
-        except CodecError as err:
-            self.reject(STATE, err)
-            return
+    def _on_state(self, s: WalkerState) -> None:
         theta = math.atan2(s.x_p_m, s.z_p_m)
         phase, event = self.tracker.update(s.stamp_s, theta, s.double_support)
         if event != Event.NONE:

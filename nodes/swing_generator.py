@@ -13,13 +13,12 @@ from __future__ import annotations
 
 import numpy as np
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
 from gait.params import RobotParams
 from gait.phase import Phase
 from gait.swing import swing_target
 from msgs_py.joints import JointCommand, encode_joint_command
-from msgs_py.records import CodecError, WalkerPhase, WalkerPlan, WalkerState, decode
+from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState
 from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, STATE
 from nodes._base import WalkerNode, run_node
 from nodes._realtime import RealtimeParams
@@ -33,28 +32,17 @@ class SwingGenerator(WalkerNode):
         self.commands = 0
         self.clamped = 0
         self._pub = self.create_publisher(JointState, JOINT_COMMANDS, CONTROL_QOS)
-        self.create_subscription(Float64MultiArray, PLAN, self._on_plan, PLAN_QOS)
-        self.create_subscription(Float64MultiArray, PHASE, self._on_phase, CONTROL_QOS)
-        self.create_subscription(Float64MultiArray, STATE, self._on_state, CONTROL_QOS)
+        self.subscribe_record(WalkerPlan, PLAN, PLAN_QOS, self._on_plan)
+        self.subscribe_record(WalkerPhase, PHASE, CONTROL_QOS, self._on_phase)
+        self.subscribe_record(WalkerState, STATE, CONTROL_QOS, self._on_state)
 
-    def _on_plan(self, msg: Float64MultiArray) -> None:
-        try:
-            self.plan = decode(WalkerPlan, msg, PLAN)
-        except CodecError as err:
-            self.reject(PLAN, err)
+    def _on_plan(self, plan: WalkerPlan) -> None:
+        self.plan = plan
 
-    def _on_phase(self, msg: Float64MultiArray) -> None:
-        try:
-            self.phase = Phase(decode(WalkerPhase, msg, PHASE).phase)
-        except CodecError as err:
-            self.reject(PHASE, err)
+    def _on_phase(self, phase: WalkerPhase) -> None:
+        self.phase = Phase(phase.phase)
 
-    def _on_state(self, msg: Float64MultiArray) -> None:
-        try:
-            s = decode(WalkerState, msg, STATE)
-        except CodecError as err:
-            self.reject(STATE, err)
-            return
+    def _on_state(self, s: WalkerState) -> None:
         if self.phase == Phase.DS or self.plan is None:
             return
         robot = self.config[0]

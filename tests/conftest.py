@@ -35,3 +35,51 @@ if any(
 def repo_root() -> Path:
     """Absolute path of the repository root."""
     return REPO_ROOT
+
+
+class RosProbe:
+    """A private rclpy context with a ``probe`` node and one executor, for tests that talk to nodes."""
+
+    def __init__(self):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node("probe", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._nodes = [self.node]
+
+    def add(self, *nodes):
+        for n in nodes:
+            self.executor.add_node(n)
+            self._nodes.append(n)
+        return nodes[0] if len(nodes) == 1 else nodes
+
+    def spin_until(self, cond, timeout: float = 10.0) -> bool:
+        """Spin until ``cond()`` holds or ``timeout`` s pass; return ``cond()`` (a bound, not a timing)."""
+        import time
+
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not cond():
+            self.executor.spin_once(timeout_sec=0.01)
+        return bool(cond())
+
+    def close(self):
+        self.executor.shutdown()
+        for n in reversed(self._nodes):
+            n.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def ros():
+    """A RosProbe, torn down after the test (also on failure)."""
+    pytest.importorskip("rclpy")
+    probe = RosProbe()
+    try:
+        yield probe
+    finally:
+        probe.close()

@@ -6,21 +6,17 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
-rclpy = pytest.importorskip("rclpy")
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-
-from gait.params import RobotParams  # noqa: E402
-from gait.phase import Event  # noqa: E402
-from msgs_py.joints import JointSample, decode_joint_command, encode_joint_state  # noqa: E402
-from msgs_py.records import WalkerPhase, WalkerPlan, decode  # noqa: E402
-from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, PHASE, PLAN, PLAN_QOS  # noqa: E402
-from trials.graph import NODES  # noqa: E402
+from gait.params import RobotParams
+from gait.phase import Event
+from msgs_py.joints import JointSample, decode_joint_command, encode_joint_state
+from msgs_py.records import WalkerPhase, WalkerPlan, decode
+from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, PHASE, PLAN, PLAN_QOS
+from trials.graph import NODES
 
 L0 = RobotParams().l0_m
 SPRING = 0.01  # a loaded leg's compression, m
@@ -45,15 +41,10 @@ def step_samples(rate_hz=50.0):
 
 
 @pytest.fixture
-def graph(repo_root):
-    env = dict(os.environ)
-    proc = subprocess.Popen([sys.executable, "-m", "trials.cli", "graph"], cwd=repo_root, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    probe = rclpy.create_node("fake_bridge", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(probe)
+def graph(repo_root, ros):
+    proc = subprocess.Popen([sys.executable, "-m", "trials.cli", "graph"], cwd=repo_root,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    probe = ros.node
     got = {"phase": [], "plan": [], "cmd": []}
     probe.create_subscription(Float64MultiArray, PHASE,
                               lambda m: got["phase"].append(decode(WalkerPhase, m, PHASE)), CONTROL_QOS)
@@ -64,10 +55,7 @@ def graph(repo_root):
     pub = probe.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
 
     def spin_for(seconds, cond=lambda: False):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end and not cond():
-            executor.spin_once(timeout_sec=0.005)
-        return cond()
+        return ros.spin_until(cond, timeout=seconds)
 
     try:
         ready = spin_for(60.0, lambda: set(NODES) <= set(probe.get_node_names())
@@ -82,9 +70,6 @@ def graph(repo_root):
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
-        executor.shutdown()
-        probe.destroy_node()
-        rclpy.try_shutdown(context=context)
 
 
 def test_a_step_through_the_multiprocess_graph(graph):

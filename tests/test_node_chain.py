@@ -2,19 +2,15 @@
 the phase sequence DS -> SS I -> II -> III -> DS, and a plan for the next step at touchdown."""
 
 import math
-import time
 
 import pytest
+from std_msgs.msg import Float64MultiArray
 
-rclpy = pytest.importorskip("rclpy")
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-
-from gait.phase import Event, Phase  # noqa: E402
-from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, decode, encode  # noqa: E402
-from msgs_py.topics import CONTROL_QOS, PHASE, PLAN, PLAN_QOS, STATE  # noqa: E402
-from nodes.energy_planner import EnergyPlanner  # noqa: E402
-from nodes.phase_detector import PhaseDetector  # noqa: E402
+from gait.phase import Event, Phase
+from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, decode, encode
+from msgs_py.topics import CONTROL_QOS, PHASE, PLAN, PLAN_QOS, STATE
+from nodes.energy_planner import EnergyPlanner
+from nodes.phase_detector import PhaseDetector
 
 L = 0.47
 
@@ -36,35 +32,16 @@ def synthetic_step():
 
 
 @pytest.fixture
-def graph():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    nodes = [PhaseDetector(context=context), EnergyPlanner(context=context)]
-    probe = rclpy.create_node("probe", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    for n in (*nodes, probe):
-        executor.add_node(n)
+def graph(ros):
+    ros.add(PhaseDetector(context=ros.context), EnergyPlanner(context=ros.context))
     phases, plans = [], []
-    probe.create_subscription(Float64MultiArray, PHASE,
-                              lambda m: phases.append(decode(WalkerPhase, m, PHASE)), CONTROL_QOS)
-    probe.create_subscription(Float64MultiArray, PLAN, lambda m: plans.append(decode(WalkerPlan, m, PLAN)),
-                              PLAN_QOS)
-    pub = probe.create_publisher(Float64MultiArray, STATE, CONTROL_QOS)
-
-    def spin_until(cond, timeout=10.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end and not cond():
-            executor.spin_once(timeout_sec=0.01)
-        return cond()
-
-    spin_until(lambda: pub.get_subscription_count() >= 2 and probe.count_publishers(PHASE))
-    try:
-        yield pub, phases, plans, spin_until
-    finally:
-        executor.shutdown()
-        for n in (*nodes, probe):
-            n.destroy_node()
-        rclpy.try_shutdown(context=context)
+    ros.node.create_subscription(Float64MultiArray, PHASE,
+                                 lambda m: phases.append(decode(WalkerPhase, m, PHASE)), CONTROL_QOS)
+    ros.node.create_subscription(Float64MultiArray, PLAN,
+                                 lambda m: plans.append(decode(WalkerPlan, m, PLAN)), PLAN_QOS)
+    pub = ros.node.create_publisher(Float64MultiArray, STATE, CONTROL_QOS)
+    ros.spin_until(lambda: pub.get_subscription_count() >= 2 and ros.node.count_publishers(PHASE))
+    return pub, phases, plans, ros.spin_until
 
 
 def test_phase_sequence_and_plan_at_touchdown(graph):

@@ -1,52 +1,29 @@
 """energy_planner in-process with real rclpy: plans at touchdown, refuses bad parameters and bad input."""
 
 import math
-import time
 
 import pytest
+from geometry_msgs.msg import Twist
+from rclpy.parameter import Parameter
+from std_msgs.msg import Float64MultiArray
 
-rclpy = pytest.importorskip("rclpy")
-from geometry_msgs.msg import Twist  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-
-from gait.phase import Event, Phase  # noqa: E402
-from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, decode, encode  # noqa: E402
-from msgs_py.topics import CMD_VEL, CONTROL_QOS, PHASE, PLAN, PLAN_QOS, STATE, USER_QOS  # noqa: E402
-from nodes.energy_planner import EnergyPlanner  # noqa: E402
+from gait.phase import Event, Phase
+from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, decode, encode
+from msgs_py.topics import CMD_VEL, CONTROL_QOS, PHASE, PLAN, PLAN_QOS, STATE, USER_QOS
+from nodes.energy_planner import EnergyPlanner
 
 
 @pytest.fixture
-def graph():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    planner = EnergyPlanner(context=context)
-    probe = rclpy.create_node("probe", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(planner)
-    executor.add_node(probe)
+def graph(ros):
+    planner = ros.add(EnergyPlanner(context=ros.context))
     plans = []
-    probe.create_subscription(Float64MultiArray, PLAN, lambda m: plans.append(decode(WalkerPlan, m, PLAN)),
-                              PLAN_QOS)
-    pubs = {STATE: probe.create_publisher(Float64MultiArray, STATE, CONTROL_QOS),
-            PHASE: probe.create_publisher(Float64MultiArray, PHASE, CONTROL_QOS),
-            CMD_VEL: probe.create_publisher(Twist, CMD_VEL, USER_QOS)}
-
-    def spin_until(cond, timeout=10.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end and not cond():
-            executor.spin_once(timeout_sec=0.02)
-        return cond()
-
-    spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()))
-    try:
-        yield planner, pubs, plans, spin_until
-    finally:
-        executor.shutdown()
-        planner.destroy_node()
-        probe.destroy_node()
-        rclpy.try_shutdown(context=context)
+    ros.node.create_subscription(Float64MultiArray, PLAN, lambda m: plans.append(decode(WalkerPlan, m, PLAN)),
+                                 PLAN_QOS)
+    pubs = {STATE: ros.node.create_publisher(Float64MultiArray, STATE, CONTROL_QOS),
+            PHASE: ros.node.create_publisher(Float64MultiArray, PHASE, CONTROL_QOS),
+            CMD_VEL: ros.node.create_publisher(Twist, CMD_VEL, USER_QOS)}
+    ros.spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()))
+    return planner, pubs, plans, ros.spin_until
 
 
 STATE_AT_TOUCHDOWN = WalkerState(stamp_sec=12, stamp_nanosec=500, x_p_m=-0.15, z_p_m=0.46,

@@ -1,67 +1,41 @@
 """kick_controller in-process: the kick (15) on the energy error (14) in DS, zero input in SS, live gains."""
 
-import time
+import dataclasses
 
 import numpy as np
 import pytest
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
-rclpy = pytest.importorskip("rclpy")
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-
-from gait.params import GaitParams, RobotParams  # noqa: E402
-from gait.phase import Event, Phase  # noqa: E402
-from gait.planner import StepPlanner  # noqa: E402
-from msgs_py.joints import decode_joint_command  # noqa: E402
-from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, decode, encode  # noqa: E402
-from msgs_py.topics import CONTROL_QOS, ENERGY, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, STATE  # noqa: E402
-from nodes.kick_controller import KickController  # noqa: E402
+from gait.params import GaitParams, RobotParams
+from gait.phase import Event, Phase
+from gait.planner import StepPlanner
+from msgs_py.joints import decode_joint_command
+from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState, decode, encode
+from msgs_py.topics import CONTROL_QOS, ENERGY, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, STATE
+from nodes.energy_planner import plan_record
+from nodes.kick_controller import KickController
 
 
 def make_plan(target_offset_j):
     plan = StepPlanner(RobotParams(), GaitParams()).plan(np.array([-0.15, 0.46]), np.array([-0.30, 0.0]), 0.3)
-    fields = {}
-    for k in range(3):
-        (cxx, cxz), (czx, czz) = plan.C[k]
-        fields.update({f"c{k+1}_xx": cxx, f"c{k+1}_xz": cxz, f"c{k+1}_zx": czx, f"c{k+1}_zz": czz,
-                       f"b{k+1}_x": plan.B[k][0], f"b{k+1}_z": plan.B[k][1]})
-    return WalkerPlan(step_index=2, target_energy_j=plan.target_energy_j + target_offset_j,
-                      theta_iii_rad=plan.theta_iii_rad, **{k: float(v) for k, v in fields.items()})
+    return dataclasses.replace(plan_record(plan, step_index=2),
+                               target_energy_j=plan.target_energy_j + target_offset_j)
 
 
 @pytest.fixture
-def graph():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = KickController(context=context)
-    probe = rclpy.create_node("probe", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    for n in (node, probe):
-        executor.add_node(n)
+def graph(ros):
+    node = ros.add(KickController(context=ros.context))
     cmds, energies = [], []
-    probe.create_subscription(JointState, JOINT_COMMANDS, lambda m: cmds.append(decode_joint_command(m)),
-                              CONTROL_QOS)
-    probe.create_subscription(Float64MultiArray, ENERGY,
-                              lambda m: energies.append(decode(EnergyStatus, m, ENERGY)), CONTROL_QOS)
-    pubs = {t: probe.create_publisher(Float64MultiArray, t, q)
+    ros.node.create_subscription(JointState, JOINT_COMMANDS, lambda m: cmds.append(decode_joint_command(m)),
+                                 CONTROL_QOS)
+    ros.node.create_subscription(Float64MultiArray, ENERGY,
+                                 lambda m: energies.append(decode(EnergyStatus, m, ENERGY)), CONTROL_QOS)
+    pubs = {t: ros.node.create_publisher(Float64MultiArray, t, q)
             for t, q in ((STATE, CONTROL_QOS), (PHASE, CONTROL_QOS), (PLAN, PLAN_QOS))}
-
-    def spin_until(cond, timeout=10.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end and not cond():
-            executor.spin_once(timeout_sec=0.01)
-        return cond()
-
-    spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()))
-    try:
-        yield node, pubs, cmds, energies, spin_until
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        probe.destroy_node()
-        rclpy.try_shutdown(context=context)
+    ros.spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()))
+    return node, pubs, cmds, energies, ros.spin_until
 
 
 def state(t, stance_left=True):

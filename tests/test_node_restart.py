@@ -7,28 +7,20 @@ import sys
 import time
 
 import numpy as np
-import pytest
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
-rclpy = pytest.importorskip("rclpy")
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-
-from gait.params import GaitParams, RobotParams  # noqa: E402
-from gait.planner import StepPlanner  # noqa: E402
-from msgs_py.joints import decode_joint_command  # noqa: E402
-from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, encode  # noqa: E402
-from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, STATE  # noqa: E402
+from gait.params import GaitParams, RobotParams
+from gait.planner import StepPlanner
+from msgs_py.joints import decode_joint_command
+from msgs_py.records import WalkerPhase, WalkerState, encode
+from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, STATE
+from nodes.energy_planner import plan_record
 
 
 def _plan_record():
     plan = StepPlanner(RobotParams(), GaitParams()).plan(np.array([-0.15, 0.46]), np.array([-0.3, 0.0]), 0.3)
-    fields = {}
-    for k in range(3):
-        (cxx, cxz), (czx, czz) = plan.C[k]
-        fields.update({f"c{k+1}_xx": cxx, f"c{k+1}_xz": cxz, f"c{k+1}_zx": czx, f"c{k+1}_zz": czz,
-                       f"b{k+1}_x": plan.B[k][0], f"b{k+1}_z": plan.B[k][1]})
-    return WalkerPlan(target_energy_j=plan.target_energy_j, **{k: float(v) for k, v in fields.items()})
+    return plan_record(plan)
 
 
 def _start(repo_root):
@@ -36,12 +28,8 @@ def _start(repo_root):
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
-def test_kick_controller_restart_recovers(repo_root):
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    probe = rclpy.create_node("restart_probe", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(probe)
+def test_kick_controller_restart_recovers(repo_root, ros):
+    probe = ros.node
     plan_pub = probe.create_publisher(Float64MultiArray, PLAN, PLAN_QOS)  # transient local: for late joiners
     phase_pub = probe.create_publisher(Float64MultiArray, PHASE, CONTROL_QOS)
     state_pub = probe.create_publisher(Float64MultiArray, STATE, CONTROL_QOS)
@@ -58,7 +46,7 @@ def test_kick_controller_restart_recovers(repo_root):
             phase_pub.publish(encode(WalkerPhase(phase=0)))
             state_pub.publish(encode(WalkerState(stamp_sec=int(t[0]), stamp_nanosec=round((t[0] % 1) * 1e9),
                                                  x_p_m=-0.14, z_p_m=0.46, dx_p_mps=0.5)))
-            executor.spin_once(timeout_sec=0.01)
+            ros.executor.spin_once(timeout_sec=0.01)
         return cond()
 
     proc = _start(repo_root)
@@ -78,6 +66,3 @@ def test_kick_controller_restart_recovers(repo_root):
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
-        executor.shutdown()
-        probe.destroy_node()
-        rclpy.try_shutdown(context=context)

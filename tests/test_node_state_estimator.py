@@ -1,51 +1,27 @@
 """state_estimator in-process: one stamped /walker/state per /joint_states sample; bad samples counted."""
 
-import time
-
 import pytest
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
-rclpy = pytest.importorskip("rclpy")
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-
-from msgs_py.joints import JointSample, encode_joint_state  # noqa: E402
-from msgs_py.records import WalkerState, decode  # noqa: E402
-from msgs_py.topics import CONTROL_QOS, JOINT_STATES, STATE  # noqa: E402
-from nodes.state_estimator import StateEstimatorNode  # noqa: E402
+from msgs_py.joints import JointSample, encode_joint_state
+from msgs_py.records import WalkerState, decode
+from msgs_py.topics import CONTROL_QOS, JOINT_STATES, STATE
+from nodes.state_estimator import StateEstimatorNode
 
 POS = {"boom_x": 1.0, "boom_z": 0.45, "boom_pitch": 0.0, "left_hip": 0.2, "right_hip": -0.2, "left_leg": 0.0,
        "right_leg": 0.0, "left_spring": 0.0, "right_spring": 0.01}
 
 
 @pytest.fixture
-def graph():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = StateEstimatorNode(context=context)
-    probe = rclpy.create_node("probe", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    for n in (node, probe):
-        executor.add_node(n)
+def graph(ros):
+    node = ros.add(StateEstimatorNode(context=ros.context))
     states = []
-    probe.create_subscription(Float64MultiArray, STATE,
-                              lambda m: states.append(decode(WalkerState, m, STATE)), CONTROL_QOS)
-    pub = probe.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
-
-    def spin_until(cond, timeout=10.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end and not cond():
-            executor.spin_once(timeout_sec=0.02)
-        return cond()
-
-    spin_until(lambda: pub.get_subscription_count() and node.count_subscribers(STATE))
-    try:
-        yield node, pub, states, spin_until
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        probe.destroy_node()
-        rclpy.try_shutdown(context=context)
+    ros.node.create_subscription(Float64MultiArray, STATE,
+                                 lambda m: states.append(decode(WalkerState, m, STATE)), CONTROL_QOS)
+    pub = ros.node.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
+    ros.spin_until(lambda: pub.get_subscription_count() and node.count_subscribers(STATE))
+    return node, pub, states, ros.spin_until
 
 
 def test_state_per_sample_with_its_stamp(graph):
@@ -54,7 +30,7 @@ def test_state_per_sample_with_its_stamp(graph):
     assert spin_until(lambda: states)
     s = states[-1]
     assert (s.stamp_sec, s.stamp_nanosec, s.stance_left) == (7, 123, False)
-    assert s.z_p_m > 0.3
+    assert s.z_p_m > 0.3 and s.contact_right and not s.contact_left
 
 
 def test_bad_samples_are_rejected_and_counted(graph):

@@ -1,57 +1,34 @@
 """swing_generator in-process: position+velocity targets for the swing hip and leg in SS, silence in DS."""
 
-import time
 
 import numpy as np
 import pytest
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
-rclpy = pytest.importorskip("rclpy")
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-
-from gait.phase import Phase  # noqa: E402
-from gait.swing import swing_target  # noqa: E402
-from msgs_py.joints import decode_joint_command  # noqa: E402
-from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, encode  # noqa: E402
-from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, STATE  # noqa: E402
-from nodes.swing_generator import SwingGenerator  # noqa: E402
+from gait.phase import Phase
+from gait.swing import swing_target
+from msgs_py.joints import decode_joint_command
+from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, encode
+from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, STATE
+from nodes.swing_generator import SwingGenerator
 
 TABLE_IV = {"m_p_kg": 10.0, "m_a_kg": 1.0, "l0_m": 0.5, "leg_min_m": 0.3, "leg_max_m": 0.6,
             "leg_com_at_l0_m": 0.25, "swing_mass_at_foot": True}
 
 
 @pytest.fixture
-def graph():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = SwingGenerator(context=context,
-                          parameter_overrides=[Parameter(k, value=v) for k, v in TABLE_IV.items()])
-    probe = rclpy.create_node("probe", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    for n in (node, probe):
-        executor.add_node(n)
+def graph(ros):
+    node = ros.add(SwingGenerator(context=ros.context,
+                                  parameter_overrides=[Parameter(k, value=v) for k, v in TABLE_IV.items()]))
     cmds = []
-    probe.create_subscription(JointState, JOINT_COMMANDS, lambda m: cmds.append(decode_joint_command(m)),
-                              CONTROL_QOS)
-    pubs = {t: probe.create_publisher(Float64MultiArray, t, q)
+    ros.node.create_subscription(JointState, JOINT_COMMANDS, lambda m: cmds.append(decode_joint_command(m)),
+                                 CONTROL_QOS)
+    pubs = {t: ros.node.create_publisher(Float64MultiArray, t, q)
             for t, q in ((STATE, CONTROL_QOS), (PHASE, CONTROL_QOS), (PLAN, PLAN_QOS))}
-
-    def spin_until(cond, timeout=10.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end and not cond():
-            executor.spin_once(timeout_sec=0.01)
-        return cond()
-
-    spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()))
-    try:
-        yield node, pubs, cmds, spin_until
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        probe.destroy_node()
-        rclpy.try_shutdown(context=context)
+    ros.spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()))
+    return node, pubs, cmds, ros.spin_until
 
 
 PLAN_MSG = WalkerPlan(c2_xx=2.0, c2_xz=0.0, c2_zx=0.0, c2_zz=0.2, b2_x=0.0, b2_z=0.0)
