@@ -1,0 +1,29 @@
+"""The package builds in a colcon workspace, as on a full ROS 2 Jazzy install, with the ros2 run layout."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+
+def test_colcon_build_installs_the_ros2_run_layout(repo_root, tmp_path):
+    colcon = shutil.which("colcon") or str(Path(sys.executable).with_name("colcon"))
+    if not Path(colcon).exists():
+        pytest.skip("colcon is not installed (pip install -e '.[dev]')")
+    files = subprocess.run(["git", "ls-files", "-z"], cwd=repo_root, capture_output=True, check=True).stdout
+    src = tmp_path / "src" / "intermittent_walker"
+    for rel in filter(None, files.decode().split("\0")):
+        if (repo_root / rel).is_file():
+            (src / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(repo_root / rel, src / rel)
+    out = subprocess.run([colcon, "build", "--event-handlers", "console_direct-"], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    prefix = tmp_path / "install" / "intermittent_walker"
+    assert (prefix / "share/ament_index/resource_index/packages/intermittent_walker").is_file()
+    assert (prefix / "share/intermittent_walker/package.xml").is_file()
+    for node in ("state_estimator", "phase_detector", "energy_planner", "kick_controller", "swing_generator"):
+        exe = prefix / "lib/intermittent_walker" / node
+        assert exe.is_file() and exe.stat().st_mode & 0o111, node
