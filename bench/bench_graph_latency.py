@@ -5,7 +5,7 @@ the graph plans a step and the kick controller answers every sample) at 500 Hz a
 first ``/joint_commands`` message answering each sample against that sample's stamp. The chain is three
 hops: bridge -> state_estimator -> kick_controller -> bridge. The floor is the same three hops through two
 relay processes that only copy a ``JointState`` on. Modes: the graph as separate processes, and
-``--composed``.
+``--composed``, each also with the real-time options (``_rt``: SCHED_FIFO 20, mlockall, gc.freeze).
 
 Prints what it measured (p50 / p99 / max latency, late samples = latency over one period, samples lost);
 it is a figure, not a pass/fail test. Goals from issue 3: multi-process p99 <= one period at 500 Hz,
@@ -37,6 +37,9 @@ from msgs_py.joints import JointSample, encode_joint_state  # noqa: E402
 from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
+#: the real-time options of the "_rt" modes (nodes/_realtime.py); refusals are logged by the nodes
+RT_OPTIONS = ("rt_priority:=20", "mlockall:=true", "gc_freeze:=true")
+MODES = ("floor", "separate", "separate_rt", "composed", "composed_rt")
 STANDING = {"boom_x": 0.0, "boom_z": 0.45, "boom_pitch": 0.0, "left_hip": 0.33, "right_hip": -0.33,
             "left_leg": 0.0, "right_leg": 0.0, "left_spring": 0.01, "right_spring": 0.01}
 RELAY = """
@@ -131,8 +134,12 @@ def run(mode: str, rate_hz: float, duration_s: float) -> dict:
                  _start([sys.executable, "-c", RELAY, "/bench/b", "/bench/c", "relay_b"])]
         topics = ("/bench/a", "/bench/c")
     else:
-        procs = [_start([sys.executable, "-m", "trials.cli", "graph", *(["--composed"] if mode == "composed"
-                                                                       else [])])]
+        cmd = [sys.executable, "-m", "trials.cli", "graph"]
+        if mode.startswith("composed"):
+            cmd.append("--composed")
+        if mode.endswith("_rt"):
+            cmd += ["--ros-args", *(a for opt in RT_OPTIONS for a in ("-p", opt))]
+        procs = [_start(cmd)]
         topics = (JOINT_STATES, JOINT_COMMANDS)
     try:
         time.sleep(4.0)  # let the processes start and discover each other
@@ -145,8 +152,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=60.0, help="measured seconds per case (default 60)")
     ap.add_argument("--rates", type=float, nargs="+", default=[500.0, 1000.0])
-    ap.add_argument("--modes", nargs="+", default=["floor", "separate", "composed"],
-                    choices=["floor", "separate", "composed"])
+    ap.add_argument("--modes", nargs="+", default=list(MODES), choices=MODES,
+                    help="_rt: with " + " ".join(RT_OPTIONS))
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     rows = []
