@@ -133,7 +133,7 @@ class GaitParams:
     kd: float = spec(0.0, "m/J", "kick law derivative gain, eq (15)", lo=0.0)
     kick_rate_max_mps: float = spec(1.0, "m/s", "limit on |dl_f/dt|", lo=0.0, lo_open=True)
     lf_max_m: float = spec(0.05, "m", "largest forced displacement l_f of the kicking leg", lo=0.0)
-    lf_min_m: float = spec(0.0, "m", "most negative l_f: a retracting kicker stops pushing at once",
+    lf_min_m: float = spec(0.0, "m", "most negative l_f: below 0 the kicker may retract its leg",
                            lo=-0.2, hi=0.0)
     energy_offset_j: float = spec(0.0, "J", "constant offset added to the target energy (seed 1 §4.1.2 "
                                   "calibrates one at 0.3 m/s)", lo=-100.0, hi=100.0)

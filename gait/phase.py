@@ -32,11 +32,6 @@ class Phase(IntEnum):
     SS_II = 2
     SS_III = 3
 
-    @property
-    def swing_index(self) -> int:
-        """0, 1, 2 for SS_I, SS_II, SS_III: the index of ``(C_a, B_a)``; phase I's for DS."""
-        return max(int(self) - 1, 0)
-
 
 class Event(IntEnum):
     NONE = 0

@@ -122,7 +122,6 @@ class TwoMassSim:
         self.fell = np.zeros(n, dtype=bool)
         self.t_fall = np.full(n, np.nan)
         self.steps: list[list[StepRecord]] = [[] for _ in range(n)]
-        self.last_touchdown = np.full(n, np.nan)
         self.last_stride = np.full(n, np.nan)
         self._trace: dict[str, list[np.ndarray]] = {}
         self.e_target = np.zeros(n)
@@ -197,7 +196,7 @@ class TwoMassSim:
             acc = np.where(ds[:, None], (f_stance + f_rear) / r.m_p_kg - g, acc)
             self.kick.step(self.e_target - e_cur, dt, ds)
         if self.record:
-            self._record(rel, p_a, e_cur, f_stance)
+            self._record(rel, p_a, e_cur)
 
         # semi-implicit Euler
         if self.fell.any():
@@ -248,7 +247,6 @@ class TwoMassSim:
         self.last_stride[i] = new_foot[0] - self.foot[i, 0]
         self.rear[i] = self.foot[i]
         self.foot[i] = new_foot
-        self.last_touchdown[i] = self.t
         self.kick.reset(i)
         self._plan_double_support(np.array([i]), self.pos - self.foot)
 
@@ -261,7 +259,7 @@ class TwoMassSim:
         self.traj.lift_off(idx, p_lift, self.rear[idx] - self.foot[idx])
         self.e_target[idx] = self.target_energy()[idx]
 
-    def _record(self, rel, p_a, e_cur, f_stance) -> None:
+    def _record(self, rel, p_a, e_cur) -> None:
         for key, val in (("t", np.full(self.n, self.t)), ("phase", self.phase.copy()), ("energy", e_cur),
                          ("pos", self.pos.copy()), ("rel", rel.copy()), ("swing", p_a + self.foot),
                          ("lf", self.kick.lf.copy()), ("foot", self.foot.copy())):
