@@ -101,3 +101,19 @@ def test_the_graph_stops_when_a_node_dies(graph):
     for pid in children:
         with pytest.raises(ProcessLookupError):
             os.kill(pid, 0)
+
+
+def test_walker_graph_passes_ros_args_to_the_nodes(monkeypatch):
+    import trials.graph
+    from trials.cli import main
+
+    seen = {}
+
+    def fake_run(files, extra):
+        seen.update(files=files, extra=extra)
+        return 0
+
+    monkeypatch.setattr(trials.graph, "run_separate", fake_run)
+    assert main(["graph", "--ros-args", "-p", "rt_priority:=20", "-p", "use_sim_time:=true"]) == 0
+    assert seen["extra"] == ["-p", "rt_priority:=20", "-p", "use_sim_time:=true"]
+    assert [f.name for f in seen["files"]] == ["robot.yaml", "gait.yaml"]

@@ -91,8 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
     gr.add_argument("--composed", action="store_true", help="all nodes in one process, one executor")
     gr.add_argument("--params-file", dest="params_files", type=Path, action="append",
                     help="ROS params file, repeatable (default: params/robot.yaml and params/gait.yaml)")
-    gr.add_argument("ros_args", nargs=argparse.REMAINDER,
-                    help="--ros-args ... passed to every node (e.g. --ros-args -p use_sim_time:=true)")
+    gr.epilog = "Everything after --ros-args goes to every node, e.g. --ros-args -p use_sim_time:=true"
     return parser
 
 
@@ -104,8 +103,7 @@ def _graph(args) -> int:
         if not f.is_file():
             print(f"walker graph: params file {f} not found", file=sys.stderr)
             return 2
-    extra = args.ros_args[1:] if args.ros_args[:1] == ["--ros-args"] else args.ros_args
-    return run_composed(files, extra) if args.composed else run_separate(files, extra)
+    return run_composed(files, args.ros_args) if args.composed else run_separate(files, args.ros_args)
 
 
 def _load(args) -> tuple[RobotParams, GaitParams, NumericalSimParams]:
@@ -163,7 +161,13 @@ def _num(x) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros_args: list[str] = []
+    if "--ros-args" in argv:  # ROS arguments are the nodes', not ours: split them off before parsing
+        cut = argv.index("--ros-args")
+        argv, ros_args = argv[:cut], argv[cut + 1:]
     args = build_parser().parse_args(argv)
+    args.ros_args = ros_args
     if args.command == "graph":
         return _graph(args)
     t0 = time.perf_counter()
