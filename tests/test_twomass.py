@@ -105,3 +105,12 @@ def test_cli_rejects_bad_targets():
     with pytest.raises(SystemExit) as exc:
         main(["reproduce", "tracking", "--targets", "0.5:0.1:0.1"])
     assert exc.value.code == 2
+
+
+@pytest.mark.parametrize("argv", [["reproduce", "energy", "--duration", "-1"],
+                                  ["reproduce", "tracking", "--duration", "0"],
+                                  ["reproduce", "energy", "--speed", "fast"]])
+def test_cli_rejects_non_positive_numbers(argv, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2 and "must be a number > 0" in capsys.readouterr().err

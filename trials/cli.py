@@ -43,6 +43,16 @@ def _targets(text: str) -> list[float]:
                                          ) from None
 
 
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}")
+    return value
+
+
 def _offset(text: str) -> float | str:
     if text in ("auto", "none"):
         return text
@@ -76,14 +86,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     en = rsub.add_parser("energy", help="SS energy variation per swing phase (Fig. 5)")
     common(en)
-    en.add_argument("--speed", type=float, default=0.2, help="target speed, m/s (default: 0.2)")
-    en.add_argument("--duration", type=float, default=6.0, help="simulated seconds (default: 6)")
+    en.add_argument("--speed", type=_positive, default=0.2, help="target speed, m/s (default: 0.2)")
+    en.add_argument("--duration", type=_positive, default=6.0, help="simulated seconds (default: 6)")
 
     tr = rsub.add_parser("tracking", help="midstance speed vs target speed (Fig. 6)")
     common(tr)
     tr.add_argument("--targets", type=_targets, default=_targets("0.1:0.5:0.02"),
                     help="START:STOP:STEP or a comma list, m/s (default: 0.1:0.5:0.02)")
-    tr.add_argument("--duration", type=float, default=10.0, help="simulated seconds per target (default: 10)")
+    tr.add_argument("--duration", type=_positive, default=10.0,
+                    help="simulated seconds per target (default: 10)")
     tr.add_argument("--offset", type=_offset, default="auto",
                     help="target-energy offset: auto (calibrate at 0.3 m/s, as seed 1 §4.1.2), none (the "
                          "gait file's energy_offset_j) or a value in J (default: auto)")
