@@ -1,0 +1,1 @@
+"""MuJoCo simulation of the boom-constrained planar biped (MJCF model in ``model/``)."""
