@@ -83,3 +83,17 @@ def ros():
         yield probe
     finally:
         probe.close()
+
+
+def stop_process(proc, timeout: float = 20.0) -> None:
+    """End a child we started: SIGINT (a clean ROS shutdown), SIGKILL if it has not exited in ``timeout``."""
+    import signal
+    import subprocess
+
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()

@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import pytest
+from conftest import stop_process
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -63,13 +64,7 @@ def graph(repo_root, ros):
         assert ready, f"graph did not come up: {probe.get_node_names()}"
         yield proc, pub, got, spin_for
     finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        stop_process(proc, timeout=30)
 
 
 def test_a_step_through_the_multiprocess_graph(graph):

@@ -7,6 +7,7 @@ import sys
 import time
 
 import numpy as np
+from conftest import stop_process
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -59,10 +60,4 @@ def test_kick_controller_restart_recovers(repo_root, ros):
         proc = _start(repo_root)  # the plan is not published again
         assert stream_until(lambda: len(cmds) >= n + 5), "the restarted kick_controller did not resume"
     finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        stop_process(proc)

@@ -1,12 +1,12 @@
 """Real-time options: applied at start-up, each refusal one named warning, the node runs on."""
 
 import gc
-import signal
 import subprocess
 import sys
 import time
 
 import pytest
+from conftest import stop_process
 
 from gait.params import ParamError, from_mapping
 from nodes._realtime import RealtimeParams, apply_realtime
@@ -53,9 +53,4 @@ def test_a_node_starts_with_realtime_options(repo_root):
         assert "SCHED_FIFO 5" in text or "rt_priority 5 refused" in text
         assert "gc_freeze" in text
     finally:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_process(proc)
