@@ -1,0 +1,138 @@
+"""ROS-free wrapper of the MuJoCo biped: step, commands by joint name, sensors as copies, push, reset.
+
+The bridge node (issue 4) turns ``/joint_commands`` into :meth:`WalkerSim.command` calls and
+:meth:`WalkerSim.sensors` into ``/joint_states``; this module knows nothing of ROS.
+
+Commands by joint (the names of DESIGN §2): ``*_hip`` take an effort (N*m, clipped to the motor's range);
+``*_leg`` take a position target (the forced displacement ``l_f``, m) and/or a velocity (m/s), which is
+integrated into the target at every physics step -- the kick of seed 1 is a velocity command. A command
+for a joint not in the model, or a non-finite value, raises :class:`SimCommandError` naming the joint.
+
+Everything returned is a copy: nothing handed out aliases MuJoCo's live arrays (dm_control#34).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+__all__ = ["SCENE", "SimCommandError", "SimSample", "WalkerSim"]
+
+SCENE = Path(__file__).resolve().parent / "model" / "scene.xml"
+SENSED_JOINTS = ("boom_x", "boom_z", "boom_pitch", "left_hip", "left_leg", "left_spring", "right_hip",
+                 "right_leg", "right_spring")
+HIPS = ("left_hip", "right_hip")
+LEGS = ("left_leg", "right_leg")
+
+
+class SimCommandError(ValueError):
+    """A command the model cannot take: unknown joint, wrong kind, or a non-finite value."""
+
+
+@dataclass(frozen=True)
+class SimSample:
+    """One sensor sample (copies). Positions in m or rad, velocities in m/s or rad/s, time in s."""
+
+    time_s: float
+    position: dict[str, float]
+    velocity: dict[str, float]
+    effort: dict[str, float]  # actuator forces: N*m (hips), N (legs)
+
+
+class WalkerSim:
+    """The biped of ``sim_bridge/model/scene.xml``. Deterministic: the same commands give the same run."""
+
+    def __init__(self, model_path: str | Path = SCENE, keyframe: str = "standing"):
+        self.model = mujoco.MjModel.from_xml_path(str(model_path))
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self._qadr = {j: int(m.jnt_qposadr[self._id(mujoco.mjtObj.mjOBJ_JOINT, j)]) for j in SENSED_JOINTS}
+        self._vadr = {j: int(m.jnt_dofadr[self._id(mujoco.mjtObj.mjOBJ_JOINT, j)]) for j in SENSED_JOINTS}
+        self._act = {a: self._id(mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in HIPS + LEGS}
+        self._torso = self._id(mujoco.mjtObj.mjOBJ_BODY, "torso")
+        self._leg_rate = dict.fromkeys(LEGS, 0.0)
+        self._push_force_n = 0.0
+        self._push_until_s = -math.inf
+        self.reset(keyframe)
+
+    def _id(self, kind, name: str) -> int:
+        i = mujoco.mj_name2id(self.model, kind, name)
+        if i < 0:
+            raise ValueError(f"{SCENE.name}: no {kind.name.removeprefix('mjOBJ_').lower()} named {name!r}")
+        return i
+
+    @property
+    def dt_s(self) -> float:
+        return float(self.model.opt.timestep)
+
+    @property
+    def time_s(self) -> float:
+        return float(self.data.time)
+
+    def reset(self, keyframe: str | None = "standing") -> None:
+        """Back to a keyframe (``None``: the model's reference pose); commands and pushes cleared."""
+        if keyframe is None:
+            mujoco.mj_resetData(self.model, self.data)
+        else:
+            mujoco.mj_resetDataKeyframe(self.model, self.data, self._id(mujoco.mjtObj.mjOBJ_KEY, keyframe))
+        self._leg_rate = dict.fromkeys(LEGS, 0.0)
+        self._push_until_s = -math.inf
+        mujoco.mj_forward(self.model, self.data)
+
+    def _set_ctrl(self, joint: str, value: float) -> None:
+        """The actuator's control, clipped to its ctrlrange."""
+        a = self._act[joint]
+        lo, hi = self.model.actuator_ctrlrange[a]
+        self.data.ctrl[a] = min(max(value, lo), hi)
+
+    def command(self, position: Mapping[str, float] | None = None,
+                velocity: Mapping[str, float] | None = None,
+                effort: Mapping[str, float] | None = None) -> None:
+        """Set joint commands; they hold until changed. The module docstring says what each joint takes."""
+        for kind, values, allowed in (("position", position, LEGS), ("velocity", velocity, LEGS),
+                                      ("effort", effort, HIPS)):
+            for joint, value in (values or {}).items():
+                if joint not in allowed:
+                    raise SimCommandError(f"{joint!r}: no {kind} command (one for {', '.join(allowed)})")
+                if not math.isfinite(value):
+                    raise SimCommandError(f"{joint!r}: {kind} command is {value}")
+        for joint, value in {**(effort or {}), **(position or {})}.items():
+            self._set_ctrl(joint, value)
+        for joint, value in (velocity or {}).items():
+            self._leg_rate[joint] = float(value)
+
+    def push(self, force_n: float, duration_s: float) -> None:
+        """Horizontal force on the torso (+ = forward) for ``duration_s`` from now (seed 1 Fig 8e: ±10 N)."""
+        if not (math.isfinite(force_n) and math.isfinite(duration_s) and duration_s >= 0):
+            raise SimCommandError(f"push: force {force_n} N for {duration_s} s")
+        self._push_force_n = float(force_n)
+        self._push_until_s = self.time_s + duration_s
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` physics steps, integrating leg velocity commands and applying any push."""
+        xfrc = self.data.xfrc_applied
+        for _ in range(n):
+            for joint, rate in self._leg_rate.items():
+                if rate:
+                    self._set_ctrl(joint, self.data.ctrl[self._act[joint]] + rate * self.dt_s)
+            xfrc[self._torso, 0] = self._push_force_n if self.time_s < self._push_until_s else 0.0
+            mujoco.mj_step(self.model, self.data)
+
+    def sensors(self) -> SimSample:
+        """The joint encoders and actuator forces now, as copies."""
+        q, v = self.data.qpos, self.data.qvel
+        force = self.data.actuator_force
+        return SimSample(self.time_s, {j: float(q[i]) for j, i in self._qadr.items()},
+                         {j: float(v[i]) for j, i in self._vadr.items()},
+                         {j: float(force[a]) for j, a in self._act.items()})
+
+    def torso_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Ground truth: torso (hip point) position and linear velocity in the world, copies."""
+        vel = np.zeros(6)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self._torso, vel, 0)
+        return self.data.xpos[self._torso].copy(), vel[3:].copy()

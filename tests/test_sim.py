@@ -1,0 +1,88 @@
+"""The ROS-free MuJoCo wrapper: reset, commands by joint name, copies, push, determinism."""
+
+import math
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+from sim_bridge.sim import SimCommandError, WalkerSim  # noqa: E402
+
+
+def test_standing_keyframe_is_at_rest():
+    sim = WalkerSim()
+    z0 = sim.sensors().position["boom_z"]
+    sim.step(2000)  # 1 s
+    s = sim.sensors()
+    assert s.time_s == pytest.approx(1.0)
+    assert abs(s.position["boom_z"] - z0) < 1e-4
+    assert s.position["left_spring"] == pytest.approx(0.00476, abs=2e-4)
+
+
+def test_sensors_are_copies():
+    sim = WalkerSim()
+    a = sim.sensors()
+    a.position["boom_z"] = 99.0
+    pos, vel = sim.torso_pose()
+    pos[2] = 99.0
+    assert sim.sensors().position["boom_z"] != 99.0 and sim.torso_pose()[0][2] != 99.0
+
+
+def test_leg_velocity_command_integrates_into_the_target():
+    sim = WalkerSim()
+    sim.command(velocity={"right_leg": 0.02})  # 2 cm/s for 0.5 s -> target +1 cm
+    sim.step(1000)
+    a = sim._act["right_leg"]
+    assert sim.data.ctrl[a] == pytest.approx(0.01, rel=1e-6)
+    sim.command(velocity={"right_leg": 0.0})
+    sim.step(1000)
+    assert sim.data.ctrl[a] == pytest.approx(0.01, rel=1e-6)
+
+
+def test_hip_effort_is_clipped_and_moves_the_leg():
+    sim = WalkerSim()
+    sim.command(effort={"left_hip": 1000.0})
+    assert sim.data.ctrl[sim._act["left_hip"]] == 18.0
+    sim.command(effort={"left_hip": 0.0, "right_hip": 0.0})
+
+
+def test_push_moves_the_torso_forward_while_it_lasts():
+    sim = WalkerSim()
+    sim.push(10.0, 0.15)
+    sim.step(300)  # 0.15 s
+    _, v = sim.torso_pose()
+    assert v[0] > 0.01
+    assert sim.data.xfrc_applied[sim._torso, 0] == 10.0
+    sim.step(2)
+    assert sim.data.xfrc_applied[sim._torso, 0] == 0.0
+
+
+def test_bad_commands_are_named():
+    sim = WalkerSim()
+    with pytest.raises(SimCommandError, match=r"'left_knee': no effort command \(one for left_hip"):
+        sim.command(effort={"left_knee": 1.0})
+    with pytest.raises(SimCommandError, match="'left_hip': no position command"):
+        sim.command(position={"left_hip": 0.1})
+    with pytest.raises(SimCommandError, match="'right_leg': velocity command is nan"):
+        sim.command(velocity={"right_leg": math.nan})
+    with pytest.raises(SimCommandError, match="push"):
+        sim.push(10.0, -1.0)
+
+
+def test_deterministic():
+    def run():
+        sim = WalkerSim()
+        sim.command(effort={"left_hip": 2.0}, velocity={"left_leg": 0.01})
+        sim.push(-10.0, 0.1)
+        sim.step(1500)
+        return np.array(list(sim.sensors().position.values()))
+
+    assert np.array_equal(run(), run())
+
+
+def test_reset_clears_commands():
+    sim = WalkerSim()
+    sim.command(velocity={"left_leg": 0.05})
+    sim.step(100)
+    sim.reset()
+    assert sim.time_s == 0.0 and sim._leg_rate["left_leg"] == 0.0
