@@ -23,7 +23,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
-from gait.params import ParamError, from_mapping, param_specs
+from gait.params import ParamError, RobotParams, from_mapping, param_specs
 from msgs_py.records import CodecError, decode
 from msgs_py.topics import DIAGNOSTICS, DIAGNOSTICS_QOS
 
@@ -59,11 +59,11 @@ class WalkerNode(Node):
                 if isinstance(spec["default"], str) and isinstance(values[n], int | float):
                     values[n] = str(values[n])
             configs.append(from_mapping(cls, values, f"{self.get_name()} parameters"))
-        for cfg in configs:  # cross checks, e.g. the gait against the robot
-            for other in configs:
-                check = getattr(cfg, "validate_against", None)
-                if check is not None and type(other).__name__ == "RobotParams":
-                    check(other)
+        robot = next((c for c in configs if isinstance(c, RobotParams)), None)
+        if robot is not None:  # cross checks, e.g. the gait's stride against the robot's legs
+            for cfg in configs:
+                if hasattr(cfg, "validate_against"):
+                    cfg.validate_against(robot)
         return tuple(configs)
 
     def _validate(self, params: list[Parameter]) -> SetParametersResult:
