@@ -21,9 +21,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .planar import cross, det2, lean_angle
+from .planar import cross, det2, lean_angle, perp
 
 __all__ = [
+    "catch_up_velocity",
     "conserved_energy",
     "mechanical_energy",
     "midstance_leg_length",
@@ -78,3 +79,29 @@ def midstance_leg_length(l0: float, k0: float, m_p: float, m_a: float, g: float,
         load = (m_p + m_a) * g - m_p * speed**2 / length
         length = l0 - np.maximum(load, 0.0) / k0
     return length
+
+
+def catch_up_velocity(p: np.ndarray, dp: np.ndarray, p_a: np.ndarray, dp_a: np.ndarray, C: np.ndarray,
+                      m_p: float, m_a: float) -> np.ndarray:
+    """The pendulum velocity once the swing mass, lifting off at ``dp_a``, has caught up with (10).
+
+    At lift-off (12) assumes the swing mass already moves at ``C dp``; the real rear leg starts far slower
+    (its foot was on the ground) and the hip has to bring it up to speed, taking the momentum from the
+    pendulum. Treated as an impulse internal to the two masses (errata E14): angular momentum about the
+    stance foot is conserved (the foot force has no moment about it; the stance hip cancels the swing
+    hip's reaction on the torso), and the pendulum's radial velocity is unchanged (the stance spring
+    passes no impulse). With ``t`` the unit tangent at ``p`` and ``dp+ = dp + delta t``:
+
+        m_p p x dp + m_a p_a x dp_a = m_p p x dp+ + m_a p_a x C dp+
+        delta = m_a p_a x (dp_a - C dp) / (m_p |p| + m_a p_a x C t)
+
+    ``E(p, dp+, C, B)`` is then the energy single support will really conserve. Returns ``dp+``; equals
+    ``dp`` when ``dp_a = C dp``.
+    """
+    p, dp, p_a, dp_a = (np.asarray(v, dtype=float) for v in (p, dp, p_a, dp_a))
+    radius = np.linalg.norm(p, axis=-1)
+    t = perp(p) / radius[..., None]
+    c_dp = np.einsum("...ij,...j->...i", C, dp)
+    c_t = np.einsum("...ij,...j->...i", C, t)
+    delta = m_a * cross(p_a, dp_a - c_dp) / (m_p * radius + m_a * cross(p_a, c_t))
+    return dp + delta[..., None] * t

@@ -25,6 +25,7 @@ __all__ = [
     "NumericalSimParams",
     "ParamError",
     "RobotParams",
+    "SwingParams",
     "from_mapping",
     "load_yaml",
     "param_specs",
@@ -139,6 +140,10 @@ class GaitParams:
                                   "calibrates one at 0.3 m/s)", lo=-100.0, hi=100.0)
     midstance_compression: bool = spec(True, "", "target the compressed midstance leg length instead of "
                                        "the literal (0, l0) of §4 (docs/errata.md E8)")
+    kick_from_step: int = spec(1, "", "the kick acts in the double supports from this step on; step 0 is "
+                               "the start, which a start push launches (0: kick from standing)", lo=0)
+    liftoff_catch_up: bool = spec(True, "", "in DS, control the energy left once the lifted leg has caught "
+                                  "up with the constraint (momentum balance, docs/errata.md E14)")
 
     def validate_against(self, robot: RobotParams) -> None:
         """Cross-file checks: raise ParamError naming the key when the gait cannot fit the robot."""
@@ -151,6 +156,19 @@ class GaitParams:
         if self.ha_ii_m >= robot.l0_m:
             raise ParamError(f"ha_ii_m: midstance swing height {self.ha_ii_m} m must be below the hip "
                              f"(l0_m = {robot.l0_m} m)")
+
+
+@dataclass(frozen=True)
+class SwingParams:
+    """The swing leg's servo (gait.controller.SwingCore): hip torque from a PD on the constraint's IK."""
+
+    hip_kp_nm_per_rad: float = spec(150.0, "N*m/rad", "swing hip stiffness", lo=0.0)
+    hip_kd_nms_per_rad: float = spec(4.0, "N*m*s/rad", "swing hip damping", lo=0.0)
+    gravity_compensation: float = spec(1.0, "1", "fraction of the swing leg's weight torque fed forward",
+                                       lo=0.0, hi=1.0)
+    stance_hip_compensation: float = spec(1.0, "1", "stance hip torque = -this * swing hip torque, so the "
+                                          "torso (and the boom) takes no net hip reaction", lo=0.0, hi=1.0)
+    hip_torque_max_nm: float = spec(18.0, "N*m", "limit on every hip torque command", lo=0.0, lo_open=True)
 
 
 @dataclass(frozen=True)

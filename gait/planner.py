@@ -18,11 +18,57 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .energy import conserved_energy, midstance_leg_length, spring_energy
+from .energy import conserved_energy, midstance_leg_length
+from .kinematics import leg_com_distance, pendulum_distance, stance_leg_from_pendulum
 from .params import GaitParams, RobotParams
-from .trajectory import SwingEvents, seed1_events, solve_constraint
+from .planar import rotation
+from .trajectory import SwingEvents, solve_constraint
 
-__all__ = ["StepPlan", "StepPlanner", "liftoff_pose", "midstance_target_energy"]
+__all__ = ["StepPlan", "StepPlanner", "liftoff_pose", "midstance_target_energy", "robot_events",
+           "swing_mass_from_foot"]
+
+
+def swing_mass_from_foot(robot: RobotParams, hip: np.ndarray, foot: np.ndarray) -> np.ndarray:
+    """The swing-leg CoM of a leg from ``hip`` to ``foot``: ``hip + r(|d|) d / |d|``, ``d = foot - hip``
+    (the foot itself when the swing mass sits at the foot)."""
+    d = np.asarray(foot, dtype=float) - np.asarray(hip, dtype=float)
+    length = np.hypot(d[..., 0], d[..., 1])
+    return hip + (leg_com_distance(robot, length) / length)[..., None] * d
+
+
+def robot_events(robot: RobotParams, la_ii: float, ha_ii: float, ha_iii: float, la_iv: float,
+                 l_s: float | np.ndarray) -> SwingEvents:
+    """Events (13a-13c) for a robot whose swing mass is the leg CoM (docs/errata.md E13).
+
+    Seed 1 puts ``p_a^iv`` on the floor, which a CoM cannot reach. Events iii and iv are therefore
+    defined for the FOOT: at iv the feet are ``l_a^iv`` apart, both legs ``l_s`` long (the hip at
+    ``l_s (cos a, sin a)``, ``cos a = l_a^iv / 2 l_s``); iii is iv turned back by
+    ``beta = asin(h_a^iii / l_a^iv)`` about the stance foot (errata E1). Each hip/foot pair is then mapped
+    to the model: ``p_p = lam(l_s) / l_s * hip`` (the pendulum mass on the stance leg) and ``p_a`` = the
+    swing-leg CoM (:func:`swing_mass_from_foot`). Event ii stays a CoM point, ``p_p^ii = (0, lam(l_s))``,
+    ``p_a^ii = (l_a^ii, h_a^ii)``. With the swing mass at the foot (the two-mass model of App. A,
+    ``lam(l) = l``, ``r(l) = l``) these are exactly (13a-13c).
+    """
+    l_s = np.asarray(l_s, dtype=float)
+    if np.any(la_iv >= 2.0 * l_s):
+        raise ValueError(f"stride l_a^iv = {la_iv} m cannot be reached with legs of {l_s} m")
+    if not 0.0 < ha_iii < la_iv:
+        raise ValueError(f"swing-end clearance h_a^iii = {ha_iii} m must lie in (0, l_a^iv = {la_iv})")
+    ones = np.ones_like(l_s)
+    alpha = np.arccos(la_iv / (2.0 * l_s))
+    hip_iv = np.stack([l_s * np.cos(alpha), l_s * np.sin(alpha)], axis=-1)
+    foot_iv = np.stack([la_iv * ones, 0.0 * ones], axis=-1)
+    rot = rotation(np.arcsin(ha_iii / la_iv))
+    hip_iii, foot_iii = hip_iv @ rot.T, foot_iv @ rot.T
+    lam = (pendulum_distance(robot, l_s) / l_s)[..., None]
+    return SwingEvents(
+        pp_ii=np.stack([0.0 * ones, pendulum_distance(robot, l_s)], axis=-1),
+        pa_ii=np.stack([la_ii * ones, ha_ii * ones], axis=-1),
+        pp_iii=lam * hip_iii,
+        pa_iii=swing_mass_from_foot(robot, hip_iii, foot_iii),
+        pp_iv=lam * hip_iv,
+        pa_iv=swing_mass_from_foot(robot, hip_iv, foot_iv),
+    )
 
 
 def liftoff_pose(rel: np.ndarray, theta_iii: np.ndarray, fraction: float = 1.0) -> np.ndarray:
@@ -34,13 +80,15 @@ def liftoff_pose(rel: np.ndarray, theta_iii: np.ndarray, fraction: float = 1.0) 
 
 def midstance_target_energy(C: np.ndarray, B: np.ndarray, support_length: np.ndarray, speed: np.ndarray,
                             robot: RobotParams, offset_j: float = 0.0) -> np.ndarray:
-    """E of (14) for the desired midstance state ``(0, l_s)``, ``(v, 0)`` with phase I's ``(C, B)``."""
+    """E of (14) for the desired midstance state ``p = (0, lam(l_s))``, ``dp = (v, 0)`` with phase I's
+    ``(C, B)``, plus the stance spring's energy (A5) at the leg length ``l_s``."""
     support_length = np.asarray(support_length, dtype=float)
     speed = np.broadcast_to(np.asarray(speed, dtype=float), support_length.shape)
-    p_d = np.stack([np.zeros_like(support_length), support_length], axis=-1)
+    p_d = np.stack([np.zeros_like(support_length), pendulum_distance(robot, support_length)], axis=-1)
     v_d = np.stack([speed, np.zeros_like(speed)], axis=-1)
     e = conserved_energy(p_d, v_d, C, B, robot.m_p_kg, robot.m_a_kg, robot.g_mps2)
-    return e + spring_energy(p_d, robot.l0_m, robot.k0_npm) + offset_j
+    spring = 0.5 * robot.k0_npm * np.maximum(robot.l0_m - support_length, 0.0) ** 2
+    return e + spring + offset_j
 
 
 @dataclass(frozen=True)
@@ -70,17 +118,24 @@ class StepPlanner:
 
     def events(self, speed: float | np.ndarray) -> SwingEvents:
         g = self.gait
-        return seed1_events(g.la_ii_m, g.ha_ii_m, g.ha_iii_m, g.la_iv_m, self.support_length(speed))
+        return robot_events(self.robot, g.la_ii_m, g.ha_ii_m, g.ha_iii_m, g.la_iv_m,
+                            self.support_length(speed))
 
     def plan(self, pendulum_rel: np.ndarray, rear_foot_rel: np.ndarray, speed: float) -> StepPlan:
-        """Plan from the pendulum and rear-foot positions relative to the new stance foot (m)."""
+        """Plan from the pendulum and rear-foot positions relative to the new stance foot (m).
+
+        Phase I starts at the predicted lift-off: the pendulum at :func:`liftoff_pose`, the swing mass
+        where the rear leg's CoM is then, its foot still on the ground at ``rear_foot_rel``."""
         g = self.gait
         ev = self.events(speed)
         cond, bz = g.condition, g.condition1_bz_m
         C = np.empty((3, 2, 2))
         B = np.empty((3, 2))
         p_lift = liftoff_pose(np.asarray(pendulum_rel, dtype=float), ev.theta_iii, g.liftoff_lean_fraction)
-        C[0], B[0] = solve_constraint(p_lift, ev.pp_ii, rear_foot_rel, ev.pa_ii, cond, bz)
+        _, leg = stance_leg_from_pendulum(self.robot, p_lift)
+        hip_lift = p_lift * (leg / np.hypot(*p_lift))
+        a_lift = swing_mass_from_foot(self.robot, hip_lift, np.asarray(rear_foot_rel, dtype=float))
+        C[0], B[0] = solve_constraint(p_lift, ev.pp_ii, a_lift, ev.pa_ii, cond, bz)
         C[1], B[1] = solve_constraint(ev.pp_ii, ev.pp_iii, ev.pa_ii, ev.pa_iii, cond, bz)
         C[2], B[2] = solve_constraint(ev.pp_iii, ev.pp_iv, ev.pa_iii, ev.pa_iv, cond, bz)
         l_s = float(self.support_length(speed))

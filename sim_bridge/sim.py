@@ -55,6 +55,8 @@ class WalkerSim:
         self._vadr = {j: int(m.jnt_dofadr[self._id(mujoco.mjtObj.mjOBJ_JOINT, j)]) for j in SENSED_JOINTS}
         self._act = {a: self._id(mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in HIPS + LEGS}
         self._torso = self._id(mujoco.mjtObj.mjOBJ_BODY, "torso")
+        self._foot_site = {side: self._id(mujoco.mjtObj.mjOBJ_SITE, f"{side}_foot")
+                           for side in ("left", "right")}
         self._leg_rate = dict.fromkeys(LEGS, 0.0)
         self._push_force_n = 0.0
         self._push_until_s = -math.inf
@@ -130,6 +132,13 @@ class WalkerSim:
         return SimSample(self.time_s, {j: float(q[i]) for j, i in self._qadr.items()},
                          {j: float(v[i]) for j, i in self._vadr.items()},
                          {j: float(force[a]) for j, a in self._act.items()})
+
+    def foot_speed(self, side: str) -> float:
+        """Ground truth: horizontal speed of the ``left``/``right`` foot point in the world, m/s."""
+        vel = np.zeros(6)
+        site = self._foot_site[side]
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, site, vel, 0)
+        return abs(float(vel[3]))
 
     def torso_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Ground truth: torso (hip point) position and linear velocity in the world, copies."""

@@ -8,8 +8,7 @@ from gait.params import GaitParams, RobotParams
 from gait.planner import StepPlanner
 from gait.swing import swing_target
 
-# The Table IV model (swing mass at the foot), where the events (13a-13c) are reachable. For the Table V robot
-# (swing mass = leg CoM) events iii/iv put the CoM on the floor: issue 4 maps them (see the last test).
+# The Table IV model (swing mass at the foot); the Table V robot (swing mass = leg CoM) is the last test.
 ROBOT = RobotParams(m_p_kg=10.0, m_a_kg=1.0, l0_m=0.5, leg_min_m=0.3, leg_max_m=0.6, leg_com_at_l0_m=0.25,
                     swing_mass_at_foot=True)
 GAIT = GaitParams(la_ii_m=0.0, ha_ii_m=0.09, ha_iii_m=0.0122, la_iv_m=0.30)
@@ -46,9 +45,16 @@ def test_unreachable_targets_are_clamped():
     assert t.clamped and ROBOT.leg_min_m <= t.length_m <= ROBOT.leg_max_m and t.length_rate_mps == 0.0
 
 
-def test_table_v_robot_cannot_put_its_leg_com_on_the_floor():
-    """The pitfall of issue 4: event iv as printed asks the leg CoM to touch the ground."""
-    robot = RobotParams()
-    plan = StepPlanner(robot, GaitParams()).plan(np.array([-0.15, 0.46]), np.array([-0.30, 0.0]), 0.3)
-    t = swing_target(robot, plan.C[2], plan.B[2], 0.46 * np.array([np.sin(0.3), np.cos(0.3)]), np.zeros(2))
-    assert t.clamped
+def test_table_v_robot_reaches_its_foot_events():
+    """The pitfall of issue 4: events iii/iv as printed ask the leg CoM to touch the ground. Mapped to the
+    foot (gait.planner.robot_events, errata E13), the targets are reachable and put the foot on the floor
+    a stride ahead at iv."""
+    robot, gait = RobotParams(), GaitParams()
+    planner = StepPlanner(robot, gait)
+    plan = planner.plan(np.array([-0.15, 0.46]), np.array([-0.30, 0.0]), 0.3)
+    p_iv = planner.events(0.3).pp_iv
+    t = swing_target(robot, plan.C[2], plan.B[2], p_iv, np.zeros(2))
+    assert not t.clamped
+    phi, l_stance = stance_leg_from_pendulum(robot, p_iv)
+    pose = forward(robot, 0.0, 1.0, 0.0, phi, l_stance, t.hip_rad, t.length_m)
+    assert np.allclose(pose.swing_foot_rel, [gait.la_iv_m, 0.0], atol=1e-9)

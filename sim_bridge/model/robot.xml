@@ -46,12 +46,15 @@
       <!-- Prismatic leg actuator = forced displacement l_f of the spring base; positive extends the leg.
            Range -0.155..0.045 m = leg length 0.33..0.53 m at zero spring deflection. The bridge integrates
            a velocity command into the position target. armature 0.05 kg: reflected screw/motor inertia; it
-           also slows the carriage mode (kp + k0 = 30 kN/m on 0.06 kg: omega = 707 rad/s, omega * dt = 0.35)
-           so the 0.5 ms step resolves it. kv = 500 N*s/m on 0.06 kg would need dt < 0.24 ms if explicit;
+           also slows the carriage mode (kp + k0 = 110 kN/m on 0.06 kg: omega = 1354 rad/s, omega * dt = 0.68)
+           so the 0.5 ms step still resolves it. kp = 100 kN/m: a ball-screw stiff next to the 10 kN/m spring
+           (1 mm of servo yield under the body's weight). At 20 kN/m the servo would be a second spring in
+           series (6.7 kN/m together) and the stance leg 5 mm shorter than the model of seed 1 assumes --
+           enough to walk at 0.49 m/s for a 0.30 m/s target. kv = 500 N*s/m on 0.06 kg would need dt < 0.24 ms if explicit;
            implicitfast integrates actuator kv and joint damping implicitly. -->
       <default class="leg">
         <joint type="slide" axis="0 0 -1" range="-0.155 0.045" armature="0.05"/>
-        <position kp="20000" kv="500" ctrlrange="-0.155 0.045"/>
+        <position kp="100000" kv="500" ctrlrange="-0.155 0.045"/>
       </default>
 
       <!-- Passive series spring: the foot link slides on the carriage. Axis +z of the leg frame, so a

@@ -26,11 +26,17 @@
          spring: each leg carries the sprung weight (9.58 kg: torso + thighs + carriages) along its axis,
            F = 9.58 * 9.81 / 2 / cos(0.15) = 47.5 N -> spring = F / k0 = 4.76 mm (the rough estimate
            (9.58 + 0.70) * 9.81 / 2 / 10000 = 5.0 mm counts the feet, whose weight goes straight to the floor);
-         leg: the position servo yields F / kp = 47.5 / 20000 = 2.375 mm under that load -> leg = -0.002375;
+         leg: the position servo yields F / kp = 47.5 / 100000 = 0.475 mm under that load -> leg = -0.000475;
          boom_z = (0.485 + leg - spring) cos(0.15) + 0.01 (foot radius) - 0.24 mm (contact penetration).
          qpos: boom_x boom_z boom_pitch | left_hip left_leg left_spring | right_hip right_leg right_spring;
          ctrl: left_hip right_hip (N*m) | left_leg right_leg (position targets, m). -->
-    <key name="standing" qpos="0 0.482262 0  0.15 -0.002375 0.00476  -0.15 -0.002375 0.00476"
+    <key name="standing" qpos="0 0.484141 0  0.15 -0.000475 0.004752  -0.15 -0.000475 0.004752"
+         ctrl="0 0 0 0"/>
+    <!-- Ready to walk: feet one stride (l_a^iv = 0.30 m) apart, hips at +-0.3181 rad, same load balance
+         (F = 9.58 * 9.81 / 2 / cos(0.3181) = 49.5 N: spring 4.95 mm, leg -0.495 mm). Settles by < 4 um.
+         The pendulum leans -0.32 rad over the front foot, behind lift-off (-theta_iii = -0.21 rad): the
+         gait starts with a double-support kick of the rear leg. -->
+    <key name="ready" qpos="0 0.465251 0  0.318127 -0.000495 0.004947  -0.318127 -0.000495 0.004947"
          ctrl="0 0 0 0"/>
   </keyframe>
 </mujoco>

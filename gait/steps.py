@@ -1,0 +1,78 @@
+"""Per-step summary of a walking trial, from a stream of samples: what ``walker trial`` / ``walker sweep``
+print and what the acceptance checks read.
+
+A step runs from one touchdown (event iv) to the next. For each step:
+
+* ``midstance_speed``: the torso's horizontal speed at midstance (event ii, the pendulum over the stance
+  foot; seed 1 §4.2 averages the hip speed over ``|theta| < 0.005`` rad, which at 1 kHz is the sample at
+  the crossing);
+* ``step_length``: how far the stance foot moved from the previous step's; ``period``: time between the
+  touchdowns;
+* ``energy``: the controlled energy (12) at the start of each phase (DS, SS_I, SS_II, SS_III);
+* ``kick_work_j``: the energy the kick added over the double support, ``E(lift-off) - E(touchdown)``.
+
+Fed by the batch runner (sim_bridge.batch) and by the trial monitor (trials.monitor) alike, so both
+report the same numbers for the same run.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+from .phase import Phase
+
+__all__ = ["Step", "StepLog"]
+
+
+@dataclass
+class Step:
+    index: int
+    t: float  # touchdown that started the step, s
+    stance_foot_x: float
+    midstance_speed: float = math.nan
+    step_length: float = math.nan
+    period: float = math.nan
+    energy: dict[str, float] = field(default_factory=dict)  # phase name -> E at its start, J
+    kick_work_j: float = math.nan
+    target_speed: float = math.nan
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+
+
+class StepLog:
+    """Feed :meth:`sample` with every sample (or every sample that arrives: phase changes are detected
+    from the phase value, so a dropped sample shifts a figure by one period, never loses a step)."""
+
+    def __init__(self) -> None:
+        self.steps: list[Step] = []
+        self._phase: Phase | None = None
+        self._e_touchdown = math.nan
+
+    def sample(self, t: float, phase: Phase, stance_foot_x: float, torso_vx: float, energy_j: float,
+               target_speed: float = math.nan) -> None:
+        prev, self._phase = self._phase, phase
+        if prev is None or phase == prev:
+            return
+        if phase == Phase.DS:  # touchdown: a new step
+            last = self.steps[-1] if self.steps else None
+            step = Step(len(self.steps), t, stance_foot_x, target_speed=target_speed)
+            if last is not None:
+                last.period = t - last.t
+                step.step_length = stance_foot_x - last.stance_foot_x
+            self.steps.append(step)
+            self._e_touchdown = energy_j
+        elif not self.steps:
+            return  # the first step starts at the first touchdown
+        step = self.steps[-1]
+        step.energy[phase.name] = energy_j
+        if phase == Phase.SS_I:
+            step.kick_work_j = energy_j - self._e_touchdown
+        elif phase == Phase.SS_II:
+            step.midstance_speed = torso_vx
+
+    def complete(self) -> list[Step]:
+        """Steps with a midstance speed (the last one may not have reached it)."""
+        return [s for s in self.steps if math.isfinite(s.midstance_speed)]

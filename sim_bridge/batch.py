@@ -1,0 +1,162 @@
+"""ROS-free batch trials: the controller of the node graph (gait.controller.WalkerController) against the
+MuJoCo simulator directly, for parameter sweeps (``walker sweep``) and tests.
+
+Timing is the lockstep of the sim bridge (DESIGN §4): the command computed from sample ``k`` acts during
+control period ``k + 1`` -- a fixed one-period actuation delay, as through the graph and on hardware.
+
+Start (``start="push"``, the default): the robot stands in the ``ready`` keyframe, feet one stride apart,
+and a documented push (``START_PUSH_N`` for ``START_PUSH_S``) sets it going; the controller runs from the
+first sample. Falls: the torso lower than ``fall_height_m`` or the stance foot sliding faster than
+``slip_speed_mps`` stops the run (the joints go limp) and ``fell`` says why.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+from gait.controller import Commands, WalkerController
+from gait.params import GaitParams, RobotParams, SwingParams
+from gait.phase import Phase
+from gait.steps import Step, StepLog
+
+from .sim import WalkerSim
+
+__all__ = ["Push", "TrialResult", "parse_push", "run_trial"]
+
+START_PUSH_N = 60.0  # N on the torso, forward
+START_PUSH_S = 0.2  # s: the robot leaves the ready pose at ~0.6 m/s; the kick takes over from step 1
+PUSH_DURATION_S = 0.15  # default push duration (seed 1 Fig 8e)
+
+
+@dataclass(frozen=True)
+class Push:
+    """A push on the torso at time ``t_s``, or at the midstance of step ``at_step`` (``--push @7:-10``)."""
+
+    force_n: float
+    duration_s: float = PUSH_DURATION_S
+    t_s: float | None = None
+    at_step: int | None = None
+
+    def as_dict(self) -> dict:
+        return {"t": self.t_s, "at_step": self.at_step, "force_n": self.force_n,
+                "duration_s": self.duration_s}
+
+
+def parse_push(text: str) -> Push:
+    """``T:F``, ``T:F:D`` (time s, force N, duration s) or ``@STEP:F[:D]`` (at that step's midstance)."""
+    parts = text.split(":")
+    if len(parts) not in (2, 3):
+        raise ValueError(f"--push {text!r}: expected T:F, T:F:D or @STEP:F[:D]")
+    try:
+        force = float(parts[1])
+        duration = float(parts[2]) if len(parts) == 3 else PUSH_DURATION_S
+        if parts[0].startswith("@"):
+            at = int(parts[0][1:])
+            if at < 0:
+                raise ValueError
+            push = Push(force, duration, at_step=at)
+        else:
+            push = Push(force, duration, t_s=float(parts[0]))
+    except ValueError:
+        raise ValueError(f"--push {text!r}: T, F and D are numbers, STEP a step index >= 0") from None
+    if not (math.isfinite(force) and math.isfinite(duration) and duration >= 0):
+        raise ValueError(f"--push {text!r}: force and duration must be finite, duration >= 0")
+    return push
+
+
+@dataclass
+class TrialResult:
+    target_speed: float
+    duration_s: float
+    steps: list[Step]
+    fell: bool = False
+    fall_reason: str = ""
+    sim_s: float = 0.0
+    wall_s: float = 0.0
+    swing_rms_m: float = math.nan  # swing-leg CoM tracking in SS, RMS of |p_a - (C p_p + B)|
+    pushes: list[Push] = field(default_factory=list)
+
+    def complete(self) -> list[Step]:
+        """Steps that reached midstance."""
+        return [s for s in self.steps if math.isfinite(s.midstance_speed)]
+
+    def as_dict(self) -> dict:
+        return {"robot": "sim", "target_speed": self.target_speed, "fell": self.fell,
+                "fall_reason": self.fall_reason or None, "wall_s": round(self.wall_s, 3),
+                "sim_s": round(self.sim_s, 4), "swing_rms_m": self.swing_rms_m,
+                "pushes": [p.as_dict() for p in self.pushes], "steps": [s.as_dict() for s in self.steps]}
+
+
+def run_trial(robot: RobotParams, gait: GaitParams, swing: SwingParams | None = None, *,
+              duration_s: float = 20.0, control_period_s: float = 0.001, pushes: Sequence[Push] = (),
+              speed_schedule: Sequence[tuple[float, float]] = (), fall_height_m: float = 0.35,
+              slip_speed_mps: float = 0.5, sim: WalkerSim | None = None,
+              on_step: Callable[[Step], None] | None = None) -> TrialResult:
+    """One trial. ``speed_schedule``: ``(t_s, speed)`` changes of the target (as ``/cmd_vel`` would)."""
+    sim = sim or WalkerSim(keyframe="ready")
+    n_sub = round(control_period_s / sim.dt_s)
+    if n_sub < 1 or abs(n_sub * sim.dt_s - control_period_s) > 1e-9:
+        raise ValueError(f"control period {control_period_s} s is not a multiple of the physics step "
+                         f"{sim.dt_s} s")
+    ctl = WalkerController(robot, gait, swing)
+    log = StepLog()
+    result = TrialResult(gait.target_speed_mps, duration_s, log.steps, pushes=list(pushes))
+    schedule = sorted(speed_schedule)
+    timed = sorted((p for p in pushes if p.t_s is not None), key=lambda p: p.t_s)
+    by_step = {p.at_step: p for p in pushes if p.at_step is not None}
+    sim.push(START_PUSH_N, START_PUSH_S)
+    pending: Commands | None = None
+    sq_err, n_err = 0.0, 0
+    t0 = time.perf_counter()
+    n_steps_seen = 0
+    while sim.time_s < duration_s - 1e-9:
+        t = sim.time_s
+        while schedule and schedule[0][0] <= t:
+            ctl.target_speed = schedule.pop(0)[1]
+        while timed and timed[0].t_s <= t:
+            p = timed.pop(0)
+            sim.push(p.force_n, p.duration_s)
+        sample = sim.sensors()
+        tick = ctl.update(t, sample.position, sample.velocity)
+        pos, vel = sim.torso_pose()
+        energy = tick.kick.energy_j if tick.kick else math.nan
+        log.sample(t, tick.phase, tick.state.stance_foot_x, float(vel[0]), energy, ctl.target_speed)
+        if len(log.steps) > n_steps_seen:
+            if on_step and n_steps_seen:
+                on_step(log.steps[n_steps_seen - 1])
+            n_steps_seen = len(log.steps)
+        if tick.phase == Phase.SS_II and tick.event and log.steps and log.steps[-1].index in by_step:
+            p = by_step.pop(log.steps[-1].index)
+            sim.push(p.force_n, p.duration_s)
+        if tick.swing is not None and tick.phase != Phase.DS:
+            sq_err += tick.swing.tracking_error_m ** 2
+            n_err += 1
+        reason = _fall(pos[2], tick, vel, fall_height_m, slip_speed_mps, sim)
+        if reason:
+            result.fell, result.fall_reason = True, f"t = {t:.3f} s: {reason}"
+            sim.command(effort={"left_hip": 0.0, "right_hip": 0.0},
+                        velocity={"left_leg": 0.0, "right_leg": 0.0})
+            break
+        if pending is not None:
+            sim.command(pending.position, pending.velocity, pending.effort)
+        pending = tick.commands
+        sim.step(n_sub)
+    result.sim_s = sim.time_s
+    result.wall_s = time.perf_counter() - t0
+    result.swing_rms_m = math.sqrt(sq_err / n_err) if n_err else math.nan
+    return result
+
+
+def _fall(torso_z: float, tick, vel, fall_height_m: float, slip_speed_mps: float, sim: WalkerSim) -> str:
+    if torso_z < fall_height_m:
+        return f"torso at {torso_z:.3f} m, below fall_height_m {fall_height_m} m"
+    s = tick.state
+    side = "left" if s.stance_left else "right"
+    if (s.contact_left if s.stance_left else s.contact_right):
+        v = sim.foot_speed(side)
+        if v > slip_speed_mps:
+            return f"{side} foot slipping at {v:.2f} m/s (slip_speed_mps {slip_speed_mps})"
+    return ""

@@ -1,0 +1,122 @@
+"""The controller walks the MuJoCo biped (ROS-free batch runner), and the pieces it is made of."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gait.energy import catch_up_velocity
+from gait.params import GaitParams, RobotParams, load_yaml
+from gait.phase import Phase
+from gait.planar import cross
+from gait.steps import StepLog
+from sim_bridge.batch import Push, parse_push, run_trial
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+ROBOT = load_yaml(RobotParams, ROOT / "params" / "robot.yaml")
+GAIT = load_yaml(GaitParams, ROOT / "params" / "gait.yaml")
+
+finite = st.floats(-1.0, 1.0, allow_nan=False)
+
+
+@settings(max_examples=60, deadline=None)
+@given(finite, finite, finite, finite, finite, finite)
+def test_catch_up_conserves_angular_momentum_about_the_foot(dx, dz, ax, az, c01, c10):
+    p = np.array([-0.1, 0.45])
+    p_a = np.array([-0.2 + 0.1 * ax, 0.25 + 0.1 * az])
+    dp = np.array([0.5 + 0.3 * dx, 0.1 * dz])
+    C = np.array([[1.5, 0.3 * c01], [0.3 * c10, 0.8]])
+    dp_a = np.array([0.3 * ax, 0.2 * az])
+    m_p, m_a = 9.58, 0.7
+    after = catch_up_velocity(p, dp, p_a, dp_a, C, m_p, m_a)
+    h_before = m_p * cross(p, dp) + m_a * cross(p_a, dp_a)
+    h_after = m_p * cross(p, after) + m_a * cross(p_a, C @ after)
+    assert h_after == pytest.approx(h_before, abs=1e-9)
+    radial = p / np.linalg.norm(p)
+    assert after @ radial == pytest.approx(dp @ radial, abs=1e-12)  # the spring passes no impulse
+
+
+def test_catch_up_is_the_identity_when_the_swing_mass_is_on_the_constraint():
+    p, dp, C = np.array([-0.1, 0.45]), np.array([0.6, 0.1]), np.array([[1.4, 0.2], [-0.1, 0.7]])
+    assert np.allclose(catch_up_velocity(p, dp, C @ p, C @ dp, C, 9.58, 0.7), dp)
+
+
+def test_catch_up_slows_the_pendulum_when_the_leg_starts_at_rest():
+    p, dp, C = np.array([-0.1, 0.45]), np.array([0.6, 0.1]), np.array([[1.6, 0.0], [0.0, 0.6]])
+    after = catch_up_velocity(p, dp, np.array([-0.25, 0.24]), np.zeros(2), C, 9.58, 0.7)
+    assert np.linalg.norm(after) < np.linalg.norm(dp)
+
+
+def test_step_log_measures_steps_from_phase_changes():
+    log = StepLog()
+    seq = [(0.0, Phase.DS, 0.0, 0.5, 10.0), (0.05, Phase.SS_I, 0.0, 0.6, 10.4),
+           (0.2, Phase.SS_II, 0.0, 0.31, 10.4), (0.3, Phase.SS_III, 0.0, 0.5, 10.4),
+           (0.4, Phase.DS, 0.3, 0.7, 9.9), (0.45, Phase.SS_I, 0.3, 0.6, 10.5),
+           (0.6, Phase.SS_II, 0.3, 0.29, 10.5), (0.8, Phase.DS, 0.61, 0.7, 9.9)]
+    for t, ph, foot, vx, e in seq:
+        log.sample(t, ph, foot, vx, e)
+        log.sample(t + 0.001, ph, foot, vx + 1.0, e + 1.0)  # repeated phase: no change
+    # the first touchdown is at t = 0.4: samples before it are the start
+    assert [s.index for s in log.steps] == [0, 1]
+    first = log.steps[0]
+    assert first.midstance_speed == 0.29 and first.kick_work_j == pytest.approx(0.6)
+    assert first.period == pytest.approx(0.4) and log.steps[1].step_length == pytest.approx(0.31)
+    assert first.energy == {"DS": 9.9, "SS_I": 10.5, "SS_II": 10.5}
+    assert [s.index for s in log.complete()] == [0]
+
+
+@pytest.mark.parametrize("text, push", [
+    ("12:10", Push(10.0, 0.15, t_s=12.0)),
+    ("12:-10:0.3", Push(-10.0, 0.3, t_s=12.0)),
+    ("@7:-10", Push(-10.0, 0.15, at_step=7)),
+])
+def test_parse_push(text, push):
+    assert parse_push(text) == push
+
+
+@pytest.mark.parametrize("text", ["12", "a:1", "@x:1", "@-1:3", "1:2:3:4", "1:nan", "1:2:-1"])
+def test_parse_push_refuses_nonsense(text):
+    with pytest.raises(ValueError, match="--push"):
+        parse_push(text)
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return run_trial(ROBOT, GAIT, duration_s=8.0)
+
+
+def test_walks_at_the_target_speed_in_mujoco(walk):
+    """Seed 1's claim on the robot: no fall, and the midstance speed settles at the target."""
+    assert not walk.fell, walk.fall_reason
+    steady = [s.midstance_speed for s in walk.complete()[3:]]
+    assert len(steady) >= 6
+    assert abs(np.mean(steady) - GAIT.target_speed_mps) <= 0.03
+    assert np.std(steady) <= 0.02
+    assert all(abs(s.step_length - GAIT.la_iv_m) < 0.03 for s in walk.complete()[1:])
+
+
+def test_single_support_is_nearly_conservative_and_tracks_the_constraint(walk):
+    for s in walk.complete()[3:]:
+        assert abs(s.energy["SS_III"] - s.energy["SS_I"]) < 0.2  # J, of ~53 J: zero input in SS
+        assert s.kick_work_j > 0.0  # the kick replaces what touchdown took
+    assert walk.swing_rms_m <= 0.005
+
+
+def test_a_faster_target_walks_faster():
+    fast = run_trial(ROBOT, GAIT, duration_s=6.0, speed_schedule=[(0.0, 0.45)])
+    assert not fast.fell, fast.fall_reason
+    v = [s.midstance_speed for s in fast.complete()[3:]]
+    assert abs(np.mean(v) - 0.45) <= 0.03
+
+
+def test_batch_runs_are_deterministic():
+    a, b = (run_trial(ROBOT, GAIT, duration_s=2.0) for _ in range(2))
+    assert [s.as_dict() for s in a.steps] == [s.as_dict() for s in b.steps]
+
+
+def test_a_fall_is_detected_and_named():
+    hard = run_trial(ROBOT, GAIT, duration_s=4.0, pushes=[Push(-150.0, 0.3, t_s=1.5)])
+    assert hard.fell and ("torso" in hard.fall_reason or "slipping" in hard.fall_reason)
+    assert hard.sim_s < 4.0 and math.isfinite(hard.sim_s)
