@@ -3,7 +3,9 @@
 Joint names are the public contract. Commands carry, in ``header.stamp``, the stamp of the sensor sample
 they answer, so the bridge measures sensor->command latency every tick. :func:`decode_joint_state` and
 :func:`decode_joint_command` reject malformed input with :class:`~msgs_py.records.CodecError` naming the
-topic and the joint: unknown joint names, length mismatches, NaN/inf.
+topic and the joint: unknown joint names, length mismatches, NaN/inf -- except that in a command a NaN
+marks a joint that column does not command (one message can carry hip efforts beside leg positions, as
+ros2_control reads a NaN command).
 """
 
 from __future__ import annotations
@@ -41,13 +43,15 @@ class JointSample:
 @dataclass(frozen=True)
 class JointCommand:
     """One ``/joint_commands`` message: per actuated joint a position, velocity and/or effort target
-    (a missing entry means "not commanded"), stamped with the sample it answers."""
+    (a missing entry means "not commanded"), stamped with the sample it answers. ``source`` (in
+    ``header.frame_id``) names the node that sent it: the sim bridge's lockstep waits for each source."""
 
     stamp_sec: int
     stamp_nanosec: int
     position: dict[str, float] = field(default_factory=dict)
     velocity: dict[str, float] = field(default_factory=dict)
     effort: dict[str, float] = field(default_factory=dict)
+    source: str = ""
 
 
 def _stamp(sec: int, nanosec: int) -> Time:
@@ -65,7 +69,8 @@ def encode_joint_state(sample: JointSample) -> JointState:
     return msg
 
 
-def _columns(msg: JointState, topic: str, allowed: tuple[str, ...]) -> dict[str, dict[str, float]]:
+def _columns(msg: JointState, topic: str, allowed: tuple[str, ...], nan_is_absent: bool = False
+             ) -> dict[str, dict[str, float]]:
     names = list(msg.name)
     if len(set(names)) != len(names):
         dup = next(n for n in names if names.count(n) > 1)
@@ -79,9 +84,9 @@ def _columns(msg: JointState, topic: str, allowed: tuple[str, ...]) -> dict[str,
         if values and len(values) != len(names):
             raise CodecError(topic, col, f"{len(values)} values for {len(names)} joints")
         for n, v in zip(names, values, strict=False):
-            if not math.isfinite(v):
+            if not math.isfinite(v) and not (nan_is_absent and math.isnan(v)):
                 raise CodecError(topic, n, f"{col} is {v}: not a finite number")
-        out[col] = dict(zip(names, (float(v) for v in values), strict=False))
+        out[col] = {n: float(v) for n, v in zip(names, values, strict=False) if not math.isnan(v)}
     return out
 
 
@@ -97,19 +102,21 @@ def encode_joint_command(cmd: JointCommand) -> JointState:
     names = list(dict.fromkeys([*cmd.position, *cmd.velocity, *cmd.effort]))
     msg = JointState()
     msg.header.stamp = _stamp(cmd.stamp_sec, cmd.stamp_nanosec)
+    msg.header.frame_id = cmd.source
     msg.name = names
-    # JointState has no per-entry "absent" marker: a column is given for every named joint or left empty.
+    # JointState has no per-entry "absent" marker: a column is given for every named joint or left empty,
+    # and NaN marks a joint the column does not command (as ros2_control reads a NaN command).
     for col in ("position", "velocity", "effort"):
         values = getattr(cmd, col)
         if values:
-            missing = [n for n in names if n not in values]
-            if missing:
-                raise ValueError(f"joint command: {col} given for some joints but not {', '.join(missing)}")
-            setattr(msg, col, [float(values[n]) for n in names])
+            bad = [n for n, v in values.items() if not math.isfinite(v)]
+            if bad:
+                raise ValueError(f"joint command: {col} of {', '.join(bad)} is not a finite number")
+            setattr(msg, col, [float(values.get(n, math.nan)) for n in names])
     return msg
 
 
 def decode_joint_command(msg: JointState, topic: str = "/joint_commands") -> JointCommand:
-    cols = _columns(msg, topic, ACTUATED_JOINTS)
+    cols = _columns(msg, topic, ACTUATED_JOINTS, nan_is_absent=True)
     return JointCommand(msg.header.stamp.sec, msg.header.stamp.nanosec, cols["position"], cols["velocity"],
-                        cols["effort"])
+                        cols["effort"], msg.header.frame_id)

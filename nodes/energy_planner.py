@@ -14,16 +14,17 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from geometry_msgs.msg import Twist
 from std_msgs.msg import Float64MultiArray
 
+from gait.controller import plan_from
 from gait.params import GaitParams, RobotParams
 from gait.phase import Event, Phase
 from gait.planner import StepPlan, StepPlanner
 from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, encode
 from msgs_py.topics import CMD_VEL, CONTROL_QOS, PHASE, PLAN, PLAN_QOS, STATE, USER_QOS
 from nodes._base import WalkerNode, run_node
+from nodes._convert import model_state
 
 MAX_SPEED_MPS = 2.0
 
@@ -91,9 +92,7 @@ class EnergyPlanner(WalkerNode):
             self.get_logger().warning("touchdown before any /walker/state: no plan",
                                       throttle_duration_sec=1.0)
             return None
-        p_rel = np.array([s.x_p_m, s.z_p_m])
-        rear_rel = np.array([s.rear_foot_x_m - s.stance_foot_x_m, 0.0])
-        plan = self._planner.plan(p_rel, rear_rel, self.target_speed)
+        plan = plan_from(self._planner, model_state(s), self.target_speed)
         record = plan_record(plan, stamp_sec=s.stamp_sec, stamp_nanosec=s.stamp_nanosec,
                              step_index=self.step_index, stance_left=s.stance_left)
         self._pub.publish(encode(record))

@@ -1,33 +1,38 @@
-"""``swing_generator``: in single support, the swing leg on the constraint (10) -> ``/joint_commands``.
+"""``swing_generator``: the swing leg on the constraint (10) -> ``/joint_commands``, every sample.
 
-For swing phase k (from ``/walker/phase``) the plan's ``(C_a, B_a)`` put the swing mass at
-``C_a p_p + B_a``; gait.swing.swing_target gives the swing hip angle and leg length and their rates,
-commanded as position + velocity of ``<swing>_hip`` and ``<swing>_leg`` (the leg actuator position is the
-length less ``l0``: the swing spring is unloaded). Double support is the kick controller's: nothing is
-sent. A target the leg cannot reach is clamped to the leg's range and counted on ``/diagnostics``.
+In swing phase k (from ``/walker/phase``) the plan's ``(C_a, B_a)`` put the swing mass at ``C_a p_p + B_a``;
+the swing hip gets the torque of a PD on the inverse kinematics of that target plus the leg's weight, the
+swing leg a position target (its length less ``l0``: the swing spring is unloaded), and the stance hip the
+opposite of the swing hip torque, so the torso takes no net reaction (seed 1's model has no torso for the
+boom to push). In double support both hips are limp. A target the leg cannot reach is clamped and counted
+on ``/diagnostics``. The logic is gait.controller.SwingCore; gains are parameters (gait.params.SwingParams).
 
-    ros2 run intermittent_walker swing_generator --ros-args --params-file params/robot.yaml
+    ros2 run intermittent_walker swing_generator --ros-args --params-file params/robot.yaml \\
+        --params-file params/swing.yaml
 """
 
 from __future__ import annotations
 
-import numpy as np
 from sensor_msgs.msg import JointState
 
-from gait.params import RobotParams
+from gait.controller import SwingCore
+from gait.params import RobotParams, SwingParams
 from gait.phase import Phase
-from gait.swing import swing_target
-from msgs_py.joints import JointCommand, encode_joint_command
+from msgs_py.joints import encode_joint_command
 from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState
 from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, STATE
 from nodes._base import WalkerNode, run_node
+from nodes._convert import joint_command, model_state, step_plan
 from nodes._realtime import RealtimeParams
 
 
 class SwingGenerator(WalkerNode):
     def __init__(self, **kwargs):
-        super().__init__("swing_generator", (RobotParams, RealtimeParams), **kwargs)
+        super().__init__("swing_generator", (RobotParams, SwingParams, RealtimeParams), **kwargs)
+        self.core = SwingCore(self.config[0], self.config[1])
+        self.on_config(lambda config: setattr(self, "core", SwingCore(config[0], config[1])))
         self.plan: WalkerPlan | None = None
+        self._plan = None
         self.phase = Phase.DS
         self.commands = 0
         self.clamped = 0
@@ -37,25 +42,17 @@ class SwingGenerator(WalkerNode):
         self.subscribe_record(WalkerState, STATE, CONTROL_QOS, self._on_state)
 
     def _on_plan(self, plan: WalkerPlan) -> None:
-        self.plan = plan
+        self.plan, self._plan = plan, step_plan(plan)
 
     def _on_phase(self, phase: WalkerPhase) -> None:
         self.phase = Phase(phase.phase)
 
     def _on_state(self, s: WalkerState) -> None:
-        if self.phase == Phase.DS or self.plan is None:
+        if self._plan is None:
             return
-        robot = self.config[0]
-        swing = "right" if s.stance_left else "left"
-        C, B = (np.array(m) for m in self.plan.constraint(int(self.phase)))
-        t = swing_target(robot, C, B, np.array([s.x_p_m, s.z_p_m]), np.array([s.dx_p_mps, s.dz_p_mps]),
-                         side=swing)
-        if t.clamped:
-            self.clamped += 1
-        hip, leg = f"{swing}_hip", f"{swing}_leg"
-        self._pub.publish(encode_joint_command(JointCommand(
-            s.stamp_sec, s.stamp_nanosec, position={hip: t.hip_rad, leg: t.length_m - robot.l0_m},
-            velocity={hip: t.hip_rate_radps, leg: t.length_rate_mps})))
+        out = self.core.update(model_state(s), self._plan, self.phase)
+        self.clamped += int(out.clamped)
+        self._pub.publish(encode_joint_command(joint_command(out.commands, s, self.get_name())))
         self.commands += 1
 
     def diagnostic_values(self) -> dict[str, str]:

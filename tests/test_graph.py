@@ -79,9 +79,10 @@ def test_a_step_through_the_multiprocess_graph(graph):
     assert [p.step_index for p in got["plan"]][:2] == [0, 1]  # start-up plan, then the touchdown plan
     stamps = {(s.stamp_sec, s.stamp_nanosec) for s in samples}
     assert got["cmd"] and all((c.stamp_sec, c.stamp_nanosec) in stamps for c in got["cmd"])
-    kick = [c for c in got["cmd"] if set(c.velocity) == {"right_leg"} and not c.position]
-    swing = [c for c in got["cmd"] if set(c.position) == {"right_hip", "right_leg"}]
-    assert kick, "no kick command in double support"
+    kick = [c for c in got["cmd"] if c.source == "kick_controller"]
+    swing = [c for c in got["cmd"] if c.source == "swing_generator" and set(c.position) == {"right_leg"}
+             and set(c.effort) == {"left_hip", "right_hip"}]
+    assert kick and all(c.position.get("left_leg") == 0.0 for c in kick[:5]), "no stance hold from the kick"
     assert swing, "no swing-leg command in single support"
     assert proc.poll() is None
 

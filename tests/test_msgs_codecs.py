@@ -91,11 +91,17 @@ def test_joint_state_round_trip(pos, sec, nsec):
     assert decode_joint_state(encode_joint_state(sample)) == sample
 
 
-@given(st.dictionaries(st.sampled_from(ACTUATED_JOINTS), finite, min_size=1), st.booleans())
-def test_joint_command_round_trip(effort, with_velocity):
-    vel = {k: 0.0 for k in effort} if with_velocity else {}
-    cmd = JointCommand(5, 7, velocity=vel, effort=effort)
+@given(st.dictionaries(st.sampled_from(ACTUATED_JOINTS), finite, min_size=1),
+       st.dictionaries(st.sampled_from(ACTUATED_JOINTS), finite), st.text(max_size=20))
+def test_joint_command_round_trip(effort, velocity, source):
+    """Columns may name different joints (hip efforts beside leg velocities): NaN marks "not commanded"."""
+    cmd = JointCommand(5, 7, velocity=velocity, effort=effort, source=source)
     assert decode_joint_command(encode_joint_command(cmd)) == cmd
+
+
+def test_a_command_cannot_carry_nan_for_a_commanded_joint():
+    with pytest.raises(ValueError, match="left_hip"):
+        encode_joint_command(JointCommand(0, 0, effort={"left_hip": float("nan")}))
 
 
 def test_joint_messages_are_checked_by_name():

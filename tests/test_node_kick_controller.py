@@ -45,10 +45,10 @@ def state(t, stance_left=True):
 
 def test_kick_pushes_the_rear_leg_by_the_energy_error(graph):
     node, pubs, cmds, energies, spin_until = graph
-    pubs[PLAN].publish(encode(make_plan(target_offset_j=0.0)))
+    pubs[PLAN].publish(encode(make_plan(target_offset_j=3.0)))
     assert spin_until(lambda: node.plan is not None)
-    pubs[PHASE].publish(encode(WalkerPhase(phase=int(Phase.DS), event=int(Event.TOUCHDOWN))))
-    spin_until(lambda: False, timeout=0.1)
+    pubs[PHASE].publish(encode(WalkerPhase(phase=int(Phase.DS), event=int(Event.TOUCHDOWN), step_index=2)))
+    assert spin_until(lambda: node.step_index == 2)
     pubs[STATE].publish(encode(state(3.000)))  # the first sample only sets the clock (dt unknown)
     assert spin_until(lambda: node._last_t == 3.0)
     pubs[STATE].publish(encode(state(3.002)))
@@ -59,8 +59,22 @@ def test_kick_pushes_the_rear_leg_by_the_energy_error(graph):
     assert e.kick_rate_mps == pytest.approx(np.clip(gains.kp * e.energy_error_j, -gains.rate_max_mps,
                                                     gains.rate_max_mps) if e.kick_displacement_m > 0 else 0.0)
     cmd = cmds[-1]
-    assert list(cmd.velocity) == ["right_leg"]  # stance left: the right (rear) leg kicks
-    assert (cmd.stamp_sec, cmd.stamp_nanosec) == (3, 2_000_000)
+    # stance left: the right (rear) leg kicks, the left (front) leg's spring base holds at l_f = 0
+    assert cmd.velocity == {"left_leg": 0.0, "right_leg": e.kick_rate_mps} and e.kick_rate_mps > 0
+    assert cmd.position == {"left_leg": 0.0}
+    assert (cmd.stamp_sec, cmd.stamp_nanosec, cmd.source) == (3, 2_000_000, "kick_controller")
+
+
+def test_no_kick_in_the_double_support_of_the_start(graph):
+    """Step 0 is launched by the start push (kick_from_step = 1)."""
+    node, pubs, cmds, energies, spin_until = graph
+    pubs[PLAN].publish(encode(make_plan(target_offset_j=5.0)))
+    assert spin_until(lambda: node.plan is not None)
+    pubs[STATE].publish(encode(state(3.000)))
+    assert spin_until(lambda: node._last_t == 3.0)
+    pubs[STATE].publish(encode(state(3.002)))
+    assert spin_until(lambda: energies and cmds)
+    assert energies[-1].energy_error_j > 1.0 and cmds[-1].velocity == {"left_leg": 0.0}
 
 
 def test_zero_input_in_single_support(graph):
@@ -74,6 +88,7 @@ def test_zero_input_in_single_support(graph):
     pubs[STATE].publish(encode(state(4.002)))
     assert spin_until(lambda: cmds)
     assert cmds[-1].velocity == {"left_leg": 0.0}  # the stance leg holds
+    assert cmds[-1].position == {"left_leg": 0.0}
 
 
 def test_gains_change_live_and_bad_gains_are_refused(graph):

@@ -43,19 +43,24 @@ def test_single_support_commands_the_swing_leg(graph):
     pubs[STATE].publish(encode(STATE_MSG))
     assert spin_until(lambda: cmds)
     cmd = cmds[-1]
-    assert set(cmd.position) == {"right_hip", "right_leg"} == set(cmd.velocity)
-    assert (cmd.stamp_sec, cmd.stamp_nanosec) == (9, 5)
+    assert set(cmd.position) == {"right_leg"} == set(cmd.velocity)
+    assert set(cmd.effort) == {"left_hip", "right_hip"}
+    assert (cmd.stamp_sec, cmd.stamp_nanosec, cmd.source) == (9, 5, "swing_generator")
     robot = node.config[0]
     C, B = (np.array(m) for m in PLAN_MSG.constraint(2))
     t = swing_target(robot, C, B, np.array([0.05, 0.48]), np.array([0.3, 0.0]))
-    assert cmd.position["right_hip"] == pytest.approx(t.hip_rad)
     assert cmd.position["right_leg"] == pytest.approx(t.length_m - robot.l0_m)
+    # STATE_MSG puts the swing mass at the stance foot (p_a = 0), far behind the target: the swing hip
+    # drives it forward and the stance hip takes the opposite torque
+    assert cmd.effort["right_hip"] > 0.0
+    assert cmd.effort["left_hip"] == pytest.approx(-cmd.effort["right_hip"])
 
 
-def test_double_support_is_left_to_the_kick(graph):
+def test_double_support_hips_are_limp(graph):
     node, pubs, cmds, spin_until = graph
     pubs[PLAN].publish(encode(PLAN_MSG))
     assert spin_until(lambda: node.plan is not None)
     pubs[STATE].publish(encode(STATE_MSG))
-    spin_until(lambda: cmds, timeout=0.5)
-    assert cmds == [] and node.phase == Phase.DS
+    assert spin_until(lambda: cmds)
+    assert node.phase == Phase.DS
+    assert cmds[-1].effort == {"left_hip": 0.0, "right_hip": 0.0} and not cmds[-1].position

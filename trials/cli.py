@@ -4,6 +4,9 @@
     walker reproduce tracking [--targets 0.1:0.5:0.02] [--duration 10] [--offset auto|none|J]
                               [--methods ...] [--json] [--plots DIR]
     walker graph [--composed] [--params-file F ...] [--ros-args ...]
+    walker trial --robot sim [--speed 0.3] [--duration 20] [--push T:F[:D] | @STEP:F[:D] ...]
+                 [--speed-at T:V ...] [--composed] [--realtime] [--batch] [--out DIR] [--json]
+    walker sweep [--targets 0.1:0.5:0.05] [--duration 20] [--workers 2] [--out DIR] [--json]
 
 With ``--json`` stdout holds only the JSON document; progress goes to stderr. Exit status: 0 on success,
 2 on a usage or parameter error (the message names the file and key).
@@ -103,7 +106,175 @@ def build_parser() -> argparse.ArgumentParser:
     gr.add_argument("--params-file", dest="params_files", type=Path, action="append",
                     help="ROS params file, repeatable (default: params/robot.yaml and params/gait.yaml)")
     gr.epilog = "Everything after --ros-args goes to every node, e.g. --ros-args -p use_sim_time:=true"
+
+    def walking(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--duration", type=_positive, default=20.0, help="simulated seconds (default: 20)")
+        p.add_argument("--params-file", dest="params_files", type=Path, action="append",
+                       help="ROS params file, repeatable (default: params/robot.yaml, params/gait.yaml, "
+                            "params/swing.yaml)")
+        p.add_argument("--json", action="store_true", help="print only the JSON result on stdout")
+        p.add_argument("--out", type=Path, metavar="DIR", help="write the JSON summary into DIR")
+
+    tri = sub.add_parser("trial", help="a walking trial: the MuJoCo robot through the node graph (or "
+                         "--batch: the same controller code without ROS)")
+    tri.add_argument("--robot", choices=("sim",), default="sim", help="which robot (default: sim)")
+    tri.add_argument("--speed", type=_speed, default=0.3, help="target speed, m/s (default: 0.3)")
+    walking(tri)
+    tri.add_argument("--push", dest="pushes", type=_push, action="append", default=[],
+                     metavar="T:F[:D]|@STEP:F[:D]",
+                     help="push the torso with F N (+ forward) at sim time T s, or at the midstance of step "
+                          "STEP, for D s (default 0.15); repeatable")
+    tri.add_argument("--speed-at", dest="speed_schedule", type=_speed_at, action="append", default=[],
+                     metavar="T:V", help="publish /cmd_vel V m/s at sim time T s; repeatable")
+    tri.add_argument("--composed", action="store_true", help="the five nodes in one process")
+    tri.add_argument("--realtime", action="store_true", help="wall-paced sim instead of lockstep")
+    tri.add_argument("--batch", action="store_true", help="no ROS: gait.controller against the simulator")
+
+    sw = sub.add_parser("sweep", help="speed sweep without ROS (seed 1 Fig 8a): the controller against the "
+                        "simulator, one trial per target")
+    sw.add_argument("--targets", type=_targets, default=_targets("0.1:0.5:0.05"),
+                    help="START:STOP:STEP or a comma list, m/s (default: 0.1:0.5:0.05)")
+    sw.add_argument("--workers", type=int, default=2, help="processes (default: 2)")
+    walking(sw)
     return parser
+
+
+def _speed(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0.0 <= value <= 2.0:
+        raise argparse.ArgumentTypeError(f"speed must be a number in [0, 2] m/s, got {text!r}")
+    return value
+
+
+def _push(text: str):
+    from sim_bridge.batch import parse_push
+
+    try:
+        return parse_push(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def _speed_at(text: str) -> tuple[float, float]:
+    try:
+        t, v = text.split(":")
+        return float(t), _speed(v)
+    except (ValueError, argparse.ArgumentTypeError):
+        raise argparse.ArgumentTypeError(f"--speed-at takes T:V (s, m/s), got {text!r}") from None
+
+
+def _walking_params(args):
+    from gait.params import SwingParams
+
+    files = args.params_files or [PARAMS_DIR / n for n in ("robot.yaml", "gait.yaml", "swing.yaml")]
+    for f in files:
+        if not f.is_file():
+            raise ParamError(f"params file {f} not found")
+    robot, gait, swing = RobotParams(), GaitParams(), SwingParams()
+    for f in files:  # each file may hold any of the sections; later files win, as with --params-file
+        robot = _merge(robot, f)
+        gait = _merge(gait, f)
+        swing = _merge(swing, f)
+    gait.validate_against(robot)
+    return files, robot, gait, swing
+
+
+def _merge(current, path: Path):
+    import dataclasses
+
+    import yaml
+
+    from gait.params import from_mapping, param_specs, unwrap_ros_params
+
+    data = unwrap_ros_params(yaml.safe_load(path.read_text()) or {})
+    names = set(param_specs(type(current)))
+    mine = {k: v for k, v in data.items() if k in names}
+    if not mine:
+        return current
+    return from_mapping(type(current), {**dataclasses.asdict(current), **mine}, str(path))
+
+
+def steady(steps, skip: int = 3) -> list[float]:
+    """Midstance speeds of the steady steps: after the first ``skip`` (the start)."""
+    return [s.midstance_speed for s in steps if s.midstance_speed is not None
+            and s.midstance_speed == s.midstance_speed][skip:]
+
+
+def _stats(values: list[float]) -> tuple[float | None, float | None]:
+    if not values:
+        return None, None
+    mean = sum(values) / len(values)
+    return mean, (sum((v - mean) ** 2 for v in values) / len(values)) ** 0.5
+
+
+def _trial(args) -> dict:
+    import dataclasses
+
+    files, robot, gait, swing = _walking_params(args)
+    gait = dataclasses.replace(gait, target_speed_mps=args.speed)
+
+    def progress(step) -> None:
+        _log(f"step {step.index:3d}  t {step.t:7.3f} s  midstance {step.midstance_speed:6.3f} m/s  "
+             f"length {step.step_length:6.3f} m  period {step.period:5.3f} s")
+
+    if args.batch:
+        from sim_bridge.batch import run_trial
+
+        result = run_trial(robot, gait, swing, duration_s=args.duration, pushes=args.pushes,
+                           speed_schedule=args.speed_schedule, on_step=progress)
+        mode = "batch"
+    else:
+        from trials.trial import GraphTrialConfig, run_graph_trial
+
+        cfg = GraphTrialConfig(args.speed, args.duration, args.pushes, args.speed_schedule, args.composed,
+                               args.realtime, files, PARAMS_DIR / "sim.yaml")
+        result = run_graph_trial(cfg, _log, progress)
+        mode = ("composed" if args.composed else "separate") + (" realtime" if args.realtime else " lockstep")
+    report = result.as_dict()
+    mean, sd = _stats(steady(result.steps))
+    report.update(mode=mode, steady_mean_speed=mean, steady_sd_speed=sd,
+                  real_time_factor=round(result.sim_s / result.wall_s, 3) if result.wall_s else None)
+    if not args.json:
+        print(f"{mode} trial at {args.speed} m/s: {len(result.steps)} steps in {result.sim_s:.2f} s sim, "
+              f"{result.wall_s:.1f} s wall (RTF {report['real_time_factor']}); steady midstance speed "
+              f"{_num(mean)} ± {_num(sd)} m/s; swing CoM RMS {_num(result.swing_rms_m)} m"
+              + (f"; FELL: {result.fall_reason}" if result.fell else ""))
+    return report
+
+
+def _sweep_one(job):
+    from sim_bridge.batch import run_trial
+
+    robot, gait, swing, duration = job
+    return run_trial(robot, gait, swing, duration_s=duration)
+
+
+def _sweep(args) -> dict:
+    import dataclasses
+    from concurrent.futures import ProcessPoolExecutor
+
+    _, robot, gait, swing = _walking_params(args)
+    jobs = [(robot, dataclasses.replace(gait, target_speed_mps=v), swing, args.duration)
+            for v in args.targets]
+    _log(f"{len(jobs)} trials of {args.duration} s on {args.workers} worker(s)")
+    with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
+        results = list(pool.map(_sweep_one, jobs))
+    rows = []
+    for v, r in zip(args.targets, results, strict=True):
+        mean, sd = _stats(steady(r.steps))
+        rows.append({"target": v, "mean": mean, "sd": sd, "error": None if mean is None else mean - v,
+                     "steps": len(r.steps), "fell": r.fell, "fall_reason": r.fall_reason or None,
+                     "swing_rms_m": r.swing_rms_m, "wall_s": round(r.wall_s, 3), "sim_s": round(r.sim_s, 3)})
+    if not args.json:
+        print(f"{'target':>7s} {'mean':>8s} {'sd':>8s} {'error':>8s} {'steps':>5s} {'swing RMS':>9s}")
+        for r in rows:
+            print(f"{r['target']:7.3f} {_num(r['mean']):>8s} {_num(r['sd']):>8s} {_num(r['error']):>8s} "
+                  f"{r['steps']:5d} {_num(r['swing_rms_m']):>9s}"
+                  + (f"  FELL {r['fall_reason']}" if r["fell"] else ""))
+    return {"robot": "sim", "mode": "batch", "duration_s": args.duration, "results": rows}
 
 
 def _graph(args) -> int:
@@ -185,9 +356,21 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "reproduce":
             report = _energy(args) if args.experiment == "energy" else _tracking(args)
+        elif args.command == "trial":
+            report = _trial(args)
+        else:
+            report = _sweep(args)
     except ParamError as err:
         print(f"walker: parameter error: {err}", file=sys.stderr)
         return 2
+    except RuntimeError as err:
+        print(f"walker {args.command}: {err}", file=sys.stderr)
+        return 1
+    if getattr(args, "out", None):
+        args.out.mkdir(parents=True, exist_ok=True)
+        path = args.out / f"{args.command}.json"
+        path.write_text(json.dumps(report, indent=1) + "\n")
+        _log(f"wrote {path}")
     _log(f"done in {time.perf_counter() - t0:.1f} s")
     if args.json:
         report["wall_s"] = round(time.perf_counter() - t0, 3)

@@ -1,0 +1,34 @@
+"""Records of the topics (msgs_py) <-> the gait/ types the controller cores take. No math here."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gait.controller import Commands
+from gait.estimator import ModelState
+from gait.planner import StepPlan
+from msgs_py.joints import JointCommand
+from msgs_py.records import WalkerPlan, WalkerState
+
+__all__ = ["joint_command", "model_state", "step_plan"]
+
+
+def model_state(s: WalkerState) -> ModelState:
+    return ModelState(stance_left=s.stance_left, contact_left=s.contact_left, contact_right=s.contact_right,
+                      airborne=not (s.contact_left or s.contact_right),
+                      p_p=np.array([s.x_p_m, s.z_p_m]), dp_p=np.array([s.dx_p_mps, s.dz_p_mps]),
+                      p_a=np.array([s.x_a_m, s.z_a_m]), dp_a=np.array([s.dx_a_mps, s.dz_a_mps]),
+                      stance_foot_x=s.stance_foot_x_m, rear_foot_x=s.rear_foot_x_m,
+                      stance_spring=s.stance_spring_m, rear_spring=s.rear_spring_m)
+
+
+def step_plan(p: WalkerPlan) -> StepPlan:
+    C = np.array([p.constraint(k)[0] for k in (1, 2, 3)])
+    B = np.array([p.constraint(k)[1] for k in (1, 2, 3)])
+    return StepPlan(p.target_speed_mps, p.target_energy_j, p.support_length_m, p.theta_iii_rad, C, B)
+
+
+def joint_command(c: Commands, s: WalkerState, source: str) -> JointCommand:
+    """The command answering state ``s`` (its stamp), from node ``source``."""
+    return JointCommand(s.stamp_sec, s.stamp_nanosec, dict(c.position), dict(c.velocity), dict(c.effort),
+                        source)

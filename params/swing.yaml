@@ -1,0 +1,8 @@
+# The swing leg's servo (gait.controller.SwingCore; gait.params.SwingParams). SI units.
+/**:
+  ros__parameters:
+    hip_kp_nm_per_rad: 150.0      # swing hip stiffness on the IK of the constraint (10)
+    hip_kd_nms_per_rad: 4.0       # damping: ~0.7 of critical for the 0.05 kg*m^2 leg
+    gravity_compensation: 1.0     # the swing leg's weight torque fed forward
+    stance_hip_compensation: 1.0  # stance hip = -swing hip torque: the boom takes no net reaction
+    hip_torque_max_nm: 18.0       # the hip motors' limit

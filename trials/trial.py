@@ -1,0 +1,199 @@
+"""``walker trial --robot sim``: the sim bridge and the five controller nodes as processes, watched by a
+monitor node that schedules pushes and speed changes in sim time and writes the per-step summary.
+
+Processes: ``python -m sim_bridge.bridge_node`` and ``walker graph`` (five processes, or one with
+``--composed``), all with ``use_sim_time`` and ROS discovery on this machine only. The monitor (this
+process) subscribes ``/walker/phase``, ``/walker/state``, ``/walker/energy``, ``/odom`` and ``/clock``
+with deep queues, so it misses nothing in lockstep, and feeds gait.steps.StepLog -- the same summary the
+ROS-free ``walker sweep`` writes. Pushes go through the bridge's ``~/push`` service (force and duration
+set as its parameters first), so their start lands within a few control periods of the asked time;
+``/cmd_vel`` changes are published when sim time reaches them. Every child is stopped on the way out,
+also on Ctrl-C and on failure.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from gait.phase import Phase
+from gait.steps import StepLog
+from sim_bridge.batch import Push, TrialResult
+
+ROOT = Path(__file__).resolve().parents[1]
+STARTUP_TIMEOUT_S = 120.0
+STOP_GRACE_S = 10.0
+
+
+@dataclass
+class GraphTrialConfig:
+    speed: float
+    duration_s: float
+    pushes: Sequence[Push] = ()
+    speed_schedule: Sequence[tuple[float, float]] = ()
+    composed: bool = False
+    realtime: bool = False
+    params_files: Sequence[Path] = field(default_factory=list)
+    sim_params: Path | None = None
+    fall_height_m: float = 0.35
+    stall_timeout_s: float = 30.0  # wall seconds without sim-time progress -> abort
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def _stop(procs: Sequence[subprocess.Popen]) -> None:
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + STOP_GRACE_S
+    for p in procs:
+        try:
+            p.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
+                    on_step: Callable | None = None) -> TrialResult:
+    """Run one trial through the graph; returns the same TrialResult as sim_bridge.batch.run_trial."""
+    import rclpy
+    from geometry_msgs.msg import Twist
+    from nav_msgs.msg import Odometry
+    from rcl_interfaces.msg import Parameter as ParamMsg
+    from rcl_interfaces.msg import ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64MultiArray
+    from std_srvs.srv import Trigger
+
+    from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState, decode
+    from msgs_py.topics import CLOCK, CMD_VEL, ENERGY, PHASE, STATE, USER_QOS
+
+    sim_args = ["--ros-args", "-p", "use_sim_time:=true"]
+    if cfg.sim_params:
+        sim_args += ["--params-file", str(cfg.sim_params)]
+    sim_args += ["-p", f"mode:={'realtime' if cfg.realtime else 'lockstep'}"]
+    graph_cmd = [sys.executable, "-m", "trials.cli", "graph"] + (["--composed"] if cfg.composed else [])
+    for f in cfg.params_files:
+        graph_cmd += ["--params-file", str(f)]
+    graph_cmd += ["--ros-args", "-p", "use_sim_time:=true", "-p", f"target_speed_mps:={cfg.speed}"]
+    procs: list[subprocess.Popen] = []
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("walker_trial_monitor", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2000, reliability=ReliabilityPolicy.BEST_EFFORT)
+    steps = StepLog()
+    result = TrialResult(cfg.speed, cfg.duration_s, steps.steps, pushes=list(cfg.pushes))
+    latest: dict[str, object] = {}
+    clock = {"t": -1.0}
+
+    def on_phase(msg):
+        ph = decode(WalkerPhase, msg, PHASE)
+        s, e, o = latest.get("state"), latest.get("energy"), latest.get("odom")
+        if s is None or o is None:
+            return
+        steps.sample(ph.stamp_sec + ph.stamp_nanosec * 1e-9, Phase(ph.phase), s.stance_foot_x_m,
+                     o.twist.twist.linear.x, e.energy_j if e is not None else math.nan, latest["speed"])
+        latest["phase"] = ph
+
+    latest["speed"] = cfg.speed
+    node.create_subscription(Float64MultiArray, PHASE, on_phase, deep)
+    node.create_subscription(Float64MultiArray, STATE,
+                             lambda m: latest.__setitem__("state", decode(WalkerState, m, STATE)), deep)
+    node.create_subscription(Float64MultiArray, ENERGY,
+                             lambda m: latest.__setitem__("energy", decode(EnergyStatus, m, ENERGY)), deep)
+    node.create_subscription(Odometry, "/odom", lambda m: latest.__setitem__("odom", m), deep)
+    node.create_subscription(Clock, CLOCK, lambda m: clock.__setitem__(
+        "t", m.clock.sec + m.clock.nanosec * 1e-9), deep)
+    cmd_vel = node.create_publisher(Twist, CMD_VEL, USER_QOS)
+    push_cli = node.create_client(Trigger, "/sim_bridge/push")
+    param_cli = node.create_client(SetParameters, "/sim_bridge/set_parameters")
+
+    def push_now(p: Push) -> None:
+        req = SetParameters.Request(parameters=[
+            ParamMsg(name=n, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=v))
+            for n, v in (("push_force_n", p.force_n), ("push_duration_s", p.duration_s))])
+        fut = param_cli.call_async(req)
+        executor.spin_until_future_complete(fut, timeout_sec=5.0)
+        fut = push_cli.call_async(Trigger.Request())
+        executor.spin_until_future_complete(fut, timeout_sec=5.0)
+        log(f"t = {clock['t']:.3f} s: push {p.force_n:+.1f} N for {p.duration_s} s")
+
+    timed = sorted((p for p in cfg.pushes if p.t_s is not None), key=lambda p: p.t_s)
+    by_step = {p.at_step: p for p in cfg.pushes if p.at_step is not None}
+    schedule = sorted(cfg.speed_schedule)
+    t0 = time.perf_counter()
+    try:
+        procs.append(subprocess.Popen([sys.executable, "-m", "sim_bridge.bridge_node", *sim_args], cwd=ROOT,
+                                      env=_env()))
+        procs.append(subprocess.Popen(graph_cmd, cwd=ROOT, env=_env()))
+        deadline = time.monotonic() + STARTUP_TIMEOUT_S
+        while clock["t"] <= 0.0:
+            executor.spin_once(timeout_sec=0.1)
+            _check_alive(procs)
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"the sim did not start within {STARTUP_TIMEOUT_S:.0f} s")
+        log("graph up, walking")
+        last_t, last_progress = clock["t"], time.monotonic()
+        n_seen = 0
+        while clock["t"] < cfg.duration_s:
+            executor.spin_once(timeout_sec=0.05)
+            t = clock["t"]
+            if t > last_t:
+                last_t, last_progress = t, time.monotonic()
+            elif time.monotonic() - last_progress > cfg.stall_timeout_s:
+                raise RuntimeError(f"sim time stuck at {t:.3f} s for {cfg.stall_timeout_s:.0f} s")
+            _check_alive(procs)
+            while schedule and schedule[0][0] <= t:
+                v = schedule.pop(0)[1]
+                latest["speed"] = v
+                msg = Twist()
+                msg.linear.x = float(v)
+                cmd_vel.publish(msg)
+                log(f"t = {t:.3f} s: /cmd_vel {v} m/s")
+            while timed and timed[0].t_s <= t:
+                push_now(timed.pop(0))
+            ph = latest.get("phase")
+            if (ph is not None and ph.phase == Phase.SS_II and steps.steps
+                    and steps.steps[-1].index in by_step):
+                push_now(by_step.pop(steps.steps[-1].index))
+            if len(steps.steps) > n_seen:
+                if on_step and n_seen:
+                    on_step(steps.steps[n_seen - 1])
+                n_seen = len(steps.steps)
+            odom = latest.get("odom")
+            if odom is not None and odom.pose.pose.position.z < cfg.fall_height_m:
+                result.fell = True
+                result.fall_reason = (f"t = {t:.3f} s: torso at {odom.pose.pose.position.z:.3f} m, "
+                                      f"below {cfg.fall_height_m} m")
+                break
+    finally:
+        result.sim_s = max(clock["t"], 0.0)
+        result.wall_s = time.perf_counter() - t0
+        _stop(procs)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    return result
+
+
+def _check_alive(procs: Sequence[subprocess.Popen]) -> None:
+    for p in procs:
+        if p.poll() is not None:
+            raise RuntimeError(f"{' '.join(p.args[:4])} exited with status {p.returncode}")
