@@ -106,12 +106,14 @@ class KickCore:
 
     def update(self, s: ModelState, plan: StepPlan, phase: Phase, dt_s: float, step_index: int = 1
                ) -> KickOutput:
-        """One sample ``dt_s`` after the last. In DS the rear leg kicks (from step ``kick_from_step``
-        on: the double support of the start belongs to the start push); in SS the stance leg holds."""
+        """One sample ``dt_s`` after the last (0: a repeated sample). In DS the rear leg kicks (from step
+        ``kick_from_step`` on: the double support of the start belongs to the start push); in SS the
+        stance leg holds."""
         energy = self.energy(s, plan)
         e_err = plan.target_energy_j - energy
         in_ds = phase == Phase.DS and step_index >= self.kick_from_step
-        rate = float(self.law.step(np.array([e_err]), dt_s, np.array([in_ds]))[0])
+        # a repeated sample (dt 0: the sim bridge waiting for the graph) gets the hold, the law is not run
+        rate = float(self.law.step(np.array([e_err]), dt_s, np.array([in_ds]))[0]) if dt_s > 0 else 0.0
         stance, rear = _sides(s.stance_left)
         # The stance (in DS: the front) leg's spring base sits at l_f = 0, the natural length l0 of the
         # model's spring; in DS the rear leg's base moves at the kick rate.
@@ -230,7 +232,7 @@ class WalkerController:
         dt = 0.0 if self._last_t is None else t_s - self._last_t
         self._last_t = t_s
         kick = swing = None
-        if self.plan is not None and dt > 0.0:
+        if self.plan is not None and dt >= 0.0:
             kick = self.kick.update(s, self.plan, phase, dt, self.tracker.step_index)
             swing = self.swing.update(s, self.plan, phase)
         commands = merge(kick and kick.commands, swing and swing.commands)

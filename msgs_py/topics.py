@@ -12,7 +12,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 __all__ = [
     "CLOCK", "CMD_VEL", "CONTROL_QOS", "DIAGNOSTICS", "DIAGNOSTICS_QOS", "ENERGY", "JOINT_COMMANDS",
-    "JOINT_STATES", "PHASE", "PLAN", "PLAN_QOS", "STATE", "TOPIC_QOS", "USER_QOS",
+    "JOINT_STATES", "PHASE", "PLAN", "PLAN_QOS", "SAMPLE_QOS", "STATE", "TOPIC_QOS", "USER_QOS",
 ]
 
 JOINT_STATES = "/joint_states"
@@ -27,6 +27,11 @@ CLOCK = "/clock"
 
 CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
                          durability=DurabilityPolicy.VOLATILE)
+#: what a node that pairs the state and phase of one sample subscribes with: best effort like the
+#: streams (so it matches their publishers) but a few samples deep, so neither topic's sample is dropped
+#: while the other is on its way
+SAMPLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=8, reliability=ReliabilityPolicy.BEST_EFFORT,
+                        durability=DurabilityPolicy.VOLATILE)
 PLAN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,

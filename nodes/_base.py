@@ -175,6 +175,11 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # rclpy 7.1.6 can fail to take a message that arrives while SIGINT shuts the context down
+        # ("Unable to convert call argument"); only then is it part of a clean stop
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

@@ -32,3 +32,32 @@ def joint_command(c: Commands, s: WalkerState, source: str) -> JointCommand:
     """The command answering state ``s`` (its stamp), from node ``source``."""
     return JointCommand(s.stamp_sec, s.stamp_nanosec, dict(c.position), dict(c.velocity), dict(c.effort),
                         source)
+
+
+class StampPairs:
+    """Pairs two record streams by stamp: ``callback(a, b)`` once both records of one sample are in.
+
+    The controller nodes act on a state together with the phase computed FROM that state: the two topics
+    arrive in either order, and acting on a state with the phase of the sample before (or after) drives
+    the wrong leg at every touchdown. Bounded: unmatched records older than ``keep`` samples go.
+    """
+
+    def __init__(self, callback, keep: int = 32):
+        self.callback, self.keep = callback, keep
+        self._a: dict[tuple[int, int], object] = {}
+        self._b: dict[tuple[int, int], object] = {}
+
+    def _add(self, mine: dict, other: dict, stamp: tuple[int, int], record, first: bool) -> None:
+        match = other.pop(stamp, None)
+        if match is None:
+            mine[stamp] = record
+            while len(mine) > self.keep:
+                mine.pop(next(iter(mine)))
+            return
+        self.callback(*((record, match) if first else (match, record)))
+
+    def add_a(self, record) -> None:
+        self._add(self._a, self._b, (record.stamp_sec, record.stamp_nanosec), record, True)
+
+    def add_b(self, record) -> None:
+        self._add(self._b, self._a, (record.stamp_sec, record.stamp_nanosec), record, False)

@@ -27,6 +27,7 @@ from nodes._base import WalkerNode, run_node
 from nodes._convert import model_state
 
 MAX_SPEED_MPS = 2.0
+RECENT_STATES = 32
 
 
 def plan_record(plan: StepPlan, **meta) -> WalkerPlan:
@@ -48,6 +49,8 @@ class EnergyPlanner(WalkerNode):
         self.target_speed = self.config[1].target_speed_mps
         self.on_config(self._apply_config)
         self.state: WalkerState | None = None
+        self._recent: dict[tuple[int, int], WalkerState] = {}  # by stamp, insertion-ordered
+        self._pending: tuple[int, int] | None = None  # a touchdown whose state has not arrived yet
         self.step_index = 0
         self.plans_published = 0
         self._pub = self.create_publisher(Float64MultiArray, PLAN, PLAN_QOS)
@@ -68,6 +71,12 @@ class EnergyPlanner(WalkerNode):
 
     def _on_state(self, state: WalkerState) -> None:
         self.state = state
+        self._recent[(state.stamp_sec, state.stamp_nanosec)] = state
+        while len(self._recent) > RECENT_STATES:
+            self._recent.pop(next(iter(self._recent)))
+        if self._pending == (state.stamp_sec, state.stamp_nanosec):
+            self._pending = None
+            self.publish_plan(state)
 
     def _on_cmd_vel(self, msg: Twist) -> None:
         v = msg.linear.x
@@ -80,14 +89,20 @@ class EnergyPlanner(WalkerNode):
         if phase.phase != Phase.DS:
             return
         if phase.event == Event.TOUCHDOWN:
+            # plan from the very sample that touched down: the stance foot switches at that sample, and
+            # the state and phase topics arrive in either order
             self.step_index = phase.step_index
-            self.publish_plan()
+            stamp = (phase.stamp_sec, phase.stamp_nanosec)
+            if stamp in self._recent:
+                self.publish_plan(self._recent[stamp])
+            else:
+                self._pending = stamp
         elif self.plans_published == 0 and self.state is not None:
             self.publish_plan()  # standing in double support at start-up: plan the first step
 
-    def publish_plan(self) -> WalkerPlan | None:
-        """Plan from the latest state and publish it; None (and a warning) without a state yet."""
-        s = self.state
+    def publish_plan(self, state: WalkerState | None = None) -> WalkerPlan | None:
+        """Plan from ``state`` (default: the latest) and publish it; None (and a warning) without one."""
+        s = state or self.state
         if s is None:
             self.get_logger().warning("touchdown before any /walker/state: no plan",
                                       throttle_duration_sec=1.0)

@@ -23,9 +23,9 @@ from gait.params import GaitParams, RobotParams
 from gait.phase import Event, Phase
 from msgs_py.joints import encode_joint_command
 from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, encode
-from msgs_py.topics import CONTROL_QOS, ENERGY, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, STATE
+from msgs_py.topics import CONTROL_QOS, ENERGY, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
 from nodes._base import WalkerNode, run_node
-from nodes._convert import joint_command, model_state, step_plan
+from nodes._convert import StampPairs, joint_command, model_state, step_plan
 from nodes._realtime import RealtimeParams
 
 
@@ -43,8 +43,9 @@ class KickController(WalkerNode):
         self._cmd_pub = self.create_publisher(JointState, JOINT_COMMANDS, CONTROL_QOS)
         self._energy_pub = self.create_publisher(Float64MultiArray, ENERGY, CONTROL_QOS)
         self.subscribe_record(WalkerPlan, PLAN, PLAN_QOS, self._on_plan)
-        self.subscribe_record(WalkerPhase, PHASE, CONTROL_QOS, self._on_phase)
-        self.subscribe_record(WalkerState, STATE, CONTROL_QOS, self._on_state)
+        self._pairs = StampPairs(self._on_sample)  # each state with the phase computed from it
+        self.subscribe_record(WalkerPhase, PHASE, SAMPLE_QOS, self._pairs.add_b)
+        self.subscribe_record(WalkerState, STATE, SAMPLE_QOS, self._pairs.add_a)
 
     @property
     def law(self):
@@ -53,11 +54,12 @@ class KickController(WalkerNode):
     def _on_plan(self, plan: WalkerPlan) -> None:
         self.plan, self._plan = plan, step_plan(plan)
 
-    def _on_phase(self, ph: WalkerPhase) -> None:
+    def _on_sample(self, s: WalkerState, ph: WalkerPhase) -> None:
         if ph.event in (Event.TOUCHDOWN, Event.LIFT_OFF):
             self.core.reset()  # a new double support starts from l_f = 0; SS has zero input
         self.phase = Phase(ph.phase)
         self.step_index = ph.step_index
+        self._on_state(s)
 
     def energy_now(self, s: WalkerState) -> float:
         """The energy the kick controls (gait.controller.KickCore.energy)."""
@@ -66,8 +68,8 @@ class KickController(WalkerNode):
     def _on_state(self, s: WalkerState) -> None:
         dt = 0.0 if self._last_t is None else s.stamp_s - self._last_t
         self._last_t = s.stamp_s
-        if self._plan is None or dt <= 0.0:
-            return  # nothing to aim at yet, or a repeated / out-of-order sample
+        if self._plan is None or dt < 0.0:
+            return  # nothing to aim at yet, or an out-of-order sample (a repeated one gets the hold)
         out = self.core.update(model_state(s), self._plan, self.phase, dt, self.step_index)
         self._cmd_pub.publish(encode_joint_command(joint_command(out.commands, s, self.get_name())))
         self._energy_pub.publish(encode(EnergyStatus(

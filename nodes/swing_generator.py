@@ -20,9 +20,9 @@ from gait.params import RobotParams, SwingParams
 from gait.phase import Phase
 from msgs_py.joints import encode_joint_command
 from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState
-from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, STATE
+from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
 from nodes._base import WalkerNode, run_node
-from nodes._convert import joint_command, model_state, step_plan
+from nodes._convert import StampPairs, joint_command, model_state, step_plan
 from nodes._realtime import RealtimeParams
 
 
@@ -38,16 +38,15 @@ class SwingGenerator(WalkerNode):
         self.clamped = 0
         self._pub = self.create_publisher(JointState, JOINT_COMMANDS, CONTROL_QOS)
         self.subscribe_record(WalkerPlan, PLAN, PLAN_QOS, self._on_plan)
-        self.subscribe_record(WalkerPhase, PHASE, CONTROL_QOS, self._on_phase)
-        self.subscribe_record(WalkerState, STATE, CONTROL_QOS, self._on_state)
+        self._pairs = StampPairs(self._on_sample)  # each state with the phase computed from it
+        self.subscribe_record(WalkerPhase, PHASE, SAMPLE_QOS, self._pairs.add_b)
+        self.subscribe_record(WalkerState, STATE, SAMPLE_QOS, self._pairs.add_a)
 
     def _on_plan(self, plan: WalkerPlan) -> None:
         self.plan, self._plan = plan, step_plan(plan)
 
-    def _on_phase(self, phase: WalkerPhase) -> None:
+    def _on_sample(self, s: WalkerState, phase: WalkerPhase) -> None:
         self.phase = Phase(phase.phase)
-
-    def _on_state(self, s: WalkerState) -> None:
         if self._plan is None:
             return
         out = self.core.update(model_state(s), self._plan, self.phase)

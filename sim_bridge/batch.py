@@ -6,8 +6,8 @@ control period ``k + 1`` -- a fixed one-period actuation delay, as through the g
 
 Start (``start="push"``, the default): the robot stands in the ``ready`` keyframe, feet one stride apart,
 and a documented push (``START_PUSH_N`` for ``START_PUSH_S``) sets it going; the controller runs from the
-first sample. Falls: the torso lower than ``fall_height_m`` or the stance foot sliding faster than
-``slip_speed_mps`` stops the run (the joints go limp) and ``fell`` says why.
+first sample. A fall (sim_bridge.falls: the torso too low, or a loaded foot sliding) stops the run, the
+joints go limp, and ``fell`` says why.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from gait.params import GaitParams, RobotParams, SwingParams
 from gait.phase import Phase
 from gait.steps import Step, StepLog
 
+from .falls import FallMonitor
 from .sim import WalkerSim
 
 __all__ = ["Push", "TrialResult", "parse_push", "run_trial"]
@@ -110,6 +111,7 @@ def run_trial(robot: RobotParams, gait: GaitParams, swing: SwingParams | None = 
     sim.push(START_PUSH_N, START_PUSH_S)
     pending: Commands | None = None
     sq_err, n_err = 0.0, 0
+    falls = FallMonitor(fall_height_m, slip_speed_mps)
     t0 = time.perf_counter()
     n_steps_seen = 0
     while sim.time_s < duration_s - 1e-9:
@@ -134,7 +136,7 @@ def run_trial(robot: RobotParams, gait: GaitParams, swing: SwingParams | None = 
         if tick.swing is not None and tick.phase != Phase.DS:
             sq_err += tick.swing.tracking_error_m ** 2
             n_err += 1
-        reason = _fall(pos[2], tick, vel, fall_height_m, slip_speed_mps, sim)
+        reason = falls.check(sim)
         if reason:
             result.fell, result.fall_reason = True, f"t = {t:.3f} s: {reason}"
             sim.command(effort={"left_hip": 0.0, "right_hip": 0.0},
@@ -148,15 +150,3 @@ def run_trial(robot: RobotParams, gait: GaitParams, swing: SwingParams | None = 
     result.wall_s = time.perf_counter() - t0
     result.swing_rms_m = math.sqrt(sq_err / n_err) if n_err else math.nan
     return result
-
-
-def _fall(torso_z: float, tick, vel, fall_height_m: float, slip_speed_mps: float, sim: WalkerSim) -> str:
-    if torso_z < fall_height_m:
-        return f"torso at {torso_z:.3f} m, below fall_height_m {fall_height_m} m"
-    s = tick.state
-    side = "left" if s.stance_left else "right"
-    if (s.contact_left if s.stance_left else s.contact_right):
-        v = sim.foot_speed(side)
-        if v > slip_speed_mps:
-            return f"{side} foot slipping at {v:.2f} m/s (slip_speed_mps {slip_speed_mps})"
-    return ""

@@ -112,4 +112,4 @@ def test_walker_graph_passes_ros_args_to_the_nodes(monkeypatch):
     monkeypatch.setattr(trials.graph, "run_separate", fake_run)
     assert main(["graph", "--ros-args", "-p", "rt_priority:=20", "-p", "use_sim_time:=true"]) == 0
     assert seen["extra"] == ["-p", "rt_priority:=20", "-p", "use_sim_time:=true"]
-    assert [f.name for f in seen["files"]] == ["robot.yaml", "gait.yaml"]
+    assert [f.name for f in seen["files"]] == ["robot.yaml", "gait.yaml", "swing.yaml"]

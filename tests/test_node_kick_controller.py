@@ -38,6 +38,14 @@ def graph(ros):
     return node, pubs, cmds, energies, ros.spin_until
 
 
+def sample(pubs, t, phase=Phase.DS, event=Event.NONE, step_index=2):
+    """A state and the phase computed from it (same stamp): the node acts on the pair."""
+    st = state(t)
+    pubs[STATE].publish(encode(st))
+    pubs[PHASE].publish(encode(WalkerPhase(stamp_sec=st.stamp_sec, stamp_nanosec=st.stamp_nanosec,
+                                           phase=int(phase), event=int(event), step_index=step_index)))
+
+
 def state(t, stance_left=True):
     return WalkerState(stamp_sec=int(t), stamp_nanosec=round((t % 1) * 1e9), stance_left=stance_left,
                        x_p_m=-0.14, z_p_m=0.46, dx_p_mps=0.5, stance_spring_m=0.01)
@@ -47,12 +55,11 @@ def test_kick_pushes_the_rear_leg_by_the_energy_error(graph):
     node, pubs, cmds, energies, spin_until = graph
     pubs[PLAN].publish(encode(make_plan(target_offset_j=3.0)))
     assert spin_until(lambda: node.plan is not None)
-    pubs[PHASE].publish(encode(WalkerPhase(phase=int(Phase.DS), event=int(Event.TOUCHDOWN), step_index=2)))
-    assert spin_until(lambda: node.step_index == 2)
-    pubs[STATE].publish(encode(state(3.000)))  # the first sample only sets the clock (dt unknown)
-    assert spin_until(lambda: node._last_t == 3.0)
-    pubs[STATE].publish(encode(state(3.002)))
-    assert spin_until(lambda: energies and cmds)
+    sample(pubs, 3.000, event=Event.TOUCHDOWN)  # the first sample only sets the clock (dt unknown)
+    assert spin_until(lambda: node._last_t == 3.0 and node.step_index == 2)
+    sample(pubs, 3.002)
+    assert spin_until(lambda: cmds and cmds[-1].stamp_nanosec == 2_000_000 and energies
+                      and energies[-1].stamp_nanosec == 2_000_000)
     e = energies[-1]
     assert e.energy_error_j == pytest.approx(e.target_energy_j - node.energy_now(state(3.002)))
     gains = node.law.gains
@@ -70,9 +77,9 @@ def test_no_kick_in_the_double_support_of_the_start(graph):
     node, pubs, cmds, energies, spin_until = graph
     pubs[PLAN].publish(encode(make_plan(target_offset_j=5.0)))
     assert spin_until(lambda: node.plan is not None)
-    pubs[STATE].publish(encode(state(3.000)))
+    sample(pubs, 3.000, step_index=0)
     assert spin_until(lambda: node._last_t == 3.0)
-    pubs[STATE].publish(encode(state(3.002)))
+    sample(pubs, 3.002, step_index=0)
     assert spin_until(lambda: energies and cmds)
     assert energies[-1].energy_error_j > 1.0 and cmds[-1].velocity == {"left_leg": 0.0}
 
@@ -81,11 +88,9 @@ def test_zero_input_in_single_support(graph):
     node, pubs, cmds, energies, spin_until = graph
     pubs[PLAN].publish(encode(make_plan(target_offset_j=5.0)))  # large error: would kick hard in DS
     assert spin_until(lambda: node.plan is not None)
-    pubs[PHASE].publish(encode(WalkerPhase(phase=int(Phase.SS_I), event=int(Event.LIFT_OFF))))
-    assert spin_until(lambda: node.phase == Phase.SS_I)
-    pubs[STATE].publish(encode(state(4.0)))
-    assert spin_until(lambda: node._last_t == 4.0)
-    pubs[STATE].publish(encode(state(4.002)))
+    sample(pubs, 4.0, Phase.SS_I, Event.LIFT_OFF)
+    assert spin_until(lambda: node._last_t == 4.0 and node.phase == Phase.SS_I)
+    sample(pubs, 4.002, Phase.SS_I)
     assert spin_until(lambda: cmds)
     assert cmds[-1].velocity == {"left_leg": 0.0}  # the stance leg holds
     assert cmds[-1].position == {"left_leg": 0.0}

@@ -44,9 +44,10 @@ def test_kick_controller_restart_recovers(repo_root, ros):
         end = time.monotonic() + timeout
         while time.monotonic() < end and not cond():
             t[0] += 0.01
-            phase_pub.publish(encode(WalkerPhase(phase=0)))
-            state_pub.publish(encode(WalkerState(stamp_sec=int(t[0]), stamp_nanosec=round((t[0] % 1) * 1e9),
-                                                 x_p_m=-0.14, z_p_m=0.46, dx_p_mps=0.5)))
+            sec, nsec = int(t[0]), round((t[0] % 1) * 1e9)
+            phase_pub.publish(encode(WalkerPhase(stamp_sec=sec, stamp_nanosec=nsec, phase=0)))
+            state_pub.publish(encode(WalkerState(stamp_sec=sec, stamp_nanosec=nsec, x_p_m=-0.14, z_p_m=0.46,
+                                                 dx_p_mps=0.5)))
             ros.executor.spin_once(timeout_sec=0.01)
         return cond()
 

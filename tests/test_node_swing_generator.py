@@ -38,10 +38,11 @@ STATE_MSG = WalkerState(stamp_sec=9, stamp_nanosec=5, stance_left=True, x_p_m=0.
 def test_single_support_commands_the_swing_leg(graph):
     node, pubs, cmds, spin_until = graph
     pubs[PLAN].publish(encode(PLAN_MSG))
-    pubs[PHASE].publish(encode(WalkerPhase(phase=int(Phase.SS_II))))
-    assert spin_until(lambda: node.plan is not None and node.phase == Phase.SS_II)
+    assert spin_until(lambda: node.plan is not None)
     pubs[STATE].publish(encode(STATE_MSG))
+    pubs[PHASE].publish(encode(WalkerPhase(stamp_sec=9, stamp_nanosec=5, phase=int(Phase.SS_II))))
     assert spin_until(lambda: cmds)
+    assert node.phase == Phase.SS_II
     cmd = cmds[-1]
     assert set(cmd.position) == {"right_leg"} == set(cmd.velocity)
     assert set(cmd.effort) == {"left_hip", "right_hip"}
@@ -60,7 +61,8 @@ def test_double_support_hips_are_limp(graph):
     node, pubs, cmds, spin_until = graph
     pubs[PLAN].publish(encode(PLAN_MSG))
     assert spin_until(lambda: node.plan is not None)
-    pubs[STATE].publish(encode(STATE_MSG))
+    pubs[PHASE].publish(encode(WalkerPhase(stamp_sec=9, stamp_nanosec=5, phase=int(Phase.DS))))
+    pubs[STATE].publish(encode(STATE_MSG))  # the other order: the pair still meets
     assert spin_until(lambda: cmds)
     assert node.phase == Phase.DS
     assert cmds[-1].effort == {"left_hip": 0.0, "right_hip": 0.0} and not cmds[-1].position

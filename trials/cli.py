@@ -104,7 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
     gr = sub.add_parser("graph", help="run the five controller nodes (separate processes, or --composed)")
     gr.add_argument("--composed", action="store_true", help="all nodes in one process, one executor")
     gr.add_argument("--params-file", dest="params_files", type=Path, action="append",
-                    help="ROS params file, repeatable (default: params/robot.yaml and params/gait.yaml)")
+                    help="ROS params file, repeatable (default: params/robot.yaml, gait.yaml, swing.yaml)")
     gr.epilog = "Everything after --ros-args goes to every node, e.g. --ros-args -p use_sim_time:=true"
 
     def walking(p: argparse.ArgumentParser) -> None:
@@ -280,7 +280,7 @@ def _sweep(args) -> dict:
 def _graph(args) -> int:
     from trials.graph import run_composed, run_separate
 
-    files = args.params_files or [PARAMS_DIR / "robot.yaml", PARAMS_DIR / "gait.yaml"]
+    files = args.params_files or [PARAMS_DIR / n for n in ("robot.yaml", "gait.yaml", "swing.yaml")]
     for f in files:
         if not f.is_file():
             print(f"walker graph: params file {f} not found", file=sys.stderr)

@@ -104,22 +104,41 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
     latest: dict[str, object] = {}
     clock = {"t": -1.0}
 
+    recent: dict[str, dict[int, object]] = {"state": {}, "energy": {}, "odom": {}}
+
+    def keep(kind: str, sec: int, nanosec: int, record) -> None:
+        """The recent records of a topic by stamp (ns): a phase is matched with ITS sample's state."""
+        store = recent[kind]
+        store[sec * 1_000_000_000 + nanosec] = record
+        latest[kind] = record
+        while len(store) > 256:
+            store.pop(next(iter(store)))
+
     def on_phase(msg):
         ph = decode(WalkerPhase, msg, PHASE)
-        s, e, o = latest.get("state"), latest.get("energy"), latest.get("odom")
-        if s is None or o is None:
-            return
-        steps.sample(ph.stamp_sec + ph.stamp_nanosec * 1e-9, Phase(ph.phase), s.stance_foot_x_m,
-                     o.twist.twist.linear.x, e.energy_j if e is not None else math.nan, latest["speed"])
         latest["phase"] = ph
+        ns = ph.stamp_sec * 1_000_000_000 + ph.stamp_nanosec
+        s, o = recent["state"].get(ns), recent["odom"].get(ns)
+        e = recent["energy"].get(ns, latest.get("energy"))
+        if s is None or o is None:
+            latest.setdefault("unmatched", 0)
+            latest["unmatched"] += 1
+            return
+        steps.sample(ns * 1e-9, Phase(ph.phase), s.stance_foot_x_m, o.twist.twist.linear.x,
+                     e.energy_j if e is not None else math.nan, latest["speed"])
 
     latest["speed"] = cfg.speed
     node.create_subscription(Float64MultiArray, PHASE, on_phase, deep)
-    node.create_subscription(Float64MultiArray, STATE,
-                             lambda m: latest.__setitem__("state", decode(WalkerState, m, STATE)), deep)
-    node.create_subscription(Float64MultiArray, ENERGY,
-                             lambda m: latest.__setitem__("energy", decode(EnergyStatus, m, ENERGY)), deep)
-    node.create_subscription(Odometry, "/odom", lambda m: latest.__setitem__("odom", m), deep)
+    def on_record(kind: str, cls, topic: str):
+        def callback(m):
+            r = decode(cls, m, topic)
+            keep(kind, r.stamp_sec, r.stamp_nanosec, r)
+        return callback
+
+    node.create_subscription(Float64MultiArray, STATE, on_record("state", WalkerState, STATE), deep)
+    node.create_subscription(Float64MultiArray, ENERGY, on_record("energy", EnergyStatus, ENERGY), deep)
+    node.create_subscription(Odometry, "/odom",
+                             lambda m: keep("odom", m.header.stamp.sec, m.header.stamp.nanosec, m), deep)
     node.create_subscription(Clock, CLOCK, lambda m: clock.__setitem__(
         "t", m.clock.sec + m.clock.nanosec * 1e-9), deep)
     cmd_vel = node.create_publisher(Twist, CMD_VEL, USER_QOS)

@@ -1,0 +1,456 @@
+"""``sim_bridge``: the MuJoCo biped (sim_bridge.sim.WalkerSim) as a ROS 2 node, headless.
+
+Publishes ``/joint_states`` (every sensor sample, stamped with the sim time), ``/clock`` (the sim time),
+``/odom`` (ground truth: torso position and orientation, and its linear velocity in the world frame) and
+``/diagnostics``; applies ``/joint_commands`` (by joint name, WalkerSim.command) and rejects malformed ones.
+
+Lockstep (``mode: lockstep``, the default; deterministic): the command computed from sample ``k`` acts
+during control period ``k + 1`` -- the one-period actuation delay of sim_bridge.batch. Each period:
+
+1. publish sample ``k`` (stamp ``t_k``);
+2. wait until every node of ``lockstep_sources`` (the ``header.frame_id`` of its commands) has sent a
+   command stamped ``>= t_{k-1}`` (a newer stamp also counts: a node may skip a sample);
+3. apply, in arrival order, the received commands stamped ``<= t_{k-1}`` (a command answering ``t_k``
+   is held for the next period);
+4. step the physics one control period; ``k += 1``.
+
+A command stamped after the latest sample answers nothing published (e.g. one in flight across a reset)
+and is dropped. Start-up (and after ``~/reset``): until every source has sent a command the physics does
+not advance and sample 0 is republished every 0.05 s; the start push acts from the first physics step.
+After ``lockstep_timeout_s`` (wall) without every source the bridge steps anyway with the held commands,
+counts a timeout and warns, naming the missing source(s). ``mode: realtime``: a wall timer at
+``control_period_s / speed_factor`` applies the latest commands, steps and publishes; nothing waits.
+
+Services: ``~/reset`` (Trigger), ``~/pause`` (SetBool), ``~/step`` (Trigger: ``step_count`` periods while
+paused), ``~/push`` (Trigger: ``push_force_n`` for ``push_duration_s`` on the torso). A fall (torso below
+``fall_height_m``, or a loaded foot sliding faster than ``slip_speed_mps``) makes the joints limp (hip
+efforts 0, leg velocities 0), ignores the controllers until ``~/reset`` and reports ERROR on
+``/diagnostics``.
+
+    ros2 run intermittent_walker sim_bridge --ros-args --params-file params/sim.yaml
+    ros2 service call /sim_bridge/push std_srvs/srv/Trigger
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections import Counter, deque
+from dataclasses import dataclass
+
+import mujoco
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
+
+from gait.params import ParamError, spec
+from msgs_py.joints import JointCommand, JointSample, decode_joint_command, encode_joint_state
+from msgs_py.records import CodecError
+from msgs_py.topics import CLOCK, CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, TOPIC_QOS
+from nodes._base import WalkerNode
+
+from .falls import FallMonitor
+from .sim import HIPS, LEGS, SimCommandError, WalkerSim
+
+__all__ = ["COMMAND_QOS", "ODOM", "PHYSICS_STEP_S", "SimBridge", "SimBridgeParams", "main"]
+
+PHYSICS_STEP_S = 0.0005  # the model's <option timestep> (checked against the model at start-up)
+ODOM = "/odom"
+#: two publishers send one message each per sample: depth 1 would drop one
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+REPUBLISH_S = 0.05  # start-up: republish the current sample this often (wall)
+WAITING_LOG_S = 2.0  # start-up: "waiting for ..." this often (wall)
+LATENCY_BINS = 1000  # latency histogram: 0 .. LATENCY_BINS - 1 periods, and ">= LATENCY_BINS"
+QUEUE_MAX = 1000  # commands held for a later period
+
+
+@dataclass(frozen=True)
+class SimBridgeParams:
+    """The sim bridge node (sim_bridge.bridge_node)."""
+
+    control_period_s: float = spec(0.001, "s", "control period: one sample and one command per period; a "
+                                   "multiple of the 0.5 ms physics step", lo=0.0, lo_open=True, hi=1.0)
+    mode: str = spec("lockstep", "", "lockstep: wait for the controllers' commands every period "
+                     "(deterministic); realtime: a wall timer, no waiting", choices=("lockstep", "realtime"))
+    speed_factor: float = spec(1.0, "1", "realtime mode: sim seconds per wall second", lo=0.0, lo_open=True,
+                               hi=100.0)
+    lockstep_sources: str = spec("kick_controller,swing_generator", "", "comma-separated node names "
+                                 "(header.frame_id of /joint_commands) the lockstep waits for")
+    lockstep_timeout_s: float = spec(0.5, "s", "wall time the lockstep waits for every source before it "
+                                     "steps anyway", lo=0.0, lo_open=True)
+    keyframe: str = spec("ready", "", "model keyframe to start from and to reset to",
+                         choices=("ready", "standing"))
+    start_push_n: float = spec(60.0, "N", "forward push on the torso from the first physics step (0: none)",
+                               lo=-1000.0, hi=1000.0)
+    start_push_s: float = spec(0.2, "s", "duration of the start push", lo=0.0, hi=10.0)
+    push_force_n: float = spec(10.0, "N", "~/push: horizontal force on the torso (+ = forward)",
+                               lo=-1000.0, hi=1000.0)
+    push_duration_s: float = spec(0.15, "s", "~/push: duration", lo=0.0, hi=10.0)
+    step_count: int = spec(1, "", "~/step: control periods to advance while paused", lo=1, hi=1_000_000)
+    fall_height_m: float = spec(0.35, "m", "the walker has fallen when the torso is lower", lo=0.0)
+    slip_speed_mps: float = spec(0.5, "m/s", "the walker has fallen when a loaded foot slides faster",
+                                 lo=0.0, lo_open=True)
+    odom_frame: str = spec("odom", "", "/odom header.frame_id")
+    child_frame: str = spec("torso", "", "/odom child_frame_id")
+
+    def __post_init__(self) -> None:
+        n = round(self.control_period_s / PHYSICS_STEP_S)
+        if n < 1 or abs(n * PHYSICS_STEP_S - self.control_period_s) > 1e-9:
+            raise ParamError(f"control_period_s: {self.control_period_s} s is not a multiple of the "
+                             f"physics step {PHYSICS_STEP_S} s")
+        for key in ("odom_frame", "child_frame"):
+            if not getattr(self, key).strip():
+                raise ParamError(f"{key}: must not be empty")
+        names = [s.strip() for s in self.lockstep_sources.split(",")]
+        if any(not s for s in names) and self.lockstep_sources.strip():
+            raise ParamError(f"lockstep_sources: empty name in {self.lockstep_sources!r}")
+
+    @property
+    def sources(self) -> tuple[str, ...]:
+        return tuple(dict.fromkeys(s.strip() for s in self.lockstep_sources.split(",") if s.strip()))
+
+    @property
+    def substeps(self) -> int:
+        return round(self.control_period_s / PHYSICS_STEP_S)
+
+
+def _ns(t_s: float) -> int:
+    return round(t_s * 1e9)
+
+
+def _quantile(hist: Counter, q: float) -> int | None:
+    total = sum(hist.values())
+    if not total:
+        return None
+    seen = 0
+    for value in sorted(hist):
+        seen += hist[value]
+        if seen >= q * total:
+            return value
+    return max(hist)
+
+
+class SimBridge(WalkerNode):
+    """The sim bridge. Drive it with :meth:`spin_once` (lockstep runs there, never inside a callback)."""
+
+    def __init__(self, **kwargs):
+        super().__init__("sim_bridge", (SimBridgeParams,), **kwargs)
+        p = self.params
+        self.sim = WalkerSim(keyframe=p.keyframe)
+        if abs(self.sim.dt_s - PHYSICS_STEP_S) > 1e-12:
+            raise RuntimeError(f"model timestep {self.sim.dt_s} s, expected {PHYSICS_STEP_S} s")
+        self._torso = mujoco.mj_name2id(self.sim.model, mujoco.mjtObj.mjOBJ_BODY, "torso")
+        self._js_pub = self.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
+        self._clock_pub = self.create_publisher(ClockMsg, CLOCK, TOPIC_QOS[CLOCK])
+        self._odom_pub = self.create_publisher(Odometry, ODOM, CONTROL_QOS)
+        self.create_subscription(JointState, JOINT_COMMANDS, self._on_command, COMMAND_QOS)
+        self.create_service(Trigger, "~/reset", self._srv_reset)
+        self.create_service(SetBool, "~/pause", self._srv_pause)
+        self.create_service(Trigger, "~/step", self._srv_step)
+        self.create_service(Trigger, "~/push", self._srv_push)
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)  # timers never run on /clock (our own)
+        self._timer = None
+        self.paused = False
+        self._step_budget = 0
+        self._reset_state()
+        self.on_config(self._apply_config)
+        self._make_timer(p)
+        self._publish_sample()
+
+    @property
+    def params(self) -> SimBridgeParams:
+        return self.config[0]
+
+    # -- state -----------------------------------------------------------------------------------------
+    def _reset_state(self) -> None:
+        self.steps = 0
+        self.timeouts = 0
+        self.applied = 0
+        self.ignored = 0  # commands received after a fall
+        self.dropped = 0  # stamped after the latest sample, or beyond QUEUE_MAX
+        self.latency: Counter[int] = Counter()
+        self.skipped: Counter[str] = Counter()  # source -> samples it answered none of (a newer one instead)
+        self.fell = ""
+        self._falls = FallMonitor()
+        self.missing: tuple[str, ...] = ()
+        self.rejected.clear()
+        self._queue: deque[JointCommand] = deque()
+        self._latest: dict[str, int] = {}  # source -> newest command stamp (ns) since the reset
+        self._push_armed = True
+        self._prev_ns: int | None = None  # stamp of sample k-1 (None: k = 0)
+        self._cur_ns = _ns(self.sim.time_s)  # stamp of sample k, the latest published
+        self._published_at = time.monotonic()
+        self._waiting_logged_at = -math.inf
+        self._last_timeout_warn = -math.inf
+
+    def _apply_config(self, config: tuple) -> None:
+        new, old = config[0], self.params
+        if (new.mode, new.control_period_s, new.speed_factor) != (old.mode, old.control_period_s,
+                                                                   old.speed_factor):
+            self._make_timer(new)
+
+    def _make_timer(self, p: SimBridgeParams) -> None:
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+        if p.mode == "realtime":
+            self._timer = self.create_timer(p.control_period_s / p.speed_factor, self._on_realtime_tick,
+                                            clock=self._wall)
+
+    # -- input -----------------------------------------------------------------------------------------
+    def _on_command(self, msg: JointState) -> None:
+        try:
+            cmd = decode_joint_command(msg, JOINT_COMMANDS)
+        except CodecError as err:
+            self.reject(JOINT_COMMANDS, err)
+            return
+        stamp = cmd.stamp_sec * 1_000_000_000 + cmd.stamp_nanosec
+        if stamp > self._cur_ns:
+            self.dropped += 1
+            self.get_logger().warning(
+                f"dropped a command from {cmd.source or '?'} stamped {stamp * 1e-9:.4f} s, after the latest "
+                f"sample {self._cur_ns * 1e-9:.4f} s", throttle_duration_sec=1.0)
+            return
+        period_ns = _ns(self.params.control_period_s)
+        self.latency[min(round((self._cur_ns - stamp) / period_ns), LATENCY_BINS)] += 1
+        last = self._latest.get(cmd.source)
+        if last is None or stamp > last:
+            if last is not None and stamp - last > period_ns * 3 // 2:  # it answered no sample in between
+                self.skipped[cmd.source] += round((stamp - last) / period_ns) - 1
+            self._latest[cmd.source] = stamp  # counts for the lockstep wait, also after a fall
+        if self.fell:
+            self.ignored += 1
+            return
+        if len(self._queue) >= QUEUE_MAX:
+            self._queue.popleft()
+            self.dropped += 1
+        self._queue.append(cmd)
+
+    def _apply_commands(self, upto_ns: int | None) -> None:
+        """Apply, in arrival order, the held commands stamped ``<= upto_ns`` (all for ``math.inf``)."""
+        if upto_ns is None:
+            return
+        keep: deque[JointCommand] = deque()
+        for cmd in self._queue:
+            if cmd.stamp_sec * 1_000_000_000 + cmd.stamp_nanosec > upto_ns:
+                keep.append(cmd)
+                continue
+            try:
+                self.sim.command(cmd.position, cmd.velocity, cmd.effort)
+            except SimCommandError as err:
+                self.reject(JOINT_COMMANDS, err)
+                continue
+            self.applied += 1
+        self._queue = keep
+
+    # -- the loop --------------------------------------------------------------------------------------
+    def spin_once(self, executor, timeout_sec: float = 0.05) -> None:
+        """One turn of the node's main loop: advance the lockstep if it may, then let ``executor`` run
+        callbacks (waiting at most ``timeout_sec``, less when a deadline is nearer)."""
+        wait = self.poll()
+        executor.spin_once(timeout_sec=max(0.0, min(wait, timeout_sec)))
+
+    def poll(self) -> float:
+        """Lockstep: step once if the commands are in (or the wait timed out); never blocks. Returns the
+        wall time (s) until the next deadline, 0 after a step."""
+        p = self.params
+        if p.mode != "lockstep":
+            return REPUBLISH_S
+        now = time.monotonic()
+        if self.steps == 0:  # start-up: every source must be there
+            absent = [s for s in p.sources if s not in self._latest]
+            if absent:
+                self.missing = tuple(absent)
+                if now - self._waiting_logged_at >= WAITING_LOG_S:
+                    self._waiting_logged_at = now
+                    self.get_logger().info(f"waiting for {JOINT_COMMANDS} from {', '.join(absent)}")
+                if now - self._published_at >= REPUBLISH_S:
+                    self._publish_sample()
+                    return REPUBLISH_S
+                return self._published_at + REPUBLISH_S - now
+        if self.paused and self._step_budget <= 0:
+            return REPUBLISH_S
+        missing = () if self._prev_ns is None else tuple(
+            s for s in p.sources if self._latest.get(s, -1) < self._prev_ns)
+        self.missing = missing
+        if missing:
+            left = self._published_at + p.lockstep_timeout_s - now
+            if left > 0:
+                return left
+            self.timeouts += 1
+            if now - self._last_timeout_warn >= 1.0:
+                self._last_timeout_warn = now
+                self.get_logger().warning(
+                    f"lockstep: no command from {', '.join(missing)} for the sample at "
+                    f"{self._prev_ns * 1e-9:.4f} s within {p.lockstep_timeout_s} s; stepping with the held "
+                    f"commands ({self.timeouts} timeouts)")
+        self._advance(self._prev_ns)
+        return 0.0
+
+    def _on_realtime_tick(self) -> None:
+        if self.params.mode != "realtime" or (self.paused and self._step_budget <= 0):
+            return
+        self._advance(math.inf)
+
+    def _advance(self, upto_ns) -> None:
+        """Apply the commands due, step one control period, check for a fall, publish the new sample."""
+        p = self.params
+        if self.paused:
+            self._step_budget -= 1
+        if not self.fell:
+            self._apply_commands(upto_ns)
+        else:
+            self._queue.clear()
+        if self._push_armed:
+            self._push_armed = False
+            if p.start_push_n:
+                self.sim.push(p.start_push_n, p.start_push_s)
+        self.sim.step(p.substeps)
+        self.steps += 1
+        if not self.fell:
+            self._check_fall(p)
+        self._prev_ns = self._cur_ns
+        self._publish_sample()
+
+    def _check_fall(self, p: SimBridgeParams) -> None:
+        self._falls.fall_height_m, self._falls.slip_speed_mps = p.fall_height_m, p.slip_speed_mps
+        reason = self._falls.check(self.sim)
+        if reason:
+            self.fell = f"t = {self.sim.time_s:.3f} s: {reason}"
+            self._queue.clear()
+            self.sim.command(effort=dict.fromkeys(HIPS, 0.0), velocity=dict.fromkeys(LEGS, 0.0))
+            self.get_logger().error(f"fell: {self.fell}; joints limp, commands ignored until ~/reset")
+
+    # -- output ----------------------------------------------------------------------------------------
+    def _publish_sample(self) -> None:
+        s = self.sim.sensors()
+        ns = _ns(s.time_s)
+        self._cur_ns = ns
+        sec, nanosec = divmod(ns, 1_000_000_000)
+        effort = {j: s.effort.get(j, 0.0) for j in s.position}  # passive joints: no actuator force
+        self._js_pub.publish(encode_joint_state(JointSample(sec, nanosec, s.position, s.velocity, effort)))
+        clock = ClockMsg()
+        clock.clock.sec, clock.clock.nanosec = sec, nanosec
+        self._clock_pub.publish(clock)
+        pos, vel = self.sim.torso_pose()
+        quat = self.sim.data.xquat[self._torso]
+        odom = Odometry()
+        odom.header.stamp = clock.clock
+        odom.header.frame_id = self.params.odom_frame
+        odom.child_frame_id = self.params.child_frame
+        pp, q = odom.pose.pose.position, odom.pose.pose.orientation
+        pp.x, pp.y, pp.z = (float(v) for v in pos)
+        q.w, q.x, q.y, q.z = (float(v) for v in quat)
+        lin = odom.twist.twist.linear  # world frame (ground truth), not the child frame
+        lin.x, lin.y, lin.z = (float(v) for v in vel)
+        self._odom_pub.publish(odom)
+        self._published_at = time.monotonic()
+
+    def diagnostic_values(self) -> dict[str, str]:
+        p50, p99 = _quantile(self.latency, 0.5), _quantile(self.latency, 0.99)
+        return {
+            "mode": self.params.mode, "paused": str(self.paused), "sim time s": f"{self.sim.time_s:.4f}",
+            "steps": str(self.steps), "lockstep timeouts": str(self.timeouts),
+            "waiting now for": ", ".join(self.missing), "commands applied": str(self.applied),
+            "commands rejected": str(self.rejected[JOINT_COMMANDS]), "commands dropped": str(self.dropped),
+            "commands ignored (fallen)": str(self.ignored),
+            "samples skipped": ", ".join(f"{k} {v}" for k, v in sorted(self.skipped.items())),
+            "latency p50 periods": "" if p50 is None else str(p50),
+            "latency p99 periods": "" if p99 is None else str(p99),
+            "fell": str(bool(self.fell)), "fall reason": self.fell,
+        }
+
+    def diagnostic_status(self) -> DiagnosticStatus:
+        status = DiagnosticStatus(name=self.get_fully_qualified_name(), hardware_id="intermittent_walker")
+        total = sum(self.rejected.values())
+        if self.fell:
+            status.level, status.message = DiagnosticStatus.ERROR, f"fell: {self.fell}"
+        elif total or self.timeouts:
+            status.level = DiagnosticStatus.WARN
+            status.message = f"{total} input message(s) rejected, {self.timeouts} lockstep timeout(s)"
+        else:
+            status.level, status.message = DiagnosticStatus.OK, "ok"
+        values = {f"rejected {topic}": str(n) for topic, n in sorted(self.rejected.items())}
+        values.update(self.diagnostic_values())
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        return status
+
+    def _publish_diagnostics(self) -> None:  # WalkerNode's, with ERROR on a fall
+        msg = DiagnosticArray(status=[self.diagnostic_status()])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(msg)
+
+    # -- services --------------------------------------------------------------------------------------
+    def _srv_reset(self, request, response):
+        self.sim.reset(self.params.keyframe)
+        self._step_budget = 0
+        self._reset_state()
+        self._publish_sample()
+        response.success, response.message = True, f"reset to keyframe {self.params.keyframe!r}"
+        self.get_logger().info(response.message)
+        return response
+
+    def _srv_pause(self, request, response):
+        self.paused = bool(request.data)
+        self._step_budget = 0
+        self._published_at = time.monotonic()  # the lockstep timeout counts from now
+        response.success, response.message = True, "paused" if self.paused else "running"
+        return response
+
+    def _srv_step(self, request, response):
+        if not self.paused:
+            response.success, response.message = False, "not paused (call ~/pause true first)"
+            return response
+        n = self.params.step_count
+        self._step_budget += n
+        self._published_at = time.monotonic()
+        response.success, response.message = True, f"stepping {n} control period(s)"
+        return response
+
+    def _srv_push(self, request, response):
+        p = self.params
+        self.sim.push(p.push_force_n, p.push_duration_s)
+        response.success = True
+        response.message = f"push {p.push_force_n} N for {p.push_duration_s} s at t = {self.sim.time_s:.4f} s"
+        self.get_logger().info(response.message)
+        return response
+
+
+def main(args: list[str] | None = None) -> int:
+    """Init, run the bridge's own loop (SingleThreadedExecutor.spin_once + lockstep), clean shutdown on
+    Ctrl-C / SIGTERM / external shutdown; exit status 2 for a parameter error, named."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = SimBridge()
+        except ParamError as err:
+            print(f"parameter error: {err}", file=sys.stderr)
+            return 2
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok():
+            node.spin_once(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RuntimeError:
+        # SIGINT/SIGTERM shut the context down between rclpy.ok() and the executor's wait (RCLError
+        # "the given context is not valid"), or while a message was being taken: a clean stop
+        if rclpy.ok():
+            raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

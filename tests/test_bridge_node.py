@@ -1,0 +1,297 @@
+"""sim_bridge node: the lockstep (one period per answered sample, a one-period actuation delay), its
+timeout, rejection of malformed commands, the services, falls, realtime mode, parameter refusal.
+
+In-process tests drive the bridge's own loop (``SimBridge.spin_once``) on the probe's executor; a fake
+controller on the probe node answers ``/joint_states`` as kick_controller and swing_generator. Wall time
+is only ever a failure bound (or the length of a "nothing happens" window), never a pass condition.
+"""
+
+import math
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from conftest import stop_process
+from diagnostic_msgs.msg import DiagnosticStatus
+from nav_msgs.msg import Odometry
+from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
+
+from gait.params import ParamError
+from msgs_py.joints import JointCommand, decode_joint_state, encode_joint_command
+from msgs_py.topics import CLOCK, CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, TOPIC_QOS
+from sim_bridge.bridge_node import ODOM, SimBridge, SimBridgeParams
+
+PERIOD = 0.001
+SOURCES = ("kick_controller", "swing_generator")
+DEEP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def ns(sample):
+    return sample.stamp_sec * 1_000_000_000 + sample.stamp_nanosec
+
+
+class Harness:
+    """The bridge under test, a fake controller answering its samples, and what came back."""
+
+    def __init__(self, ros, **params):
+        overrides = [Parameter(k, value=v) for k, v in params.items()]
+        self.ros = ros
+        self.bridge = ros.add(SimBridge(context=ros.context, parameter_overrides=overrides))
+        node = ros.node
+        self.samples = {}  # stamp ns -> JointSample (the last one of that stamp)
+        self.order = []  # stamps in arrival order (republished ones repeated)
+        self.clock = []
+        self.odom = []
+        self.answer = dict.fromkeys(SOURCES, False)  # which fake sources answer
+        self.hold = False  # True: answer only the stamps in self.release
+        self.release = set()
+        self.answered = {s: set() for s in SOURCES}
+        self.hip_effort = {}  # stamp ns -> left_hip effort sent in the answer to that sample
+        self.pubs = {s: node.create_publisher(JointState, JOINT_COMMANDS, CONTROL_QOS) for s in SOURCES}
+        self.raw = node.create_publisher(JointState, JOINT_COMMANDS, DEEP)
+        node.create_subscription(JointState, JOINT_STATES, self._on_sample, DEEP)
+        node.create_subscription(Clock, CLOCK, lambda m: self.clock.append(
+            m.clock.sec + m.clock.nanosec * 1e-9), TOPIC_QOS[CLOCK])
+        node.create_subscription(Odometry, ODOM, self.odom.append, DEEP)
+        assert self.spin_until(lambda: self.bridge.count_subscribers(JOINT_STATES) >= 1
+                               and all(p.get_subscription_count() for p in self.pubs.values()))
+
+    def _on_sample(self, msg):
+        s = decode_joint_state(msg)
+        t = ns(s)
+        self.samples[t] = s
+        self.order.append(t)
+        self.answer_pending()
+
+    def answer_pending(self):
+        for t, s in sorted(self.samples.items()):
+            if self.hold and t not in self.release:
+                continue
+            for source in SOURCES:
+                if not self.answer[source] or t in self.answered[source]:
+                    continue
+                self.answered[source].add(t)
+                if source == "swing_generator":
+                    effort = round(t * 1e-9 % 0.1, 6)  # 0.001 N*m per ms of sim time: names the sample
+                    self.hip_effort[t] = effort
+                    cmd = JointCommand(s.stamp_sec, s.stamp_nanosec, effort={"left_hip": effort,
+                                                                             "right_hip": 0.0},
+                                       source=source)
+                else:
+                    cmd = JointCommand(s.stamp_sec, s.stamp_nanosec, velocity={"left_leg": 0.0,
+                                                                               "right_leg": 0.0},
+                                       source=source)
+                self.pubs[source].publish(encode_joint_command(cmd))
+
+    def spin_until(self, cond, timeout=10.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not cond():
+            self.bridge.spin_once(self.ros.executor, 0.01)
+        return bool(cond())
+
+    def spin_for(self, seconds):
+        self.spin_until(lambda: False, timeout=seconds)
+
+    def call(self, srv_type, name, request):
+        client = self.ros.node.create_client(srv_type, f"/sim_bridge/{name}")
+        assert self.spin_until(client.service_is_ready)
+        future = client.call_async(request)
+        assert self.spin_until(future.done)
+        self.ros.node.destroy_client(client)
+        return future.result()
+
+    def start(self):
+        """Both sources answer every sample; wait for the bridge to run."""
+        self.answer.update(dict.fromkeys(SOURCES, True))
+        self.answer_pending()
+        assert self.spin_until(lambda: self.bridge.steps >= 5)
+
+
+@pytest.fixture
+def harness(ros):
+    made = []
+
+    def make(**params):
+        made.append(Harness(ros, **params))
+        return made[-1]
+
+    return make
+
+
+def test_lockstep_waits_and_advances_one_period_per_answered_sample(harness):
+    h = harness(lockstep_timeout_s=60.0, start_push_n=0.0)  # the timeout must never fire here
+    bridge = h.bridge
+    assert h.spin_until(lambda: len(h.order) >= 3)  # sample 0, republished while the graph comes up
+    assert set(h.order) == {0} and bridge.steps == 0 and set(h.clock) == {0.0}
+    h.hold = True
+    h.release = {0}
+    h.answer["kick_controller"] = True
+    h.answer_pending()
+    h.spin_for(0.3)
+    assert bridge.steps == 0 and bridge.missing == ("swing_generator",)  # one source is not enough
+    h.answer["swing_generator"] = True
+    h.answer_pending()
+    # the answer to sample 0 releases the first period (no commands yet) and the second (sample 0's)
+    assert h.spin_until(lambda: bridge.steps == 2)
+    for k in range(1, 21):  # from now on: exactly one period per answered sample
+        h.spin_for(0.05)
+        assert bridge.steps == k + 1 and max(h.samples) == round((k + 1) * PERIOD * 1e9)
+        assert h.clock[-1] == pytest.approx((k + 1) * PERIOD, abs=1e-9)
+        h.release.add(round(k * PERIOD * 1e9))
+        h.answer_pending()
+        assert h.spin_until(lambda k=k: bridge.steps == k + 2)
+    assert bridge.timeouts == 0 and bridge.rejected[JOINT_COMMANDS] == 0 and not bridge.skipped
+    stamps = sorted(h.samples)
+    assert stamps == [round(k * PERIOD * 1e9) for k in range(len(stamps))]
+    # the one-period actuation delay: the command answering sample k acts during period k + 1, so the
+    # hip force measured in sample k + 2 is the one commanded in the answer to sample k
+    assert h.samples[stamps[1]].effort["left_hip"] == 0.0  # period 0 ran without commands
+    for k in range(len(stamps) - 2):
+        assert h.samples[stamps[k + 2]].effort["left_hip"] == pytest.approx(h.hip_effort[stamps[k]])
+    values = bridge.diagnostic_values()
+    assert values["latency p50 periods"] in ("0", "1") and int(values["latency p99 periods"]) <= 1
+
+
+def test_timeout_steps_with_the_held_commands_and_counts(harness):
+    h = harness(lockstep_timeout_s=0.1, start_push_n=0.0)
+    h.answer.update(dict.fromkeys(SOURCES, True))
+    h.answer_pending()
+    assert h.spin_until(lambda: h.bridge.steps >= 2)
+    h.answer["swing_generator"] = False  # swing_generator goes quiet
+    assert h.spin_until(lambda: h.bridge.timeouts >= 3, timeout=15.0)
+    assert h.bridge.missing == ("swing_generator",)
+    assert h.bridge.steps >= 5 and h.clock[-1] >= 4 * PERIOD - 1e-9
+    values = h.bridge.diagnostic_values()
+    assert int(values["lockstep timeouts"]) >= 3 and values["waiting now for"] == "swing_generator"
+    assert h.bridge.diagnostic_status().level == DiagnosticStatus.WARN
+    last = h.hip_effort[max(h.hip_effort)]  # the held hip command keeps acting
+    assert h.samples[max(h.samples)].effort["left_hip"] == pytest.approx(last)
+
+
+def test_malformed_commands_are_rejected_counted_and_not_applied(harness):
+    h = harness(lockstep_timeout_s=60.0, start_push_n=0.0)
+    h.start()
+    unknown = JointState(name=["left_hip", "left_knee"], effort=[5.0, 5.0])
+    infinite = JointState(name=["left_hip", "right_hip"], effort=[5.0, math.inf])
+    short = JointState(name=["left_hip", "right_hip"], effort=[5.0])
+    wrong_kind = JointState(name=["left_hip", "left_leg"], effort=[5.0, 5.0])  # legs take no effort
+    # NaN is not malformed: it marks a joint the column does not command (msgs_py.joints)
+    absent = JointState(name=["left_hip"], effort=[math.nan])
+    for msg in (unknown, infinite, short, wrong_kind, absent):
+        msg.header.frame_id = "tester"
+        h.raw.publish(msg)
+    assert h.spin_until(lambda: h.bridge.rejected[JOINT_COMMANDS] == 4)
+    seen = h.bridge.steps
+    assert h.spin_until(lambda: h.bridge.steps >= seen + 5)
+    assert h.bridge.rejected[JOINT_COMMANDS] == 4
+    assert all(s.effort["left_hip"] != pytest.approx(5.0) for s in h.samples.values())
+    assert all(math.isfinite(s.effort["left_hip"]) for s in h.samples.values())
+    assert h.bridge.diagnostic_values()["commands rejected"] == "4"
+    assert h.bridge.diagnostic_status().level == DiagnosticStatus.WARN
+
+
+def test_services_pause_step_push_reset(harness):
+    h = harness(lockstep_timeout_s=60.0, start_push_n=0.0, step_count=3)
+    bridge = h.bridge
+    h.start()
+    assert not h.call(Trigger, "step", Trigger.Request()).success  # only while paused
+    assert h.call(SetBool, "pause", SetBool.Request(data=True)).success
+    paused_at = bridge.steps
+    h.spin_for(0.3)
+    assert bridge.steps == paused_at
+    assert h.call(Trigger, "step", Trigger.Request()).success
+    assert h.spin_until(lambda: bridge.steps == paused_at + 3)
+    h.spin_for(0.2)
+    assert bridge.steps == paused_at + 3  # step_count periods, then paused again
+    # push: standing still, then ~/push (10 N for 0.15 s) moves the torso forward on /odom
+    assert abs(h.odom[-1].twist.twist.linear.x) < 1e-3
+    assert h.call(Trigger, "push", Trigger.Request()).success
+    assert h.call(SetBool, "pause", SetBool.Request(data=False)).success
+    t_push = bridge.sim.time_s
+    assert h.spin_until(lambda: bridge.sim.time_s >= t_push + 0.15, timeout=15.0)
+    assert max(o.twist.twist.linear.x for o in h.odom) > 0.03
+    # reset: back to the keyframe at t = 0, counters cleared, and it waits for the sources again
+    h.answer.update(dict.fromkeys(SOURCES, False))
+    assert h.call(Trigger, "reset", Trigger.Request()).success
+    assert bridge.steps == 0 and bridge.sim.time_s == 0.0 and bridge.applied == 0
+    n = len(h.order)
+    assert h.spin_until(lambda: len(h.order) >= n + 3)  # republishing sample 0
+    assert set(h.order[n:]) == {0} and bridge.steps == 0
+    assert abs(h.odom[-1].twist.twist.linear.x) < 1e-6
+    h.answered = {s: set() for s in SOURCES}
+    h.samples = {0: h.samples[0]}
+    h.start()
+
+
+def test_fall_goes_limp_and_reports_error(harness):
+    h = harness(lockstep_timeout_s=60.0, start_push_n=0.0, fall_height_m=0.47)  # ready torso: 0.465 m
+    h.start()
+    assert "fall_height_m" in h.bridge.fell
+    status = h.bridge.diagnostic_status()
+    assert status.level == DiagnosticStatus.ERROR and "torso at" in status.message
+    seen = h.bridge.steps
+    assert h.spin_until(lambda: h.bridge.steps >= seen + 3)  # still stepping and publishing
+    assert h.bridge.applied == 0 and h.bridge.ignored > 0 and h.bridge.timeouts == 0
+    assert h.samples[max(h.samples)].effort["left_hip"] == 0.0
+
+
+def test_realtime_mode_steps_without_commands(harness):
+    h = harness(mode="realtime", speed_factor=1.0)
+    assert h.spin_until(lambda: h.bridge.steps >= 20)
+    assert h.clock and h.clock[-1] > 0.0 and h.bridge.timeouts == 0
+    assert h.call(SetBool, "pause", SetBool.Request(data=True)).success
+    paused_at = h.bridge.steps
+    h.spin_for(0.1)
+    assert h.bridge.steps == paused_at
+
+
+def test_bad_control_period_is_refused_with_the_key(ros):
+    with pytest.raises(ParamError, match="control_period_s"):
+        SimBridge(context=ros.context, parameter_overrides=[Parameter("control_period_s", value=0.0007)])
+    bridge = ros.add(SimBridge(context=ros.context))
+    result = bridge.set_parameters([Parameter("control_period_s", value=0.0007)])[0]
+    assert not result.successful and result.reason.startswith("control_period_s:")
+    assert bridge.params.control_period_s == 0.001
+    assert bridge.set_parameters([Parameter("control_period_s", value=0.002)])[0].successful
+    assert bridge.params.substeps == 4
+
+
+def test_keyframe_choices_are_the_models_keyframes():
+    import mujoco
+
+    from sim_bridge.bridge_node import PHYSICS_STEP_S
+    from sim_bridge.sim import WalkerSim
+
+    sim = WalkerSim()
+    names = {mujoco.mj_id2name(sim.model, mujoco.mjtObj.mjOBJ_KEY, i) for i in range(sim.model.nkey)}
+    spec = {f.name: f for f in SimBridgeParams.__dataclass_fields__.values()}["keyframe"]
+    assert set(spec.metadata["choices"]) == names
+    assert sim.dt_s == PHYSICS_STEP_S
+
+
+def test_process_refuses_a_bad_parameter_and_runs_with_the_params_file(repo_root, ros):
+    cmd = [sys.executable, "-m", "sim_bridge.bridge_node", "--ros-args"]
+    bad = subprocess.Popen([*cmd, "-p", "control_period_s:=0.0007"], cwd=repo_root, stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
+    try:
+        _, err = bad.communicate(timeout=30)
+    finally:
+        stop_process(bad)
+    assert bad.returncode == 2 and "control_period_s: 0.0007 s is not a multiple" in err
+    proc = subprocess.Popen([*cmd, "--params-file", str(repo_root / "params/sim.yaml")], cwd=repo_root,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        got = []
+        ros.node.create_subscription(JointState, JOINT_STATES, got.append, DEEP)
+        assert ros.spin_until(lambda: len(got) >= 2, timeout=30.0), "no /joint_states from the process"
+        assert {(m.header.stamp.sec, m.header.stamp.nanosec) for m in got} == {(0, 0)}  # waiting
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=20) == 0
+    finally:
+        stop_process(proc)
