@@ -1,10 +1,17 @@
 SHELL := /bin/bash
 .SHELLFLAGS := -eu -o pipefail -c
 
-.PHONY: setup reproduce test lint bench bench-latency clean
+.PHONY: setup trial sweep reproduce test lint bench bench-latency clean
 
 setup:
 	bash scripts/setup.sh
+
+trial: setup
+	. scripts/env.sh && walker trial --robot sim --speed 0.3 --duration 20 --out out/trial
+	@echo "Per-step summary written to $(CURDIR)/out/trial/trial.json"
+
+sweep: setup
+	. scripts/env.sh && walker sweep --out out/sweep
 
 reproduce: setup
 	. scripts/env.sh && mkdir -p out/reproduce && walker reproduce energy --plots out/reproduce && walker reproduce tracking --plots out/reproduce

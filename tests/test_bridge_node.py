@@ -89,6 +89,14 @@ class Harness:
                                        source=source)
                 self.pubs[source].publish(encode_joint_command(cmd))
 
+    def odom_at(self, t_s, since=0):
+        """The /odom message stamped ``t_s`` (to the control period), among those from index ``since``."""
+        want = round(t_s / PERIOD)
+        for o in reversed(self.odom[since:]):
+            if round((o.header.stamp.sec + o.header.stamp.nanosec * 1e-9) / PERIOD) == want:
+                return o
+        return None
+
     def spin_until(self, cond, timeout=10.0):
         end = time.monotonic() + timeout
         while time.monotonic() < end and not cond():
@@ -209,21 +217,26 @@ def test_services_pause_step_push_reset(harness):
     assert h.spin_until(lambda: bridge.steps == paused_at + 3)
     h.spin_for(0.2)
     assert bridge.steps == paused_at + 3  # step_count periods, then paused again
-    # push: standing still, then ~/push (10 N for 0.15 s) moves the torso forward on /odom
-    assert abs(h.odom[-1].twist.twist.linear.x) < 1e-3
-    assert h.call(Trigger, "push", Trigger.Request()).success
-    assert h.call(SetBool, "pause", SetBool.Request(data=False)).success
+    # push: standing still, then ~/push (10 N for 0.15 s) moves the torso forward on /odom; paused, so
+    # the last /odom published is the one at the end of the push (best effort drops only older ones)
     t_push = bridge.sim.time_s
-    assert h.spin_until(lambda: bridge.sim.time_s >= t_push + 0.15, timeout=15.0)
-    assert max(o.twist.twist.linear.x for o in h.odom) > 0.03
+    assert h.spin_until(lambda: h.odom_at(t_push) is not None)
+    assert abs(h.odom_at(t_push).twist.twist.linear.x) < 1e-3
+    assert h.call(Trigger, "push", Trigger.Request()).success
+    assert bridge.set_parameters([Parameter("step_count", value=150)])[0].successful  # live
+    assert h.call(Trigger, "step", Trigger.Request()).success
+    assert h.spin_until(lambda: h.odom_at(t_push + 0.15) is not None, timeout=15.0)
+    assert h.odom_at(t_push + 0.15).twist.twist.linear.x > 0.03
+    assert h.call(SetBool, "pause", SetBool.Request(data=False)).success
     # reset: back to the keyframe at t = 0, counters cleared, and it waits for the sources again
     h.answer.update(dict.fromkeys(SOURCES, False))
     assert h.call(Trigger, "reset", Trigger.Request()).success
     assert bridge.steps == 0 and bridge.sim.time_s == 0.0 and bridge.applied == 0
-    n = len(h.order)
+    n, n_odom = len(h.order), len(h.odom)
     assert h.spin_until(lambda: len(h.order) >= n + 3)  # republishing sample 0
     assert set(h.order[n:]) == {0} and bridge.steps == 0
-    assert abs(h.odom[-1].twist.twist.linear.x) < 1e-6
+    assert h.spin_until(lambda: h.odom_at(0.0, since=n_odom) is not None)
+    assert h.odom_at(0.0, since=n_odom).twist.twist.linear.x == 0.0
     h.answered = {s: set() for s in SOURCES}
     h.samples = {0: h.samples[0]}
     h.start()
