@@ -2,18 +2,18 @@
 #   ros2 run intermittent_walker sim_bridge --ros-args --params-file params/sim.yaml
 /**:
   ros__parameters:
-    control_period_s: 0.001       # s; one sample, one command per period; a multiple of the 0.5 ms physics step
-    mode: lockstep                # lockstep: wait for the controllers every period (deterministic); realtime: wall timer
-    speed_factor: 1.0             # realtime: sim seconds per wall second
-    lockstep_sources: "kick_controller,swing_generator"  # node names (/joint_commands header.frame_id) to wait for
-    lockstep_timeout_s: 0.5       # s wall; then step anyway with the held commands (counted, warned)
-    keyframe: ready               # start and ~/reset pose: ready (feet one stride apart) or standing
-    start_push_n: 60.0            # N forward on the torso from the first physics step (0: no push)
-    start_push_s: 0.2             # s (sim_bridge.batch START_PUSH_N / START_PUSH_S)
-    push_force_n: 10.0            # N, ~/push (seed 1 Fig 8e: +-10 N)
-    push_duration_s: 0.15         # s, ~/push
-    step_count: 1                 # control periods per ~/step while paused
-    fall_height_m: 0.35           # fallen: torso below this
-    slip_speed_mps: 0.5           # fallen: a loaded foot (spring > 2 mm) sliding faster than this
-    odom_frame: odom              # /odom header.frame_id
-    child_frame: torso            # /odom child_frame_id
+    control_period_s: 0.001     # s, one sample and one command per period; a multiple of the 0.5 ms step
+    mode: lockstep              # lockstep: wait for the controllers (deterministic); realtime: wall timer
+    speed_factor: 1.0           # realtime: sim seconds per wall second
+    lockstep_sources: "kick_controller,swing_generator"  # /joint_commands header.frame_id to wait for
+    lockstep_timeout_s: 0.5     # s (wall), then step anyway with the held commands (counted, warned)
+    keyframe: ready             # start and ~/reset pose: ready (feet one stride apart) or standing
+    start_push_n: 60.0          # N forward on the torso from the first physics step (0: no push)
+    start_push_s: 0.2           # s (sim_bridge.batch START_PUSH_N / START_PUSH_S)
+    push_force_n: 10.0          # N, ~/push (seed 1 Fig 8e: +-10 N)
+    push_duration_s: 0.15       # s, ~/push
+    step_count: 1               # control periods per ~/step while paused
+    fall_height_m: 0.35         # fallen: torso below this
+    slip_speed_mps: 0.5         # fallen: a loaded foot (spring > 2 mm) sliding faster than this
+    odom_frame: odom            # /odom header.frame_id
+    child_frame: torso          # /odom child_frame_id

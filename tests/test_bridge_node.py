@@ -141,16 +141,19 @@ def test_lockstep_waits_and_advances_one_period_per_answered_sample(harness):
     h.release = {0}
     h.answer["kick_controller"] = True
     h.answer_pending()
+    assert h.spin_until(lambda: bridge.missing == ("swing_generator",))
     h.spin_for(0.3)
-    assert bridge.steps == 0 and bridge.missing == ("swing_generator",)  # one source is not enough
+    assert bridge.steps == 0  # one source is not enough
     h.answer["swing_generator"] = True
     h.answer_pending()
     # the answer to sample 0 releases the first period (no commands yet) and the second (sample 0's)
     assert h.spin_until(lambda: bridge.steps == 2)
     for k in range(1, 21):  # from now on: exactly one period per answered sample
+        latest = round((k + 1) * PERIOD * 1e9)
+        assert h.spin_until(lambda latest=latest: max(h.samples) == latest and h.clock
+                            and round(h.clock[-1] * 1e9) == latest)
         h.spin_for(0.05)
-        assert bridge.steps == k + 1 and max(h.samples) == round((k + 1) * PERIOD * 1e9)
-        assert h.clock[-1] == pytest.approx((k + 1) * PERIOD, abs=1e-9)
+        assert bridge.steps == k + 1 and max(h.samples) == latest  # and no further without an answer
         h.release.add(round(k * PERIOD * 1e9))
         h.answer_pending()
         assert h.spin_until(lambda k=k: bridge.steps == k + 2)
@@ -233,8 +236,10 @@ def test_services_pause_step_push_reset(harness):
     assert h.call(Trigger, "reset", Trigger.Request()).success
     assert bridge.steps == 0 and bridge.sim.time_s == 0.0 and bridge.applied == 0
     n, n_odom = len(h.order), len(h.odom)
-    assert h.spin_until(lambda: len(h.order) >= n + 3)  # republishing sample 0
-    assert set(h.order[n:]) == {0} and bridge.steps == 0
+    assert h.spin_until(lambda: h.order[n:].count(0) >= 3)  # republishing sample 0
+    first = h.order.index(0, n)  # samples published before the reset may still have been on their way
+    h.spin_for(0.2)
+    assert set(h.order[first:]) == {0} and bridge.steps == 0
     assert h.spin_until(lambda: h.odom_at(0.0, since=n_odom) is not None)
     assert h.odom_at(0.0, since=n_odom).twist.twist.linear.x == 0.0
     h.answered = {s: set() for s in SOURCES}
