@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
 from gait.controller import Commands
@@ -10,7 +12,7 @@ from gait.planner import StepPlan
 from msgs_py.joints import JointCommand
 from msgs_py.records import WalkerPlan, WalkerState
 
-__all__ = ["joint_command", "model_state", "step_plan"]
+__all__ = ["PlanGate", "StampPairs", "joint_command", "model_state", "step_plan"]
 
 
 def model_state(s: WalkerState) -> ModelState:
@@ -61,3 +63,36 @@ class StampPairs:
 
     def add_b(self, record) -> None:
         self._add(self._b, self._a, (record.stamp_sec, record.stamp_nanosec), record, False)
+
+
+class PlanGate:
+    """Holds (state, phase) samples of a step until that step's plan is in, so every sample after a
+    touchdown is acted on with the plan made at that touchdown -- as the batch runner does -- whatever
+    the order in which the plan and the samples arrive. A plan later than ``max_wait_s`` (of sample
+    time) releases the held samples with the plan at hand, counted in ``late``.
+    """
+
+    def __init__(self, act, max_wait_s: float = 0.02):
+        self.act, self.max_wait_s = act, max_wait_s
+        self.plan_step = -1
+        self.late = 0
+        self._held: deque = deque()
+
+    def sample(self, state, phase) -> None:
+        self._held.append((state, phase))
+        self._flush()
+
+    def plan(self, step_index: int) -> None:
+        self.plan_step = step_index
+        self._flush()
+
+    def _flush(self) -> None:
+        newest = self._held[-1][0].stamp_s if self._held else 0.0
+        while self._held:
+            state, phase = self._held[0]
+            if phase.step_index > self.plan_step:
+                if newest - state.stamp_s < self.max_wait_s:
+                    return
+                self.late += 1
+            self._held.popleft()
+            self.act(state, phase)

@@ -22,7 +22,7 @@ from gait.params import GaitParams, RobotParams
 from gait.phase import Event, Phase
 from gait.planner import StepPlan, StepPlanner
 from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, encode
-from msgs_py.topics import CMD_VEL, CONTROL_QOS, PHASE, PLAN, PLAN_QOS, STATE, USER_QOS
+from msgs_py.topics import CMD_VEL, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE, USER_QOS
 from nodes._base import WalkerNode, run_node
 from nodes._convert import model_state
 
@@ -54,8 +54,8 @@ class EnergyPlanner(WalkerNode):
         self.step_index = 0
         self.plans_published = 0
         self._pub = self.create_publisher(Float64MultiArray, PLAN, PLAN_QOS)
-        self.subscribe_record(WalkerState, STATE, CONTROL_QOS, self._on_state)
-        self.subscribe_record(WalkerPhase, PHASE, CONTROL_QOS, self._on_phase)
+        self.subscribe_record(WalkerState, STATE, SAMPLE_QOS, self._on_state)
+        self.subscribe_record(WalkerPhase, PHASE, SAMPLE_QOS, self._on_phase)
         self.create_subscription(Twist, CMD_VEL, self._on_cmd_vel, USER_QOS)
 
     def _apply_config(self, config: tuple) -> None:

@@ -25,7 +25,7 @@ from msgs_py.joints import encode_joint_command
 from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, encode
 from msgs_py.topics import CONTROL_QOS, ENERGY, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
 from nodes._base import WalkerNode, run_node
-from nodes._convert import StampPairs, joint_command, model_state, step_plan
+from nodes._convert import PlanGate, StampPairs, joint_command, model_state, step_plan
 from nodes._realtime import RealtimeParams
 
 
@@ -43,7 +43,8 @@ class KickController(WalkerNode):
         self._cmd_pub = self.create_publisher(JointState, JOINT_COMMANDS, CONTROL_QOS)
         self._energy_pub = self.create_publisher(Float64MultiArray, ENERGY, CONTROL_QOS)
         self.subscribe_record(WalkerPlan, PLAN, PLAN_QOS, self._on_plan)
-        self._pairs = StampPairs(self._on_sample)  # each state with the phase computed from it
+        self._gate = PlanGate(self._on_sample)  # a step's samples wait for its plan
+        self._pairs = StampPairs(self._gate.sample)  # each state with the phase computed from it
         self.subscribe_record(WalkerPhase, PHASE, SAMPLE_QOS, self._pairs.add_b)
         self.subscribe_record(WalkerState, STATE, SAMPLE_QOS, self._pairs.add_a)
 
@@ -53,6 +54,7 @@ class KickController(WalkerNode):
 
     def _on_plan(self, plan: WalkerPlan) -> None:
         self.plan, self._plan = plan, step_plan(plan)
+        self._gate.plan(plan.step_index)
 
     def _on_sample(self, s: WalkerState, ph: WalkerPhase) -> None:
         if ph.event in (Event.TOUCHDOWN, Event.LIFT_OFF):
@@ -80,7 +82,8 @@ class KickController(WalkerNode):
         self.commands += 1
 
     def diagnostic_values(self) -> dict[str, str]:
-        return {"commands": str(self.commands), "have plan": str(self.plan is not None),
+        return {"late plans": str(self._gate.late), "commands": str(self.commands),
+                "have plan": str(self.plan is not None),
                 "kp": str(self.law.gains.kp)}
 
 

@@ -19,7 +19,7 @@ from gait.params import GaitParams, RobotParams
 from gait.phase import Event, PhaseTracker
 from gait.planner import StepPlanner
 from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, encode
-from msgs_py.topics import CONTROL_QOS, PHASE, PLAN, PLAN_QOS, STATE
+from msgs_py.topics import CONTROL_QOS, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
 from nodes._base import WalkerNode, run_node
 from nodes._realtime import RealtimeParams
 
@@ -33,7 +33,7 @@ class PhaseDetector(WalkerNode):
         self.on_config(self._apply_config)
         self.events_seen = 0
         self._pub = self.create_publisher(Float64MultiArray, PHASE, CONTROL_QOS)
-        self.subscribe_record(WalkerState, STATE, CONTROL_QOS, self._on_state)
+        self.subscribe_record(WalkerState, STATE, SAMPLE_QOS, self._on_state)
         self.subscribe_record(WalkerPlan, PLAN, PLAN_QOS, self._on_plan)
 
     def _apply_config(self, config: tuple) -> None:

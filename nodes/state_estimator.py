@@ -15,7 +15,7 @@ from gait.estimator import StateEstimator
 from gait.params import EstimatorParams, RobotParams
 from msgs_py.joints import decode_joint_state
 from msgs_py.records import WalkerState, encode
-from msgs_py.topics import CONTROL_QOS, JOINT_STATES, STATE
+from msgs_py.topics import CONTROL_QOS, JOINT_STATES, SAMPLE_QOS, STATE
 from nodes._base import WalkerNode, run_node
 from nodes._realtime import RealtimeParams
 
@@ -27,7 +27,7 @@ class StateEstimatorNode(WalkerNode):
         self.on_config(lambda cfg: setattr(self, "_estimator", self._make(cfg)))
         self.published = 0
         self._pub = self.create_publisher(Float64MultiArray, STATE, CONTROL_QOS)
-        self.create_subscription(JointState, JOINT_STATES, self._on_joint_states, CONTROL_QOS)
+        self.create_subscription(JointState, JOINT_STATES, self._on_joint_states, SAMPLE_QOS)
 
     @staticmethod
     def _make(config: tuple) -> StateEstimator:

@@ -22,7 +22,7 @@ from msgs_py.joints import encode_joint_command
 from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState
 from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
 from nodes._base import WalkerNode, run_node
-from nodes._convert import StampPairs, joint_command, model_state, step_plan
+from nodes._convert import PlanGate, StampPairs, joint_command, model_state, step_plan
 from nodes._realtime import RealtimeParams
 
 
@@ -38,12 +38,14 @@ class SwingGenerator(WalkerNode):
         self.clamped = 0
         self._pub = self.create_publisher(JointState, JOINT_COMMANDS, CONTROL_QOS)
         self.subscribe_record(WalkerPlan, PLAN, PLAN_QOS, self._on_plan)
-        self._pairs = StampPairs(self._on_sample)  # each state with the phase computed from it
+        self._gate = PlanGate(self._on_sample)  # a step's samples wait for its plan
+        self._pairs = StampPairs(self._gate.sample)  # each state with the phase computed from it
         self.subscribe_record(WalkerPhase, PHASE, SAMPLE_QOS, self._pairs.add_b)
         self.subscribe_record(WalkerState, STATE, SAMPLE_QOS, self._pairs.add_a)
 
     def _on_plan(self, plan: WalkerPlan) -> None:
         self.plan, self._plan = plan, step_plan(plan)
+        self._gate.plan(plan.step_index)
 
     def _on_sample(self, s: WalkerState, phase: WalkerPhase) -> None:
         self.phase = Phase(phase.phase)
@@ -55,7 +57,8 @@ class SwingGenerator(WalkerNode):
         self.commands += 1
 
     def diagnostic_values(self) -> dict[str, str]:
-        return {"commands": str(self.commands), "clamped targets": str(self.clamped)}
+        return {"late plans": str(self._gate.late), "commands": str(self.commands),
+                "clamped targets": str(self.clamped)}
 
 
 def main(args: list[str] | None = None) -> int:

@@ -12,6 +12,7 @@
     start_push_s: 0.2           # s (sim_bridge.batch START_PUSH_N / START_PUSH_S)
     push_force_n: 10.0          # N, ~/push (seed 1 Fig 8e: +-10 N)
     push_duration_s: 0.15       # s, ~/push
+    start_paused: false         # walker trial starts it paused and unpauses once its monitor listens
     step_count: 1               # control periods per ~/step while paused
     fall_height_m: 0.35         # fallen: torso below this
     slip_speed_mps: 0.5         # fallen: a loaded foot (spring > 2 mm) sliding faster than this

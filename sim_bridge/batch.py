@@ -79,6 +79,8 @@ class TrialResult:
     wall_s: float = 0.0
     swing_rms_m: float = math.nan  # swing-leg CoM tracking in SS, RMS of |p_a - (C p_p + B)|
     pushes: list[Push] = field(default_factory=list)
+    diagnostics: dict[str, dict] = field(default_factory=dict)  # through the graph: each node's last status
+    unmatched_phase_samples: int = 0  # through the graph: phase messages whose state/odom never came
 
     def complete(self) -> list[Step]:
         """Steps that reached midstance."""
@@ -88,7 +90,9 @@ class TrialResult:
         return {"robot": "sim", "target_speed": self.target_speed, "fell": self.fell,
                 "fall_reason": self.fall_reason or None, "wall_s": round(self.wall_s, 3),
                 "sim_s": round(self.sim_s, 4), "swing_rms_m": self.swing_rms_m,
-                "pushes": [p.as_dict() for p in self.pushes], "steps": [s.as_dict() for s in self.steps]}
+                "pushes": [p.as_dict() for p in self.pushes], "diagnostics": self.diagnostics,
+                "unmatched_phase_samples": self.unmatched_phase_samples,
+                "steps": [s.as_dict() for s in self.steps]}
 
 
 def run_trial(robot: RobotParams, gait: GaitParams, swing: SwingParams | None = None, *,

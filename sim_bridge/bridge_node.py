@@ -94,6 +94,8 @@ class SimBridgeParams:
                                lo=-1000.0, hi=1000.0)
     push_duration_s: float = spec(0.15, "s", "~/push: duration", lo=0.0, hi=10.0)
     step_count: int = spec(1, "", "~/step: control periods to advance while paused", lo=1, hi=1_000_000)
+    start_paused: bool = spec(False, "", "start paused (sample 0 is still published and answered): a "
+                              "recorder or monitor unpauses with ~/pause false once it listens")
     fall_height_m: float = spec(0.35, "m", "the walker has fallen when the torso is lower", lo=0.0)
     slip_speed_mps: float = spec(0.5, "m/s", "the walker has fallen when a loaded foot slides faster",
                                  lo=0.0, lo_open=True)
@@ -157,7 +159,7 @@ class SimBridge(WalkerNode):
         self.create_service(Trigger, "~/push", self._srv_push)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)  # timers never run on /clock (our own)
         self._timer = None
-        self.paused = False
+        self.paused = p.start_paused
         self._step_budget = 0
         self._reset_state()
         self.on_config(self._apply_config)
@@ -276,6 +278,8 @@ class SimBridge(WalkerNode):
                     return REPUBLISH_S
                 return self._published_at + REPUBLISH_S - now
         if self.paused and self._step_budget <= 0:
+            if now - self._published_at >= REPUBLISH_S:  # late subscribers still get the sample
+                self._publish_sample()
             return REPUBLISH_S
         missing = () if self._prev_ns is None else tuple(
             s for s in p.sources if self._latest.get(s, -1) < self._prev_ns)

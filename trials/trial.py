@@ -19,6 +19,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,6 +31,8 @@ from sim_bridge.batch import Push, TrialResult
 ROOT = Path(__file__).resolve().parents[1]
 STARTUP_TIMEOUT_S = 120.0
 STOP_GRACE_S = 10.0
+KEEP_SAMPLES = 5000  # per topic, by stamp: the monitor may lag the lockstep by seconds of samples
+MATCH_WINDOW_NS = 2_000_000_000  # sim time a sample's records may trail each other
 
 
 @dataclass
@@ -70,6 +73,7 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
                     on_step: Callable | None = None) -> TrialResult:
     """Run one trial through the graph; returns the same TrialResult as sim_bridge.batch.run_trial."""
     import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
     from rcl_interfaces.msg import Parameter as ParamMsg
@@ -79,15 +83,15 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64MultiArray
-    from std_srvs.srv import Trigger
+    from std_srvs.srv import SetBool, Trigger
 
     from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState, decode
-    from msgs_py.topics import CLOCK, CMD_VEL, ENERGY, PHASE, STATE, USER_QOS
+    from msgs_py.topics import CLOCK, CMD_VEL, DIAGNOSTICS, DIAGNOSTICS_QOS, ENERGY, PHASE, STATE, USER_QOS
 
     sim_args = ["--ros-args", "-p", "use_sim_time:=true"]
     if cfg.sim_params:
         sim_args += ["--params-file", str(cfg.sim_params)]
-    sim_args += ["-p", f"mode:={'realtime' if cfg.realtime else 'lockstep'}"]
+    sim_args += ["-p", f"mode:={'realtime' if cfg.realtime else 'lockstep'}", "-p", "start_paused:=true"]
     graph_cmd = [sys.executable, "-m", "trials.cli", "graph"] + (["--composed"] if cfg.composed else [])
     for f in cfg.params_files:
         graph_cmd += ["--params-file", str(f)]
@@ -105,27 +109,40 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
     clock = {"t": -1.0}
 
     recent: dict[str, dict[int, object]] = {"state": {}, "energy": {}, "odom": {}}
+    waiting: deque = deque()  # phase records whose sample's state / odom / energy are not all in yet
 
     def keep(kind: str, sec: int, nanosec: int, record) -> None:
-        """The recent records of a topic by stamp (ns): a phase is matched with ITS sample's state."""
+        """The recent records of a topic by stamp (ns): a phase is matched with ITS sample's records."""
         store = recent[kind]
         store[sec * 1_000_000_000 + nanosec] = record
         latest[kind] = record
-        while len(store) > 256:
+        while len(store) > KEEP_SAMPLES:
             store.pop(next(iter(store)))
 
     def on_phase(msg):
         ph = decode(WalkerPhase, msg, PHASE)
         latest["phase"] = ph
-        ns = ph.stamp_sec * 1_000_000_000 + ph.stamp_nanosec
-        s, o = recent["state"].get(ns), recent["odom"].get(ns)
-        e = recent["energy"].get(ns, latest.get("energy"))
-        if s is None or o is None:
-            latest.setdefault("unmatched", 0)
-            latest["unmatched"] += 1
-            return
-        steps.sample(ns * 1e-9, Phase(ph.phase), s.stance_foot_x_m, o.twist.twist.linear.x,
-                     e.energy_j if e is not None else math.nan, latest["speed"])
+        waiting.append((ph.stamp_sec * 1_000_000_000 + ph.stamp_nanosec, ph))
+        drain()
+
+    def drain() -> None:
+        """Feed the step log in sample order, each phase with its own sample's state, odometry and energy;
+        a sample whose records have not come after ``MATCH_WINDOW_NS`` of newer odometry is counted and
+        skipped (the kick publishes no energy before its first plan: then NaN)."""
+        newest = next(reversed(recent["odom"]), 0) if recent["odom"] else 0
+        while waiting:
+            ns, ph = waiting[0]
+            s, o, e = (recent[k].get(ns) for k in ("state", "odom", "energy"))
+            if s is None or o is None or (e is None and "energy" in latest):
+                if newest - ns < MATCH_WINDOW_NS:
+                    return
+                latest["unmatched"] = latest.get("unmatched", 0) + 1
+                if s is None or o is None:
+                    waiting.popleft()
+                    continue
+            waiting.popleft()
+            steps.sample(ns * 1e-9, Phase(ph.phase), s.stance_foot_x_m, o.twist.twist.linear.x,
+                         e.energy_j if e is not None else math.nan, latest["speed"])
 
     latest["speed"] = cfg.speed
     node.create_subscription(Float64MultiArray, PHASE, on_phase, deep)
@@ -141,8 +158,18 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
                              lambda m: keep("odom", m.header.stamp.sec, m.header.stamp.nanosec, m), deep)
     node.create_subscription(Clock, CLOCK, lambda m: clock.__setitem__(
         "t", m.clock.sec + m.clock.nanosec * 1e-9), deep)
+    diagnostics: dict[str, dict[str, str]] = {}
+
+    def on_diagnostics(msg) -> None:
+        for st in msg.status:
+            diagnostics[st.name] = {"level": int.from_bytes(st.level, "little") if isinstance(st.level, bytes)
+                                    else int(st.level), "message": st.message,
+                                    **{kv.key: kv.value for kv in st.values}}
+
+    node.create_subscription(DiagnosticArray, DIAGNOSTICS, on_diagnostics, DIAGNOSTICS_QOS)
     cmd_vel = node.create_publisher(Twist, CMD_VEL, USER_QOS)
     push_cli = node.create_client(Trigger, "/sim_bridge/push")
+    pause_cli = node.create_client(SetBool, "/sim_bridge/pause")
     param_cli = node.create_client(SetParameters, "/sim_bridge/set_parameters")
 
     def push_now(p: Push) -> None:
@@ -163,17 +190,26 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
         procs.append(subprocess.Popen([sys.executable, "-m", "sim_bridge.bridge_node", *sim_args], cwd=ROOT,
                                       env=_env()))
         procs.append(subprocess.Popen(graph_cmd, cwd=ROOT, env=_env()))
+        # The bridge starts paused and answers sample 0 until the graph is up; unpause once this monitor
+        # hears every stream, so the summary has the trial from its first sample.
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
-        while clock["t"] <= 0.0:
+        while not all(k in latest for k in ("phase", "state", "odom", "energy")):
             executor.spin_once(timeout_sec=0.1)
             _check_alive(procs)
             if time.monotonic() > deadline:
-                raise RuntimeError(f"the sim did not start within {STARTUP_TIMEOUT_S:.0f} s")
+                missing = [k for k in ("phase", "state", "odom", "energy") if k not in latest]
+                raise RuntimeError(f"the graph did not come up within {STARTUP_TIMEOUT_S:.0f} s "
+                                   f"(nothing heard of: {', '.join(missing)})")
+        fut = pause_cli.call_async(SetBool.Request(data=False))
+        executor.spin_until_future_complete(fut, timeout_sec=10.0)
+        if not (fut.done() and fut.result() is not None and fut.result().success):
+            raise RuntimeError("the sim bridge did not answer /sim_bridge/pause")
         log("graph up, walking")
         last_t, last_progress = clock["t"], time.monotonic()
         n_seen = 0
         while clock["t"] < cfg.duration_s:
             executor.spin_once(timeout_sec=0.05)
+            drain()
             t = clock["t"]
             if t > last_t:
                 last_t, last_progress = t, time.monotonic()
@@ -203,7 +239,13 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
                 result.fall_reason = (f"t = {t:.3f} s: torso at {odom.pose.pose.position.z:.3f} m, "
                                       f"below {cfg.fall_height_m} m")
                 break
+        # the last word of every node: sim_bridge's lockstep counters and latency, the nodes' late plans
+        end = time.monotonic() + 2.0
+        while time.monotonic() < end and "/sim_bridge" not in diagnostics:
+            executor.spin_once(timeout_sec=0.1)
     finally:
+        result.diagnostics = diagnostics
+        result.unmatched_phase_samples = latest.get("unmatched", 0)
         result.sim_s = max(clock["t"], 0.0)
         result.wall_s = time.perf_counter() - t0
         _stop(procs)
