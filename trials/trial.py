@@ -30,7 +30,7 @@ from sim_bridge.batch import Push, TrialResult
 
 ROOT = Path(__file__).resolve().parents[1]
 STARTUP_TIMEOUT_S = 120.0
-STOP_GRACE_S = 10.0
+STOP_GRACE_S = 20.0  # > the graph runner's own SIGINT/SIGTERM escalation (2 x 5 s)
 KEEP_SAMPLES = 5000  # per topic, by stamp: the monitor may lag the lockstep by seconds of samples
 MATCH_WINDOW_NS = 2_000_000_000  # sim time a sample's records may trail each other
 
@@ -51,12 +51,14 @@ class GraphTrialConfig:
 
 def _env() -> dict[str, str]:
     env = dict(os.environ)
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env["PYTHONUNBUFFERED"] = "1"
     return env
 
 
 def _stop(procs: Sequence[subprocess.Popen]) -> None:
+    """SIGINT every child (the graph runner passes it on to its nodes), then, after STOP_GRACE_S, SIGKILL
+    what is left of each child's process group: its own session, so a node whose runner died first is
+    never left behind."""
     for p in procs:
         if p.poll() is None:
             p.send_signal(signal.SIGINT)
@@ -65,8 +67,13 @@ def _stop(procs: Sequence[subprocess.Popen]) -> None:
         try:
             p.wait(timeout=max(0.1, deadline - time.monotonic()))
         except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
+            pass
+    for p in procs:
+        try:
+            os.killpg(p.pid, signal.SIGKILL)  # the group id is the child's pid (start_new_session)
+        except (ProcessLookupError, PermissionError):
+            pass
+        p.wait()
 
 
 def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
@@ -88,6 +95,8 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
     from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState, decode
     from msgs_py.topics import CLOCK, CMD_VEL, DIAGNOSTICS, DIAGNOSTICS_QOS, ENERGY, PHASE, STATE, USER_QOS
 
+    # this process joins the graph too (the monitor): keep DDS on this machine unless told otherwise
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     sim_args = ["--ros-args", "-p", "use_sim_time:=true"]
     if cfg.sim_params:
         sim_args += ["--params-file", str(cfg.sim_params)]
@@ -188,8 +197,8 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
     t0 = time.perf_counter()
     try:
         procs.append(subprocess.Popen([sys.executable, "-m", "sim_bridge.bridge_node", *sim_args], cwd=ROOT,
-                                      env=_env()))
-        procs.append(subprocess.Popen(graph_cmd, cwd=ROOT, env=_env()))
+                                      env=_env(), start_new_session=True))
+        procs.append(subprocess.Popen(graph_cmd, cwd=ROOT, env=_env(), start_new_session=True))
         # The bridge starts paused and answers sample 0 until the graph is up; unpause once this monitor
         # hears every stream, so the summary has the trial from its first sample.
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
