@@ -13,6 +13,7 @@ also on Ctrl-C and on failure.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import signal
@@ -64,15 +65,11 @@ def _stop(procs: Sequence[subprocess.Popen]) -> None:
             p.send_signal(signal.SIGINT)
     deadline = time.monotonic() + STOP_GRACE_S
     for p in procs:
-        try:
+        with contextlib.suppress(subprocess.TimeoutExpired):
             p.wait(timeout=max(0.1, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            pass
     for p in procs:
-        try:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
             os.killpg(p.pid, signal.SIGKILL)  # the group id is the child's pid (start_new_session)
-        except (ProcessLookupError, PermissionError):
-            pass
         p.wait()
 
 
