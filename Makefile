@@ -7,8 +7,7 @@ setup:
 	bash scripts/setup.sh
 
 trial: setup
-	. scripts/env.sh && walker trial --robot sim --speed 0.3 --duration 20 --out out/trial
-	@echo "Per-step summary written to $(CURDIR)/out/trial/trial.json"
+	. scripts/env.sh && walker trial --robot sim --speed 0.3 --duration 20
 
 sweep: setup
 	. scripts/env.sh && walker sweep --out out/sweep

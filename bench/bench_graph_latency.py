@@ -11,7 +11,10 @@ Prints what it measured (p50 / p99 / max latency, late samples = latency over on
 it is a figure, not a pass/fail test. Goals from issue 3: multi-process p99 <= one period at 500 Hz,
 composed at 1 kHz with < 0.1 % late.
 
-    python bench/bench_graph_latency.py [--duration 60] [--rates 500 1000] [--json]
+    python bench/bench_graph_latency.py [--duration 60] [--rates 500 1000] [--record] [--json]
+
+``--record`` runs each graph mode again with the recorder (nodes.recorder) taking every default topic
+into a bag, and prints the p99 cost of recording (issue 5 goal: < 5 %) and how many samples it kept.
 """
 
 from __future__ import annotations
@@ -128,7 +131,7 @@ def measure(out_topic: str, in_topic: str, rate_hz: float, duration_s: float, wa
             "late_pct": round(100.0 * float(np.mean(lat > period)), 3)}
 
 
-def run(mode: str, rate_hz: float, duration_s: float) -> dict:
+def run(mode: str, rate_hz: float, duration_s: float, record: bool = False) -> dict:
     if mode == "floor":
         procs = [_start([sys.executable, "-c", RELAY, "/bench/a", "/bench/b", "relay_a"]),
                  _start([sys.executable, "-c", RELAY, "/bench/b", "/bench/c", "relay_b"])]
@@ -141,11 +144,26 @@ def run(mode: str, rate_hz: float, duration_s: float) -> dict:
             cmd += ["--ros-args", *(a for opt in RT_OPTIONS for a in ("-p", opt))]
         procs = [_start(cmd)]
         topics = (JOINT_STATES, JOINT_COMMANDS)
+    bag_dir = None
+    if record:  # the recorder (nodes.recorder) on every default topic, as in a walker trial
+        import tempfile
+
+        bag_dir = Path(tempfile.mkdtemp(prefix="bench_rec_")) / "bag"
+        procs.append(_start([sys.executable, "-m", "nodes.recorder", "--ros-args", "-p", f"out:={bag_dir}"]))
     try:
         time.sleep(4.0)  # let the processes start and discover each other
-        return {"mode": mode, **measure(*topics, rate_hz, duration_s)}
+        row = {"mode": mode + ("+record" if record else ""), **measure(*topics, rate_hz, duration_s)}
     finally:
         _stop(procs)
+    if bag_dir is not None:
+        import shutil
+
+        from trials.bag import read_bag
+
+        messages, _ = read_bag(bag_dir, ["/joint_states"])
+        row["recorded_joint_states"] = len(messages)
+        shutil.rmtree(bag_dir.parent, ignore_errors=True)
+    return row
 
 
 def main() -> None:
@@ -154,21 +172,29 @@ def main() -> None:
     ap.add_argument("--rates", type=float, nargs="+", default=[500.0, 1000.0])
     ap.add_argument("--modes", nargs="+", default=list(MODES), choices=MODES,
                     help="_rt: with " + " ".join(RT_OPTIONS))
+    ap.add_argument("--record", action="store_true",
+                    help="run every graph mode twice, without and with the recorder, and give the p99 cost")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     rows = []
     for rate in args.rates:
         floor = None
         for mode in args.modes:
-            row = run(mode, rate, args.duration)
-            if mode == "floor":
-                floor = row
-            elif floor and floor.get("p50_ms") and row.get("p50_ms"):
-                row["p50_over_floor"] = round(row["p50_ms"] / floor["p50_ms"], 2)
-                row["p99_over_floor"] = round(row["p99_ms"] / floor["p99_ms"], 2)
-            rows.append(row)
-            if not args.json:
-                print(" ".join(f"{k}={v}" for k, v in row.items()), flush=True)
+            variants = (False, True) if args.record and mode != "floor" else (False,)
+            plain = None
+            for record in variants:
+                row = run(mode, rate, args.duration, record)
+                if mode == "floor":
+                    floor = row
+                elif floor and floor.get("p50_ms") and row.get("p50_ms"):
+                    row["p50_over_floor"] = round(row["p50_ms"] / floor["p50_ms"], 2)
+                    row["p99_over_floor"] = round(row["p99_ms"] / floor["p99_ms"], 2)
+                if record and plain and plain.get("p99_ms") and row.get("p99_ms"):
+                    row["p99_cost_of_recording_pct"] = round(100 * (row["p99_ms"] / plain["p99_ms"] - 1), 1)
+                plain = row if not record else plain
+                rows.append(row)
+                if not args.json:
+                    print(" ".join(f"{k}={v}" for k, v in row.items()), flush=True)
     if args.json:
         print(json.dumps({"benchmark": "graph_latency", "duration_s": args.duration, "results": rows}))
 

@@ -1,16 +1,18 @@
-"""CI's walking check: a short lockstep trial of the MuJoCo robot through the multi-process graph."""
+"""CI's walking check: short lockstep trials of the MuJoCo robot through the multi-process graph, with the
+bag and the report a trial writes."""
 
 import json
 import subprocess
 import sys
 
+import yaml
 from conftest import stop_process
 
 
-def trial(repo_root, duration_s):
+def trial(repo_root, duration_s, *extra):
     proc = subprocess.Popen([sys.executable, "-m", "trials.cli", "trial", "--robot", "sim", "--speed", "0.3",
-                             "--duration", str(duration_s), "--json"], cwd=repo_root, stdout=subprocess.PIPE,
-                            stderr=subprocess.DEVNULL, text=True)
+                             "--duration", str(duration_s), "--json", *extra], cwd=repo_root,
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     try:
         out, _ = proc.communicate(timeout=400)
     finally:
@@ -19,8 +21,8 @@ def trial(repo_root, duration_s):
     return json.loads(out)  # stdout holds only the JSON
 
 
-def test_the_robot_walks_through_the_multiprocess_graph(repo_root):
-    report = trial(repo_root, 3)
+def test_the_robot_walks_through_the_multiprocess_graph(repo_root, tmp_path):
+    report = trial(repo_root, 3, "--out", str(tmp_path / "t"))
     assert report["robot"] == "sim" and report["target_speed"] == 0.3 and report["fell"] is False
     assert report["sim_s"] >= 3.0 and report["mode"] == "separate lockstep"
     steps = [s for s in report["steps"] if s["midstance_speed"] is not None]
@@ -32,7 +34,26 @@ def test_the_robot_walks_through_the_multiprocess_graph(repo_root):
     bridge = report["diagnostics"]["/sim_bridge"]
     assert bridge["lockstep timeouts"] == "0" and bridge["latency p99 periods"] == "1"
 
+    # the trial's bag: Jazzy's default format, readable by rosbags and by the mcap library; its report has
+    # the very steps of the trial's JSON
+    bag = tmp_path / "t" / "bag"
+    assert report["bag"] == str(bag)
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
+    assert json.loads(meta["custom_data"]["intermittent_walker.trial"])["target_speed"] == 0.3
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as reader:
+        topics = {c.topic for c in reader.connections}
+    assert {"/joint_states", "/walker/phase", "/odom", "/joint_commands", "/walker/trial_info"} <= topics
+    with (bag / "bag.mcap").open("rb") as f:
+        assert sum(1 for _ in make_reader(f).iter_messages(topics=["/walker/phase"])) >= 3000
+    summary = json.loads((tmp_path / "t" / "report" / "summary.json").read_text())
+    assert summary["steps"] == report["steps"] and not summary["missing_topics"]
+    assert (tmp_path / "t" / "report" / "speed_per_step.png").stat().st_size > 0
+
 
 def test_lockstep_trials_through_the_graph_are_deterministic(repo_root):
-    a, b = trial(repo_root, 1.2), trial(repo_root, 1.2)
+    a, b = trial(repo_root, 1.2, "--no-record"), trial(repo_root, 1.2, "--no-record")
     assert a["steps"] and a["steps"] == b["steps"]  # bit for bit, across six processes each

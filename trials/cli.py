@@ -5,7 +5,9 @@
                               [--methods ...] [--json] [--plots DIR]
     walker graph [--composed] [--params-file F ...] [--ros-args ...]
     walker trial --robot sim [--speed 0.3] [--duration 20] [--push T:F[:D] | @STEP:F[:D] ...]
-                 [--speed-at T:V ...] [--composed] [--realtime] [--batch] [--out DIR] [--json]
+                 [--speed-at T:V ...] [--composed] [--realtime] [--batch] [--no-record] [--out DIR] [--json]
+    walker record [--out DIR] [--topics T ...] [--ros-args ...]
+    walker report BAG [--out DIR] [--json]
     walker sweep [--targets 0.1:0.5:0.05] [--duration 20] [--workers 2] [--out DIR] [--json]
 
 With ``--json`` stdout holds only the JSON document; progress goes to stderr. Exit status: 0 on success,
@@ -113,7 +115,6 @@ def build_parser() -> argparse.ArgumentParser:
                        help="ROS params file, repeatable (default: params/robot.yaml, params/gait.yaml, "
                             "params/swing.yaml)")
         p.add_argument("--json", action="store_true", help="print only the JSON result on stdout")
-        p.add_argument("--out", type=Path, metavar="DIR", help="write the JSON summary into DIR")
 
     tri = sub.add_parser("trial", help="a walking trial: the MuJoCo robot through the node graph (or "
                          "--batch: the same controller code without ROS)")
@@ -129,6 +130,10 @@ def build_parser() -> argparse.ArgumentParser:
     tri.add_argument("--composed", action="store_true", help="the five nodes in one process")
     tri.add_argument("--realtime", action="store_true", help="wall-paced sim instead of lockstep")
     tri.add_argument("--batch", action="store_true", help="no ROS: gait.controller against the simulator")
+    tri.add_argument("--no-record", dest="record", action="store_false",
+                     help="no bag and no report (through the graph a trial records both by default)")
+    tri.add_argument("--out", type=Path, metavar="DIR",
+                     help="trial directory: trial.json, bag/ and report/ (default: out/trials/<date>_<time>)")
 
     sw = sub.add_parser("sweep", help="speed sweep without ROS (seed 1 Fig 8a): the controller against the "
                         "simulator, one trial per target")
@@ -136,6 +141,17 @@ def build_parser() -> argparse.ArgumentParser:
                     help="START:STOP:STEP or a comma list, m/s (default: 0.1:0.5:0.05)")
     sw.add_argument("--workers", type=int, default=2, help="processes (default: 2)")
     walking(sw)
+    sw.add_argument("--out", type=Path, metavar="DIR", help="also write DIR/sweep.json")
+
+    rec = sub.add_parser("record", help="record the walker topics into a rosbag2 bag (MCAP) until Ctrl-C")
+    rec.add_argument("--out", type=Path, metavar="DIR", help="bag directory (default: bags/walker_<time>)")
+    rec.add_argument("--topics", nargs="+", metavar="T", help="topics (default: every walker topic)")
+    rec.epilog = "Everything after --ros-args goes to the recorder node, e.g. -p split_size_mb:=500"
+
+    rep = sub.add_parser("report", help="plots and a summary of a trial from its bag")
+    rep.add_argument("bag", type=Path, help="bag directory (or an .mcap file)")
+    rep.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: BAG_report)")
+    rep.add_argument("--json", action="store_true", help="print only the summary JSON on stdout")
     return parser
 
 
@@ -214,6 +230,9 @@ def _trial(args) -> dict:
     import dataclasses
 
     files, robot, gait, swing = _walking_params(args)
+    args.out = args.out or Path("out") / "trials" / time.strftime("%Y%m%d_%H%M%S")
+    if (args.out / "bag").exists():
+        raise ParamError(f"--out {args.out}: it already holds a bag (choose another directory)")
     gait = dataclasses.replace(gait, target_speed_mps=args.speed)
 
     def progress(step) -> None:
@@ -229,11 +248,24 @@ def _trial(args) -> dict:
     else:
         from trials.trial import GraphTrialConfig, run_graph_trial
 
-        cfg = GraphTrialConfig(args.speed, args.duration, args.pushes, args.speed_schedule, args.composed,
-                               args.realtime, files, PARAMS_DIR / "sim.yaml")
-        result = run_graph_trial(cfg, _log, progress)
         mode = ("composed" if args.composed else "separate") + (" realtime" if args.realtime else " lockstep")
+        info = {"robot": "sim", "target_speed": args.speed, "duration_s": args.duration, "mode": mode,
+                "speed_schedule": [list(x) for x in args.speed_schedule],
+                "pushes": [p.as_dict() for p in args.pushes],
+                "params": {"robot": dataclasses.asdict(robot), "gait": dataclasses.asdict(gait),
+                           "swing": dataclasses.asdict(swing)}}
+        bag = args.out / "bag" if args.record else None
+        cfg = GraphTrialConfig(args.speed, args.duration, args.pushes, args.speed_schedule, args.composed,
+                               args.realtime, files, PARAMS_DIR / "sim.yaml", record=bag, info=info)
+        result = run_graph_trial(cfg, _log, progress)
     report = result.as_dict()
+    if not args.batch and args.record:
+        from trials.report import report as write_report
+
+        _log(f"bag: {bag}")
+        _, written = write_report(bag, args.out / "report")
+        report.update(bag=str(bag), report=str(args.out / "report"))
+        _log(f"report: {args.out / 'report'} ({len(written)} files)")
     mean, sd = _stats(steady(result.steps))
     report.update(mode=mode, steady_mean_speed=mean, steady_sd_speed=sd,
                   real_time_factor=round(result.sim_s / result.wall_s, 3) if result.wall_s else None)
@@ -243,6 +275,32 @@ def _trial(args) -> dict:
               f"{_num(mean)} ± {_num(sd)} m/s; swing CoM RMS {_num(result.swing_rms_m)} m"
               + (f"; FELL: {result.fall_reason}" if result.fell else ""))
     return report
+
+
+def _record(args) -> int:
+    from nodes.recorder import main as recorder_main
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    ros = ["--ros-args"]
+    if args.out:
+        ros += ["-p", f"out:={args.out}"]
+    if args.topics:
+        ros += ["-p", f"topics:={','.join(args.topics)}"]
+    return recorder_main(["walker-record", *ros, *args.ros_args])
+
+
+def _report(args) -> dict:
+    from trials.report import report as write_report
+
+    try:
+        summary, written = write_report(args.bag, args.out)
+    except FileNotFoundError as err:
+        raise ParamError(str(err)) from err
+    for path in written:
+        _log(f"wrote {path}")
+    if not args.json:
+        print((written[-1]).read_text(), end="")
+    return summary
 
 
 def _sweep_one(job):
@@ -352,12 +410,16 @@ def main(argv: list[str] | None = None) -> int:
     args.ros_args = ros_args
     if args.command == "graph":
         return _graph(args)
+    if args.command == "record":
+        return _record(args)
     t0 = time.perf_counter()
     try:
         if args.command == "reproduce":
             report = _energy(args) if args.experiment == "energy" else _tracking(args)
         elif args.command == "trial":
             report = _trial(args)
+        elif args.command == "report":
+            report = _report(args)
         else:
             report = _sweep(args)
     except ParamError as err:
@@ -366,7 +428,7 @@ def main(argv: list[str] | None = None) -> int:
     except RuntimeError as err:
         print(f"walker {args.command}: {err}", file=sys.stderr)
         return 1
-    if getattr(args, "out", None):
+    if getattr(args, "out", None) and args.command in ("trial", "sweep"):
         args.out.mkdir(parents=True, exist_ok=True)
         path = args.out / f"{args.command}.json"
         path.write_text(json.dumps(report, indent=1) + "\n")

@@ -4,9 +4,12 @@ monitor node that schedules pushes and speed changes in sim time and writes the 
 Processes: ``python -m sim_bridge.bridge_node`` and ``walker graph`` (five processes, or one with
 ``--composed``), all with ``use_sim_time`` and ROS discovery on this machine only. The monitor (this
 process) subscribes ``/walker/phase``, ``/walker/state``, ``/walker/energy``, ``/odom`` and ``/clock``
-with deep queues, so it misses nothing in lockstep, and feeds gait.steps.StepLog -- the same summary the
-ROS-free ``walker sweep`` writes. Pushes go through the bridge's ``~/push`` service (force and duration
-set as its parameters first), so their start lands within a few control periods of the asked time;
+with deep queues, so it misses nothing in lockstep, and feeds trials.matcher.StepMatcher -- the same
+per-step summary the ROS-free ``walker sweep`` writes and ``walker report`` computes from the bag. With
+``record``, a recorder process (nodes.recorder) writes the bag; the monitor publishes the trial metadata
+on ``/walker/trial_info`` first, and the sim only starts once the recorder listens to every stream.
+Pushes go through the bridge's ``~/push`` service (force and duration set as its parameters first), so
+their start lands within a few control periods of the asked time;
 ``/cmd_vel`` changes are published when sim time reaches them. Every child is stopped on the way out,
 also on Ctrl-C and on failure.
 """
@@ -14,26 +17,24 @@ also on Ctrl-C and on failure.
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import signal
 import subprocess
 import sys
 import time
-from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from gait.phase import Phase
-from gait.steps import StepLog
 from sim_bridge.batch import Push, TrialResult
+from trials.matcher import StepMatcher
 
 ROOT = Path(__file__).resolve().parents[1]
 STARTUP_TIMEOUT_S = 120.0
 STOP_GRACE_S = 20.0  # > the graph runner's own SIGINT/SIGTERM escalation (2 x 5 s)
-KEEP_SAMPLES = 5000  # per topic, by stamp: the monitor may lag the lockstep by seconds of samples
-MATCH_WINDOW_NS = 2_000_000_000  # sim time a sample's records may trail each other
+RECORDED = ("/joint_states", "/joint_commands", "/walker/state", "/walker/phase", "/walker/energy", "/odom",
+            "/clock", "/walker/trial_info")  # the recorder must listen to these before the sim runs
 
 
 @dataclass
@@ -48,6 +49,8 @@ class GraphTrialConfig:
     sim_params: Path | None = None
     fall_height_m: float = 0.35
     stall_timeout_s: float = 30.0  # wall seconds without sim-time progress -> abort
+    record: Path | None = None  # bag directory to record into (None: no bag)
+    info: dict = field(default_factory=dict)  # trial metadata for /walker/trial_info
 
 
 def _env() -> dict[str, str]:
@@ -86,11 +89,22 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
-    from std_msgs.msg import Float64MultiArray
+    from std_msgs.msg import Float64MultiArray, String
     from std_srvs.srv import SetBool, Trigger
 
     from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState, decode
-    from msgs_py.topics import CLOCK, CMD_VEL, DIAGNOSTICS, DIAGNOSTICS_QOS, ENERGY, PHASE, STATE, USER_QOS
+    from msgs_py.topics import (
+        CLOCK,
+        CMD_VEL,
+        DIAGNOSTICS,
+        DIAGNOSTICS_QOS,
+        ENERGY,
+        PHASE,
+        PLAN_QOS,
+        STATE,
+        USER_QOS,
+    )
+    from trials.bag import TRIAL_INFO_TOPIC, trial_info
 
     # this process joins the graph too (the monitor): keep DDS on this machine unless told otherwise
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -109,59 +123,35 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2000, reliability=ReliabilityPolicy.BEST_EFFORT)
-    steps = StepLog()
-    result = TrialResult(cfg.speed, cfg.duration_s, steps.steps, pushes=list(cfg.pushes))
     latest: dict[str, object] = {}
     clock = {"t": -1.0}
 
-    recent: dict[str, dict[int, object]] = {"state": {}, "energy": {}, "odom": {}}
-    waiting: deque = deque()  # phase records whose sample's state / odom / energy are not all in yet
-
-    def keep(kind: str, sec: int, nanosec: int, record) -> None:
-        """The recent records of a topic by stamp (ns): a phase is matched with ITS sample's records."""
-        store = recent[kind]
-        store[sec * 1_000_000_000 + nanosec] = record
-        latest[kind] = record
-        while len(store) > KEEP_SAMPLES:
-            store.pop(next(iter(store)))
+    matcher = StepMatcher(cfg.speed)
+    steps = matcher.log
+    result = TrialResult(cfg.speed, cfg.duration_s, steps.steps, pushes=list(cfg.pushes))
 
     def on_phase(msg):
         ph = decode(WalkerPhase, msg, PHASE)
         latest["phase"] = ph
-        waiting.append((ph.stamp_sec * 1_000_000_000 + ph.stamp_nanosec, ph))
-        drain()
+        matcher.phase(ph)
 
-    def drain() -> None:
-        """Feed the step log in sample order, each phase with its own sample's state, odometry and energy;
-        a sample whose records have not come after ``MATCH_WINDOW_NS`` of newer odometry is counted and
-        skipped (the kick publishes no energy before its first plan: then NaN)."""
-        newest = next(reversed(recent["odom"]), 0) if recent["odom"] else 0
-        while waiting:
-            ns, ph = waiting[0]
-            s, o, e = (recent[k].get(ns) for k in ("state", "odom", "energy"))
-            if s is None or o is None or (e is None and "energy" in latest):
-                if newest - ns < MATCH_WINDOW_NS:
-                    return
-                latest["unmatched"] = latest.get("unmatched", 0) + 1
-                if s is None or o is None:
-                    waiting.popleft()
-                    continue
-            waiting.popleft()
-            steps.sample(ns * 1e-9, Phase(ph.phase), s.stance_foot_x_m, o.twist.twist.linear.x,
-                         e.energy_j if e is not None else math.nan, latest["speed"])
-
-    latest["speed"] = cfg.speed
-    node.create_subscription(Float64MultiArray, PHASE, on_phase, deep)
-    def on_record(kind: str, cls, topic: str):
+    def on_record(kind: str, cls, topic: str, feed):
         def callback(m):
             r = decode(cls, m, topic)
-            keep(kind, r.stamp_sec, r.stamp_nanosec, r)
+            latest[kind] = r
+            feed(r)
         return callback
 
-    node.create_subscription(Float64MultiArray, STATE, on_record("state", WalkerState, STATE), deep)
-    node.create_subscription(Float64MultiArray, ENERGY, on_record("energy", EnergyStatus, ENERGY), deep)
-    node.create_subscription(Odometry, "/odom",
-                             lambda m: keep("odom", m.header.stamp.sec, m.header.stamp.nanosec, m), deep)
+    def on_odom(m):
+        latest["odom"] = m
+        matcher.odom(m.header.stamp.sec, m.header.stamp.nanosec, float(m.twist.twist.linear.x))
+
+    node.create_subscription(Float64MultiArray, STATE, on_record("state", WalkerState, STATE, matcher.state),
+                             deep)
+    node.create_subscription(Float64MultiArray, ENERGY,
+                             on_record("energy", EnergyStatus, ENERGY, matcher.energy), deep)
+    node.create_subscription(Odometry, "/odom", on_odom, deep)
+    node.create_subscription(Float64MultiArray, PHASE, on_phase, deep)
     node.create_subscription(Clock, CLOCK, lambda m: clock.__setitem__(
         "t", m.clock.sec + m.clock.nanosec * 1e-9), deep)
     diagnostics: dict[str, dict[str, str]] = {}
@@ -174,6 +164,8 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
 
     node.create_subscription(DiagnosticArray, DIAGNOSTICS, on_diagnostics, DIAGNOSTICS_QOS)
     cmd_vel = node.create_publisher(Twist, CMD_VEL, USER_QOS)
+    info_pub = node.create_publisher(String, TRIAL_INFO_TOPIC, PLAN_QOS)  # reliable, transient local
+    info_pub.publish(String(data=trial_info(**cfg.info)))
     push_cli = node.create_client(Trigger, "/sim_bridge/push")
     pause_cli = node.create_client(SetBool, "/sim_bridge/pause")
     param_cli = node.create_client(SetParameters, "/sim_bridge/set_parameters")
@@ -192,18 +184,29 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
     by_step = {p.at_step: p for p in cfg.pushes if p.at_step is not None}
     schedule = sorted(cfg.speed_schedule)
     t0 = time.perf_counter()
+    recorder = None
     try:
         procs.append(subprocess.Popen([sys.executable, "-m", "sim_bridge.bridge_node", *sim_args], cwd=ROOT,
                                       env=_env(), start_new_session=True))
         procs.append(subprocess.Popen(graph_cmd, cwd=ROOT, env=_env(), start_new_session=True))
+        if cfg.record is not None:  # stopped last (see finally), so it has everything
+            recorder = subprocess.Popen([sys.executable, "-m", "nodes.recorder", "--ros-args", "-p",
+                                         f"out:={cfg.record}"], cwd=ROOT, env=_env(), start_new_session=True)
         # The bridge starts paused and answers sample 0 until the graph is up; unpause once this monitor
         # hears every stream, so the summary has the trial from its first sample.
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
-        while not all(k in latest for k in ("phase", "state", "odom", "energy")):
+        def listening() -> bool:
+            return cfg.record is None or all(
+                any(i.node_name == "recorder" for i in node.get_subscriptions_info_by_topic(t))
+                for t in RECORDED)
+
+        while not (all(k in latest for k in ("phase", "state", "odom", "energy")) and listening()):
             executor.spin_once(timeout_sec=0.1)
-            _check_alive(procs)
+            _check_alive(procs + ([recorder] if recorder else []))
             if time.monotonic() > deadline:
                 missing = [k for k in ("phase", "state", "odom", "energy") if k not in latest]
+                if not listening():
+                    missing.append("the recorder's subscriptions")
                 raise RuntimeError(f"the graph did not come up within {STARTUP_TIMEOUT_S:.0f} s "
                                    f"(nothing heard of: {', '.join(missing)})")
         fut = pause_cli.call_async(SetBool.Request(data=False))
@@ -215,7 +218,7 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
         n_seen = 0
         while clock["t"] < cfg.duration_s:
             executor.spin_once(timeout_sec=0.05)
-            drain()
+            matcher.drain()
             t = clock["t"]
             if t > last_t:
                 last_t, last_progress = t, time.monotonic()
@@ -224,7 +227,7 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
             _check_alive(procs)
             while schedule and schedule[0][0] <= t:
                 v = schedule.pop(0)[1]
-                latest["speed"] = v
+                matcher.target_speed = v
                 msg = Twist()
                 msg.linear.x = float(v)
                 cmd_vel.publish(msg)
@@ -251,10 +254,15 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
             executor.spin_once(timeout_sec=0.1)
     finally:
         result.diagnostics = diagnostics
-        result.unmatched_phase_samples = latest.get("unmatched", 0)
+        matcher.drain(final=True)
+        result.unmatched_phase_samples = matcher.unmatched
         result.sim_s = max(clock["t"], 0.0)
         result.wall_s = time.perf_counter() - t0
         _stop(procs)
+        if recorder is not None:
+            _stop([recorder])
+            if recorder.returncode != 0:
+                log(f"the recorder exited with status {recorder.returncode}: the bag may lack metadata.yaml")
         node.destroy_node()
         rclpy.try_shutdown(context=context)
     return result

@@ -1,0 +1,134 @@
+"""``recorder``: the walker's topics into a rosbag2 bag (MCAP, metadata version 9) via trials.bag.
+
+Records ``topics`` (default: every walker topic, ``/joint_states``, ``/joint_commands``, ``/cmd_vel``,
+``/diagnostics``, ``/clock``, ``/odom`` and ``/walker/trial_info``) as they appear: the graph is looked
+up every ``discovery_period_s``, and each topic is subscribed raw (the serialized CDR goes to the bag as
+is) with its publishers' QoS -- best effort when any publisher is, transient local when all are, so a
+late recorder still gets the latest plan -- and a deep queue (``queue_depth``), recording that QoS in the
+bag. Timestamps are the node clock at reception (sim time with ``use_sim_time``). The trial metadata of
+``/walker/trial_info`` (JSON) also goes into the bag's custom data.
+
+Crash safety: SIGINT/SIGTERM close the bag (``metadata.yaml`` written); the pending chunk is flushed every
+``flush_interval_s``, so after a SIGKILL everything but the last interval is readable (trials.bag).
+
+    ros2 run intermittent_walker recorder --ros-args -p out:=bags/trial1
+    walker record --out bags/trial1 [--topics /joint_states /walker/state]
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+from dataclasses import dataclass
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from gait.params import ParamError, spec
+from nodes._base import WalkerNode, run_node
+from trials.bag import TRIAL_INFO_KEY, TRIAL_INFO_TOPIC, BagWriter, qos_of
+
+DEFAULT_TOPICS = ("/joint_states", "/joint_commands", "/walker/state", "/walker/phase", "/walker/plan",
+                  "/walker/energy", TRIAL_INFO_TOPIC, "/cmd_vel", "/diagnostics", "/clock", "/odom")
+
+
+@dataclass(frozen=True)
+class RecorderParams:
+    out: str = spec("", "", "bag directory to create; empty: bags/walker_<date>_<time>")
+    topics: str = spec(",".join(DEFAULT_TOPICS), "", "comma-separated topics to record")
+    split_size_mb: float = spec(0.0, "MB", "start the next bag (<out>_1, ...) past this size; 0 = never",
+                                lo=0.0)
+    split_duration_s: float = spec(0.0, "s", "start the next bag past this duration; 0 = never", lo=0.0)
+    flush_interval_s: float = spec(1.0, "s", "put the pending chunk on disk this often (SIGKILL loses at "
+                                   "most this much)", lo=0.01)
+    queue_depth: int = spec(1000, "", "subscription queue per topic (no drops while the recorder catches "
+                            "up)", lo=1, hi=100000)
+    discovery_period_s: float = spec(0.5, "s", "how often the graph is looked up for new topics", lo=0.05)
+
+    def __post_init__(self) -> None:
+        for t in self.topic_list:
+            if not t.startswith("/"):
+                raise ParamError(f"topics: {t!r} is not an absolute topic name")
+
+    @property
+    def topic_list(self) -> list[str]:
+        return [t.strip() for t in self.topics.split(",") if t.strip()]
+
+
+def _msg_class(type_name: str):
+    pkg, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+class Recorder(WalkerNode):
+    def __init__(self, **kwargs):
+        super().__init__("recorder", (RecorderParams,), **kwargs)
+        p: RecorderParams = self.config[0]
+        out = p.out or time.strftime("bags/walker_%Y%m%d_%H%M%S")
+        try:
+            self.bag = BagWriter(out, split_size_mb=p.split_size_mb, split_duration_s=p.split_duration_s)
+        except FileExistsError as err:
+            raise ParamError(f"out: {err}") from err
+        self.recorded: dict[str, int] = {}
+        self._subs = {}
+        self._wanted = p.topic_list
+        self.get_logger().info(f"recording into {self.bag.paths[0]}: {', '.join(self._wanted)}")
+        self._discover()
+        self.create_timer(p.discovery_period_s, self._discover)
+        self.create_timer(p.flush_interval_s, self.bag.flush)
+
+    def _discover(self) -> None:
+        types = dict(self.get_topic_names_and_types())
+        for topic in self._wanted:
+            if topic in self._subs or topic not in types:
+                continue
+            pubs = self.get_publishers_info_by_topic(topic)
+            if not pubs:
+                continue
+            type_name = types[topic][0]
+            best_effort = any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in pubs)
+            latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in pubs)
+            try:
+                cls = _msg_class(type_name)
+                self.bag.add_topic(topic, type_name, [qos_of(not best_effort, latched,
+                                                             pubs[0].qos_profile.depth or 1)])
+            except (ImportError, AttributeError, KeyError, ValueError) as err:
+                self.get_logger().warning(f"{topic}: not recorded ({err})")
+                self._subs[topic] = None
+                continue
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.config[0].queue_depth,
+                             reliability=ReliabilityPolicy.BEST_EFFORT if best_effort
+                             else ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                             else DurabilityPolicy.VOLATILE)
+            self.recorded[topic] = 0
+            self._subs[topic] = self.create_subscription(cls, topic, self._writer_for(topic), qos, raw=True)
+            self.get_logger().info(f"recording {topic} [{type_name}]")
+
+    def _writer_for(self, topic: str):
+        def on_message(data: bytes) -> None:
+            self.bag.write(topic, self.get_clock().now().nanoseconds, data)
+            self.recorded[topic] += 1
+            if topic == TRIAL_INFO_TOPIC:
+                from rosbags.typesys import Stores, get_typestore
+
+                msg = get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(data, "std_msgs/msg/String")
+                self.bag.custom_data[TRIAL_INFO_KEY] = msg.data
+        return on_message
+
+    def diagnostic_values(self) -> dict[str, str]:
+        values = {"bag": str(self.bag.paths[-1]), "messages": str(self.bag.messages)}
+        values.update({f"recorded {t}": str(n) for t, n in sorted(self.recorded.items())})
+        return values
+
+    def destroy_node(self) -> None:
+        self.bag.close()
+        self.get_logger().info(f"closed {', '.join(map(str, self.bag.paths))}: {self.bag.messages} messages")
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(Recorder, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,137 @@
+"""The recorder writes a Jazzy-default bag (MCAP, metadata v9, QoS recorded) that independent readers open,
+closes it cleanly on SIGINT, and leaves a readable file after SIGKILL."""
+
+import json
+import signal
+import subprocess
+import sys
+
+import pytest
+import yaml
+from conftest import stop_process
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, String
+
+from msgs_py.joints import JointSample, encode_joint_state
+from msgs_py.records import WalkerState, encode
+from msgs_py.topics import CONTROL_QOS, STATE
+from trials.bag import TRIAL_INFO_TOPIC, read_bag
+
+RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def start_recorder(repo_root, out, *extra):
+    return subprocess.Popen([sys.executable, "-m", "nodes.recorder", "--ros-args", "-p", f"out:={out}",
+                             *extra], cwd=repo_root, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+
+
+@pytest.fixture
+def stream(ros):
+    probe = ros.node
+    pubs = {"js": probe.create_publisher(JointState, "/joint_states", RELIABLE),
+            "state": probe.create_publisher(Float64MultiArray, STATE, CONTROL_QOS),
+            "info": probe.create_publisher(String, TRIAL_INFO_TOPIC, LATCHED)}
+    pubs["info"].publish(String(data=json.dumps({"robot": "synthetic", "target_speed": 0.3})))
+    sent = {"js": [], "state": []}
+
+    def wait_for_recorder(timeout=60.0):
+        return ros.spin_until(lambda: all(
+            any(i.node_name == "recorder" for i in probe.get_subscriptions_info_by_topic(t))
+            for t in ("/joint_states", STATE, TRIAL_INFO_TOPIC)), timeout=timeout)
+
+    def publish(n, rate_hz=200.0):
+        for _ in range(n):
+            k = len(sent["js"])
+            sec, nsec = 50 + k // 1000, (k % 1000) * 1_000_000
+            pubs["js"].publish(encode_joint_state(JointSample(sec, nsec, {"left_hip": 0.001 * k},
+                                                              {"left_hip": 0.0})))
+            pubs["state"].publish(encode(WalkerState(stamp_sec=sec, stamp_nanosec=nsec, x_p_m=0.001 * k)))
+            sent["js"].append((sec, nsec))
+            ros.spin_until(lambda: False, timeout=1.0 / rate_hz)
+
+    return wait_for_recorder, publish, sent, ros
+
+
+def test_a_recording_opens_with_rosbags_and_mcap(repo_root, tmp_path, stream):
+    wait_for_recorder, publish, sent, ros = stream
+    out = tmp_path / "bag"
+    proc = start_recorder(repo_root, out)
+    try:
+        assert wait_for_recorder(), "the recorder did not subscribe"
+        publish(300)
+        ros.spin_until(lambda: False, timeout=0.5)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
+    finally:
+        stop_process(proc)
+    meta = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
+    topics = {t["topic_metadata"]["name"]: t for t in meta["topics_with_message_count"]}
+    assert topics["/joint_states"]["topic_metadata"]["type"] == "sensor_msgs/msg/JointState"
+    assert "reliability" in str(topics[STATE]["topic_metadata"]["offered_qos_profiles"])
+    # rosbags' own reader
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([out]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/joint_states"]
+        stamps = [(m.header.stamp.sec, m.header.stamp.nanosec)
+                  for c, _, raw in reader.messages(connections=conns)
+                  for m in [reader.deserialize(raw, c.msgtype)]]
+    assert stamps == sent["js"]  # reliable: every message, in order
+    # the mcap library, independent of rosbags
+    from mcap.reader import make_reader
+
+    with (out / f"{out.name}.mcap").open("rb") as f:
+        reader = make_reader(f)
+        counts = {}
+        for _, channel, _ in reader.iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+        schemas = {c.topic: reader.get_summary().schemas[c.schema_id].name
+                   for c in reader.get_summary().channels.values()}
+    assert counts["/joint_states"] == 300 and counts[STATE] >= 270  # best effort on loopback: ~all
+    assert counts[TRIAL_INFO_TOPIC] == 1 and schemas[STATE] == "std_msgs/msg/Float64MultiArray"
+    _, info = read_bag(out)
+    assert info["trial"]["robot"] == "synthetic" and not info["recovered"]
+
+
+def test_sigkill_leaves_a_readable_bag(repo_root, tmp_path, stream):
+    wait_for_recorder, publish, sent, ros = stream
+    out = tmp_path / "killed"
+    proc = start_recorder(repo_root, out, "-p", "flush_interval_s:=0.2")
+    try:
+        assert wait_for_recorder(), "the recorder did not subscribe"
+        publish(400)
+        ros.spin_until(lambda: False, timeout=1.0)  # > 2 flush intervals after the last message
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+    finally:
+        stop_process(proc)
+    assert not (out / "metadata.yaml").exists()
+    messages, info = read_bag(out)
+    assert info["recovered"] and info["trial"]["robot"] == "synthetic"
+    js = [(m.msg.header.stamp.sec, m.msg.header.stamp.nanosec) for m in messages
+          if m.topic == "/joint_states"]
+    assert js == sent["js"]  # everything up to the last flush, which came after the last message
+
+
+def test_bad_topic_parameter_is_refused(repo_root, tmp_path):
+    proc = start_recorder(repo_root, tmp_path / "x", "-p", "topics:=joint_states")
+    try:
+        _, err = proc.communicate(timeout=30)
+    finally:
+        stop_process(proc)
+    assert proc.returncode == 2 and "topics" in err and "joint_states" in err
+
+
+def test_an_existing_bag_is_not_overwritten(repo_root, tmp_path):
+    (tmp_path / "b").mkdir()
+    proc = start_recorder(repo_root, tmp_path / "b")
+    try:
+        _, err = proc.communicate(timeout=30)
+    finally:
+        stop_process(proc)
+    assert proc.returncode == 2 and "already there" in err

@@ -1,0 +1,106 @@
+"""walker report on bags: figures equal the stream they came from; a bag missing topics says so."""
+
+import json
+import math
+
+import pytest
+from nav_msgs.msg import Odometry
+from rclpy.serialization import serialize_message
+from std_msgs.msg import String
+
+from gait.phase import Phase
+from gait.steps import StepLog
+from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState, encode
+from trials.bag import TRIAL_INFO_TOPIC, BagWriter, qos_of
+from trials.report import report
+
+TYPES = {"/walker/phase": "std_msgs/msg/Float64MultiArray", "/walker/state": "std_msgs/msg/Float64MultiArray",
+         "/walker/energy": "std_msgs/msg/Float64MultiArray", "/odom": "nav_msgs/msg/Odometry",
+         TRIAL_INFO_TOPIC: "std_msgs/msg/String"}
+
+
+def synthetic_walk(n_steps=6, period_ms=600):
+    """Samples at 1 kHz of a walker taking steps of 0.3 m: phase, state, energy, odometry per sample."""
+    out = []
+    for k in range(n_steps * period_ms):
+        step, ms = divmod(k, period_ms)
+        phase = Phase.DS if ms < 50 else Phase.SS_I if ms < 250 else Phase.SS_II if ms < 450 else Phase.SS_III
+        sec, nsec = divmod(k * 1_000_000, 1_000_000_000)
+        vx = 0.3 + 0.01 * step + 0.2 * abs(ms - 250) / 250  # slowest at midstance (the SS_II start)
+        foot = 0.3 * step
+        out.append((k, sec, nsec, phase, vx, foot, 50.0 + 0.001 * ms + step))
+    return out
+
+
+def write_bag(path, samples, topics=tuple(TYPES), info=None):
+    bag = BagWriter(path)
+    for t in topics:
+        bag.add_topic(t, TYPES[t], [qos_of(False, False)])
+    if info is not None and TRIAL_INFO_TOPIC in topics:
+        bag.write(TRIAL_INFO_TOPIC, 0, serialize_message(String(data=json.dumps(info))))
+    for k, sec, nsec, phase, vx, foot, energy in samples:
+        t_ns = k * 1_000_000 + 1
+        stamp = {"stamp_sec": sec, "stamp_nanosec": nsec}
+        recs = {"/walker/phase": encode(WalkerPhase(**stamp, phase=int(phase))),
+                "/walker/state": encode(WalkerState(**stamp, stance_foot_x_m=foot)),
+                "/walker/energy": encode(EnergyStatus(**stamp, energy_j=energy))}
+        odom = Odometry()
+        odom.header.stamp.sec, odom.header.stamp.nanosec = sec, nsec
+        odom.twist.twist.linear.x = vx
+        recs["/odom"] = odom
+        for topic in ("/walker/state", "/odom", "/walker/energy", "/walker/phase"):  # phase last, as live
+            if topic in topics:
+                bag.write(topic, t_ns, serialize_message(recs[topic]))
+    bag.close()
+
+
+def expected_steps(samples):
+    log = StepLog()
+    for k, _, _, phase, vx, foot, energy in samples:
+        log.sample(k * 1e-3, phase, foot, vx, energy, 0.3)
+    return log.steps
+
+
+def test_report_steps_equal_the_stream(tmp_path):
+    samples = synthetic_walk()
+    write_bag(tmp_path / "bag", samples, info={"robot": "synthetic", "target_speed": 0.3, "pushes": []})
+    summary, files = report(tmp_path / "bag", tmp_path / "out")
+    want = expected_steps(samples)
+    assert [s["midstance_speed"] for s in summary["steps"]] == [s.midstance_speed for s in want]
+    assert [s["step_length"] for s in summary["steps"]] == [s.as_dict()["step_length"] for s in want]
+    assert summary["step_count"] == len(want) == 5  # steps run touchdown to touchdown
+    seg = summary["segments"][0]
+    steady = [s.midstance_speed for s in want[3:]]
+    assert seg["target"] == 0.3 and seg["mean"] == pytest.approx(sum(steady) / len(steady))
+    assert summary["trial"]["robot"] == "synthetic" and not summary["missing_topics"].get("/odom")
+    for name in ("speed_per_step.png", "energy.png", "phases.png", "summary.md", "summary.json"):
+        assert (tmp_path / "out" / name).stat().st_size > 0
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["step_count"] == 5
+
+
+def test_a_bag_missing_topics_reports_what_it_can(tmp_path):
+    samples = synthetic_walk(3)
+    write_bag(tmp_path / "bag", samples, topics=("/walker/phase", "/walker/state"))
+    summary, files = report(tmp_path / "bag", tmp_path / "out")
+    assert set(summary["missing_topics"]) >= {"/odom", "/walker/energy", TRIAL_INFO_TOPIC}
+    assert summary["step_count"] == 0  # no odometry: no midstance speed to match, said so
+    assert summary["unmatched_phase_samples"] > 0
+    md = (tmp_path / "out" / "summary.md").read_text()
+    assert "/odom" in md and "midstance speeds" in md
+    assert (tmp_path / "out" / "phases.png").exists() and not (tmp_path / "out" / "energy.png").exists()
+
+
+def test_report_on_a_killed_recording(tmp_path):
+    samples = synthetic_walk(3)
+    write_bag(tmp_path / "bag", samples)
+    (tmp_path / "bag" / "metadata.yaml").unlink()  # what SIGKILL leaves
+    mcap = tmp_path / "bag" / "bag.mcap"
+    mcap.write_bytes(mcap.read_bytes()[:-4000])  # and a torn end
+    summary, _ = report(tmp_path / "bag", tmp_path / "out")
+    assert summary["recovered_from_truncated_bag"]
+    assert summary["steps"] and all(math.isfinite(s["midstance_speed"]) for s in summary["steps"][:1])
+
+
+def test_report_of_a_path_without_a_bag_is_a_clear_error(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no bag"):
+        report(tmp_path / "nothing")

@@ -1,0 +1,291 @@
+"""``walker report BAG``: plots and a summary of a walking trial from its bag -- ours, or one recorded by
+the real ``ros2 bag record`` -- without any of our nodes running.
+
+Writes into ``--out`` (default ``<bag>_report``):
+
+* ``speed_per_step.png`` -- midstance speed per step against the target (seed 1 Fig 6 / 8a);
+* ``energy.png`` -- the controlled energy (12) over time, coloured by phase, and its variation per swing
+  phase (Fig 5);
+* ``trajectories.png`` -- pendulum and swing-mass paths over the stance foot (Fig 8d);
+* ``phases.png`` -- the phase timeline; ``kick.png`` -- kick rate and forced displacement;
+* ``latency.png`` -- sensor -> command latency at the recorder: the receive time of each command minus
+  that of the ``/joint_states`` sample it answers;
+* ``summary.md`` and ``summary.json`` -- the steps (the same records as ``walker trial --json``),
+  mean/SD midstance speed per target segment, energy variation per phase, falls, pushes, latency
+  p50/p99, gaps in the sample streams, and the topics that were missing.
+
+A bag without some topic still reports what it can and lists what is missing.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from gait.phase import Phase
+from msgs_py.records import CodecError, EnergyStatus, WalkerPhase, WalkerState, decode
+from trials.bag import read_bag
+from trials.matcher import StepMatcher
+
+__all__ = ["report", "summarize"]
+
+NEEDED = {"/walker/phase": "steps and phases", "/walker/state": "steps and trajectories",
+          "/odom": "midstance speeds", "/walker/energy": "energy and kick",
+          "/joint_states": "sample gaps", "/joint_commands": "latency", "/diagnostics": "falls",
+          "/walker/trial_info": "trial metadata (robot, target, pushes)"}
+STEADY_SKIP = 3  # steps after a target change that are not steady
+
+
+def _stats(values):
+    v = [x for x in values if x is not None and math.isfinite(x)]
+    if not v:
+        return None, None
+    return float(np.mean(v)), float(np.std(v))
+
+
+def _decode_all(messages):
+    """Typed records per topic; malformed ones counted."""
+    out = defaultdict(list)
+    bad = defaultdict(int)
+    for m in messages:
+        try:
+            if m.topic == "/walker/phase":
+                out["phase"].append((m.timestamp_ns, decode(WalkerPhase, m.msg, m.topic)))
+            elif m.topic == "/walker/state":
+                out["state"].append((m.timestamp_ns, decode(WalkerState, m.msg, m.topic)))
+            elif m.topic == "/walker/energy":
+                out["energy"].append((m.timestamp_ns, decode(EnergyStatus, m.msg, m.topic)))
+            elif m.topic in ("/odom", "/joint_states", "/joint_commands", "/diagnostics", "/cmd_vel"):
+                out[m.topic].append((m.timestamp_ns, m.msg))
+        except CodecError:
+            bad[m.topic] += 1
+    return out, dict(bad)
+
+
+def summarize(bag: str | Path) -> tuple[dict, dict]:
+    """The summary dict and the decoded series (for the plots)."""
+    messages, info = read_bag(bag)
+    rec, bad = _decode_all(messages)
+    trial = info.get("trial") or {}
+    target = trial.get("target_speed", math.nan)
+    matcher = StepMatcher(target if target is not None else math.nan, keep=None)
+    schedule = sorted((float(t), float(v)) for t, v in trial.get("speed_schedule", []))
+    for _, s in rec["state"]:
+        matcher.state(s)
+    for _, e in rec["energy"]:
+        matcher.energy(e)
+    for _, o in rec["/odom"]:
+        matcher.odom(o.header.stamp.sec, o.header.stamp.nanosec, float(o.twist.twist.linear.x))
+    for _, ph in rec["phase"]:
+        t = ph.stamp_sec + ph.stamp_nanosec * 1e-9
+        while schedule and schedule[0][0] <= t:
+            matcher.target_speed = schedule.pop(0)[1]
+        matcher.phase(ph)
+    matcher.drain(final=True)
+    steps = matcher.log.steps
+
+    segments = []
+    def same(a, b) -> bool:
+        return (a == b) or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
+
+    for s in steps:
+        if not segments or not same(segments[-1]["target"], s.target_speed):
+            segments.append({"target": s.target_speed, "steps": []})
+        segments[-1]["steps"].append(s)
+    seg_rows = []
+    for seg in segments:
+        steady = [s.midstance_speed for s in seg["steps"][STEADY_SKIP:]]
+        mean, sd = _stats(steady)
+        seg_rows.append({"target": seg["target"], "steps": len(seg["steps"]), "steady_steps": len(steady),
+                         "mean": mean, "sd": sd,
+                         "error": None if mean is None or not math.isfinite(seg["target"] or math.nan)
+                         else mean - seg["target"]})
+
+    # energy variation within each swing phase of each step (max - min of the /walker/energy stream)
+    variation = {p.name: [] for p in (Phase.SS_I, Phase.SS_II, Phase.SS_III)}
+    phase_at = {(ph.stamp_sec, ph.stamp_nanosec): Phase(ph.phase) for _, ph in rec["phase"]}
+    current, values = None, []
+    for _, e in rec["energy"]:
+        ph = phase_at.get((e.stamp_sec, e.stamp_nanosec))
+        if ph is None:
+            continue
+        if ph != current:
+            if current in (Phase.SS_I, Phase.SS_II, Phase.SS_III) and len(values) > 1:
+                variation[current.name].append(max(values) - min(values))
+            current, values = ph, []
+        values.append(e.energy_j)
+    energy_variation = {k: {"mean_J": _stats(v)[0], "max_J": max(v) if v else None, "phases": len(v)}
+                        for k, v in variation.items()}
+
+    # sample gaps: missing /joint_states samples (by stamp period), and states missing for samples
+    gaps = {}
+    js = sorted({m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+                 for _, m in rec["/joint_states"]})
+    if len(js) > 2:
+        d = np.diff(js)
+        d = d[d > 0]
+        period = float(np.median(d)) if len(d) else 0.0
+        missing = int(sum(round(x / period) - 1 for x in d if period and x > 1.5 * period))
+        gaps["joint_states_period_s"] = period * 1e-9
+        gaps["joint_states_missing"] = missing
+        states = {s.stamp_sec * 1_000_000_000 + s.stamp_nanosec for _, s in rec["state"]}
+        if states:
+            gaps["states_missing"] = len(set(js) - states)
+    # latency: sensor -> command as seen by the recorder (receive times of the command and of the sample
+    # it answers), and the sim bridge's own figure (it measures every tick)
+    age_ms = _command_ages_ms(rec)
+    latency = {}
+    if age_ms:
+        latency = {"recorder_p50_ms": float(np.percentile(age_ms, 50)),
+                   "recorder_p99_ms": float(np.percentile(age_ms, 99)), "commands": len(age_ms)}
+    falls, bridge = [], {}
+    for _, d in rec["/diagnostics"]:
+        for st in d.status:
+            level = st.level[0] if isinstance(st.level, (bytes, bytearray)) else int(st.level)
+            if st.name.endswith("sim_bridge"):
+                bridge = {kv.key: kv.value for kv in st.values}
+            if level >= 2 and st.message not in [f["message"] for f in falls]:
+                falls.append({"node": st.name, "message": st.message})
+    if bridge:
+        latency["bridge_latency_p50_periods"] = bridge.get("latency p50 periods")
+        latency["bridge_latency_p99_periods"] = bridge.get("latency p99 periods")
+        latency["bridge_lockstep_timeouts"] = bridge.get("lockstep timeouts")
+    present = set(info["topics"])
+    summary = {
+        "bag": str(bag), "recovered_from_truncated_bag": info["recovered"], "trial": trial,
+        "topics": sorted(present),
+        "missing_topics": {t: why for t, why in NEEDED.items() if t not in present},
+        "malformed_messages": bad, "step_count": len(steps), "segments": seg_rows,
+        "energy_variation_per_phase": energy_variation, "falls": falls, "pushes": trial.get("pushes", []),
+        "latency": latency, "gaps": gaps, "unmatched_phase_samples": matcher.unmatched,
+        "steps": [s.as_dict() for s in steps],
+    }
+    return summary, rec
+
+
+def _command_ages_ms(rec: dict) -> list[float]:
+    """Receive time of each command minus the receive time of the ``/joint_states`` sample it answers
+    (same stamp), in ms: the sensor -> command latency at the recorder's clock."""
+    sample_t = {}
+    for t, m in rec["/joint_states"]:
+        sample_t.setdefault(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, t)
+    ages = []
+    for t, m in rec["/joint_commands"]:
+        t0 = sample_t.get(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)
+        if t0 is not None:
+            ages.append((t - t0) * 1e-6)
+    return ages
+
+
+def _markdown(s: dict) -> str:
+    def num(x, f="{:.4f}"):
+        return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f.format(x)
+
+    lines = [f"# Walking trial report: `{s['bag']}`", ""]
+    t = s["trial"]
+    if t:
+        lines += [f"robot **{t.get('robot', '?')}**, target {t.get('target_speed', '?')} m/s, "
+                  f"duration {t.get('duration_s', '?')} s, mode {t.get('mode', '?')}, "
+                  f"git {t.get('git_revision', '?')}, started {t.get('start_time', '?')}", ""]
+    if s["recovered_from_truncated_bag"]:
+        lines += ["*Recovered from a bag without metadata (the recorder was killed).*", ""]
+    lines += [f"{s['step_count']} steps; falls: {len(s['falls'])}; pushes: {len(s['pushes'])}", "",
+              "| target m/s | steps | steady | mean m/s | SD m/s | error m/s |", "|---|---|---|---|---|---|"]
+    for r in s["segments"]:
+        lines.append(f"| {num(r['target'], '{:.3f}')} | {r['steps']} | {r['steady_steps']} "
+                     f"| {num(r['mean'])} | {num(r['sd'])} | {num(r['error'])} |")
+    lines += ["", "| phase | mean energy variation J | max J | phases |", "|---|---|---|---|"]
+    for k, v in s["energy_variation_per_phase"].items():
+        lines.append(f"| {k} | {num(v['mean_J'])} | {num(v['max_J'])} | {v['phases']} |")
+    lines += ["", f"latency: {json.dumps(s['latency'])}", f"gaps: {json.dumps(s['gaps'])}"]
+    for f in s["falls"]:
+        lines.append(f"- fall / error: {f['node']}: {f['message']}")
+    if s["missing_topics"]:
+        lines += ["", "Missing topics (what could not be reported):"]
+        lines += [f"- `{t}`: {why}" for t, why in s["missing_topics"].items()]
+    return "\n".join(lines) + "\n"
+
+
+def _plots(summary: dict, rec: dict, out: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+
+    def save(fig, name):
+        path = out / name
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+
+    steps = [s for s in summary["steps"] if s["midstance_speed"] is not None]
+    if steps:
+        fig, ax = plt.subplots(figsize=(7, 3.5))
+        ax.plot([s["index"] for s in steps], [s["midstance_speed"] for s in steps], "o-", label="midstance")
+        ax.step([s["index"] for s in steps], [s["target_speed"] for s in steps], "k--", where="mid",
+                label="target")
+        ax.set(xlabel="step", ylabel="speed [m/s]", title="Midstance speed per step (seed 1 Fig 8a)")
+        ax.legend()
+        save(fig, "speed_per_step.png")
+    phase_at = {(ph.stamp_sec, ph.stamp_nanosec): ph.phase for _, ph in rec["phase"]}
+    if rec["energy"]:
+        t = np.array([e.stamp_sec + e.stamp_nanosec * 1e-9 for _, e in rec["energy"]])
+        e = np.array([x.energy_j for _, x in rec["energy"]])
+        ph = np.array([phase_at.get((x.stamp_sec, x.stamp_nanosec), -1) for _, x in rec["energy"]])
+        fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+        for p, c in zip(range(4), ("tab:gray", "tab:blue", "tab:orange", "tab:green"), strict=True):
+            m = ph == p
+            a1.plot(t[m], e[m], ".", ms=1.5, color=c, label=Phase(p).name)
+        a1.plot(t, [x.target_energy_j for _, x in rec["energy"]], "k--", lw=0.8, label="target")
+        a1.set(ylabel="E (12) [J]", title="Controlled energy by phase (seed 1 Fig 5)")
+        a1.legend(markerscale=6, fontsize=7)
+        a2.plot(t, [x.kick_rate_mps for _, x in rec["energy"]], lw=0.8, label="kick rate [m/s]")
+        a2.plot(t, [10 * x.kick_displacement_m for _, x in rec["energy"]], lw=0.8, label="10 x l_f [m]")
+        a2.set(xlabel="t [s]", title="Kick command")
+        a2.legend(fontsize=7)
+        save(fig, "energy.png")
+    if rec["state"]:
+        fig, ax = plt.subplots(figsize=(5, 4))
+        ss = [(s, phase_at.get((s.stamp_sec, s.stamp_nanosec), 0)) for _, s in rec["state"]]
+        pp = np.array([[s.x_p_m, s.z_p_m] for s, p in ss if p])
+        pa = np.array([[s.x_a_m, s.z_a_m] for s, p in ss if p])
+        if len(pp):
+            ax.plot(pp[:, 0], pp[:, 1], ".", ms=1, label="pendulum p_p")
+            ax.plot(pa[:, 0], pa[:, 1], ".", ms=1, label="swing mass p_a")
+        ax.set(xlabel="x over the stance foot [m]", ylabel="z [m]", title="SS trajectories (seed 1 Fig 8d)",
+               aspect="equal")
+        ax.legend(markerscale=8, fontsize=7)
+        save(fig, "trajectories.png")
+    if rec["phase"]:
+        fig, ax = plt.subplots(figsize=(8, 2.2))
+        ax.plot([p.stamp_sec + p.stamp_nanosec * 1e-9 for _, p in rec["phase"]],
+                [p.phase for _, p in rec["phase"]], drawstyle="steps-post", lw=0.8)
+        ax.set(xlabel="t [s]", yticks=range(4), yticklabels=[p.name for p in Phase], title="Phases")
+        save(fig, "phases.png")
+    age = _command_ages_ms(rec)
+    if age:
+        fig, ax = plt.subplots(figsize=(5, 3))
+        ax.hist(age, bins=50)
+        ax.set(xlabel="command receive time - its sample's [ms]", ylabel="commands",
+               title="Sensor -> command latency (at the recorder)")
+        save(fig, "latency.png")
+    return written
+
+
+def report(bag: str | Path, out: str | Path | None = None) -> tuple[dict, list[Path]]:
+    """Write the plots and summaries; returns the summary and the files written."""
+    bag = Path(bag)
+    out = Path(out) if out else bag.with_name(bag.name + "_report")
+    out.mkdir(parents=True, exist_ok=True)
+    summary, rec = summarize(bag)
+    files = _plots(summary, rec, out)
+    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    (out / "summary.md").write_text(_markdown(summary))
+    return summary, [*files, out / "summary.json", out / "summary.md"]
