@@ -135,3 +135,22 @@ def test_an_existing_bag_is_not_overwritten(repo_root, tmp_path):
     finally:
         stop_process(proc)
     assert proc.returncode == 2 and "already there" in err
+
+
+def test_walker_record_cli(repo_root, tmp_path, stream):
+    wait_for_recorder, publish, sent, ros = stream
+    out = tmp_path / "cli"
+    proc = subprocess.Popen([sys.executable, "-m", "trials.cli", "record", "--out", str(out), "--topics",
+                             "/joint_states", STATE, TRIAL_INFO_TOPIC], cwd=repo_root,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        assert wait_for_recorder(), "walker record did not subscribe"
+        publish(50)
+        ros.spin_until(lambda: False, timeout=0.5)
+        proc.send_signal(signal.SIGTERM)  # SIGTERM closes the bag as cleanly as Ctrl-C
+        assert proc.wait(timeout=30) == 0
+    finally:
+        stop_process(proc)
+    messages, info = read_bag(out)
+    assert not info["recovered"] and set(info["topics"]) == {"/joint_states", STATE, TRIAL_INFO_TOPIC}
+    assert sum(m.topic == "/joint_states" for m in messages) == 50

@@ -104,3 +104,19 @@ def test_report_on_a_killed_recording(tmp_path):
 def test_report_of_a_path_without_a_bag_is_a_clear_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="no bag"):
         report(tmp_path / "nothing")
+
+
+def test_a_split_recording_reads_back_whole(tmp_path):
+    samples = synthetic_walk(3)
+    bag = BagWriter(tmp_path / "bag", split_duration_s=0.5)
+    bag.add_topic("/walker/phase", TYPES["/walker/phase"], [qos_of(False, False)])
+    for k, sec, nsec, phase, *_ in samples:
+        bag.write("/walker/phase", k * 1_000_000, serialize_message(
+            encode(WalkerPhase(stamp_sec=sec, stamp_nanosec=nsec, phase=int(phase)))))
+    bag.close()
+    assert [p.name for p in bag.paths] == ["bag", "bag_1", "bag_2", "bag_3"]  # 1.8 s in 0.5 s pieces
+    assert all((p / "metadata.yaml").is_file() for p in bag.paths)
+    from trials.bag import read_bag
+
+    messages, _ = read_bag(tmp_path / "bag")
+    assert [m.timestamp_ns for m in messages] == [k * 1_000_000 for k, *_ in samples]
