@@ -27,10 +27,11 @@ CLOCK = "/clock"
 
 CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
                          durability=DurabilityPolicy.VOLATILE)
-#: what a node that pairs the state and phase of one sample subscribes with: best effort like the
-#: streams (so it matches their publishers) but a few samples deep, so neither topic's sample is dropped
-#: while the other is on its way
-SAMPLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=8, reliability=ReliabilityPolicy.BEST_EFFORT,
+#: what the per-sample chain subscribes with: best effort like the streams (so it matches their publishers)
+#: but 3 deep. The sim's lockstep has at most two samples in flight, so it never loses one (a lost sample
+#: would make the run depend on timing); on a real-time loop a node that falls behind works through at
+#: most 3 stale samples -- depth 8 measured 18 ms p50 at 1 kHz against 5.5 ms with depth 1 at 500 Hz.
+SAMPLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=3, reliability=ReliabilityPolicy.BEST_EFFORT,
                         durability=DurabilityPolicy.VOLATILE)
 PLAN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -18,6 +18,7 @@ Crash safety: SIGINT/SIGTERM close the bag (``metadata.yaml`` written); the pend
 from __future__ import annotations
 
 import importlib
+import os
 import time
 from dataclasses import dataclass
 
@@ -43,6 +44,8 @@ class RecorderParams:
     queue_depth: int = spec(1000, "", "subscription queue per topic (no drops while the recorder catches "
                             "up)", lo=1, hi=100000)
     discovery_period_s: float = spec(0.5, "s", "how often the graph is looked up for new topics", lo=0.05)
+    nice: int = spec(19, "", "scheduling niceness of the recorder process: it yields the CPU to the control "
+                     "loop and catches up from its queues (0 = as the other nodes)", lo=0, hi=19)
 
     def __post_init__(self) -> None:
         for t in self.topic_list:
@@ -63,6 +66,8 @@ class Recorder(WalkerNode):
     def __init__(self, **kwargs):
         super().__init__("recorder", (RecorderParams,), **kwargs)
         p: RecorderParams = self.config[0]
+        if p.nice:
+            os.nice(p.nice)
         out = p.out or time.strftime("bags/walker_%Y%m%d_%H%M%S")
         try:
             self.bag = BagWriter(out, split_size_mb=p.split_size_mb, split_duration_s=p.split_duration_s)

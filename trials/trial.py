@@ -190,8 +190,12 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
                                       env=_env(), start_new_session=True))
         procs.append(subprocess.Popen(graph_cmd, cwd=ROOT, env=_env(), start_new_session=True))
         if cfg.record is not None:  # stopped last (see finally), so it has everything
+            # lockstep: the run waits for the graph anyway, so the recorder runs at normal priority and keeps
+            # every sample; wall-paced, it yields the CPU to the control loop (its default niceness)
+            nice = [] if cfg.realtime else ["-p", "nice:=0"]
             recorder = subprocess.Popen([sys.executable, "-m", "nodes.recorder", "--ros-args", "-p",
-                                         f"out:={cfg.record}"], cwd=ROOT, env=_env(), start_new_session=True)
+                                         f"out:={cfg.record}", *nice], cwd=ROOT, env=_env(),
+                                        start_new_session=True)
         # The bridge starts paused and answers sample 0 until the graph is up; unpause once this monitor
         # hears every stream, so the summary has the trial from its first sample.
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
