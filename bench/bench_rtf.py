@@ -55,7 +55,8 @@ def batch(duration_s: float) -> dict:
 
 
 def graph(duration_s: float, composed: bool) -> dict:
-    cmd = [sys.executable, "-m", "trials.cli", "trial", "--duration", str(duration_s), "--json"]
+    cmd = [sys.executable, "-m", "trials.cli", "trial", "--duration", str(duration_s), "--json",
+           "--no-record"]  # the control graph alone; recording costs extra (bench_graph_latency --record)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     out = subprocess.run(cmd + (["--composed"] if composed else []), cwd=ROOT, env=env, text=True,
                          capture_output=True, timeout=1800)
