@@ -18,3 +18,7 @@
     slip_speed_mps: 0.5         # fallen: a loaded foot (spring > 2 mm) sliding faster than this
     odom_frame: odom            # /odom header.frame_id
     child_frame: torso          # /odom child_frame_id
+    sensor_position_std: 0.0    # m or rad: white noise on every joint position (0 = exact encoders)
+    sensor_velocity_std: 0.0    # m/s or rad/s
+    sensor_delay_samples: 0     # transport delay of /joint_states, in samples
+    sensor_seed: 0

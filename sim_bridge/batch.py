@@ -125,7 +125,7 @@ def run_trial(robot: RobotParams, gait: GaitParams, swing: SwingParams | None = 
         while timed and timed[0].t_s <= t:
             p = timed.pop(0)
             sim.push(p.force_n, p.duration_s)
-        sample = sim.sensors()
+        sample = sim.measure()  # through the sensor model (noise, delay), if any
         tick = ctl.update(t, sample.position, sample.velocity)
         pos, vel = sim.torso_pose()
         energy = tick.kick.energy_j if tick.kick else math.nan

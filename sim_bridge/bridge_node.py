@@ -57,7 +57,7 @@ from msgs_py.topics import CLOCK, CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, TOP
 from nodes._base import WalkerNode
 
 from .falls import FallMonitor
-from .sim import HIPS, LEGS, SimCommandError, WalkerSim
+from .sim import HIPS, LEGS, SensorModel, SimCommandError, WalkerSim
 
 __all__ = ["COMMAND_QOS", "ODOM", "PHYSICS_STEP_S", "SimBridge", "SimBridgeParams", "main"]
 
@@ -99,6 +99,13 @@ class SimBridgeParams:
     fall_height_m: float = spec(0.35, "m", "the walker has fallen when the torso is lower", lo=0.0)
     slip_speed_mps: float = spec(0.5, "m/s", "the walker has fallen when a loaded foot slides faster",
                                  lo=0.0, lo_open=True)
+    sensor_position_std: float = spec(0.0, "m or rad", "white noise on every joint position (start-up only)",
+                                      lo=0.0, hi=0.1)
+    sensor_velocity_std: float = spec(0.0, "m/s or rad/s", "white noise on every joint velocity "
+                                      "(start-up only)", lo=0.0, hi=10.0)
+    sensor_delay_samples: int = spec(0, "", "transport delay of /joint_states in samples (start-up only)",
+                                     lo=0, hi=100)
+    sensor_seed: int = spec(0, "", "seed of the sensor noise", lo=0)
     odom_frame: str = spec("odom", "", "/odom header.frame_id")
     child_frame: str = spec("torso", "", "/odom child_frame_id")
 
@@ -145,7 +152,9 @@ class SimBridge(WalkerNode):
     def __init__(self, **kwargs):
         super().__init__("sim_bridge", (SimBridgeParams,), **kwargs)
         p = self.params
-        self.sim = WalkerSim(keyframe=p.keyframe)
+        self.sim = WalkerSim(keyframe=p.keyframe, sensor_model=SensorModel(
+            p.sensor_position_std, p.sensor_velocity_std, p.sensor_delay_samples, p.sensor_seed))
+        self._measured = None
         if abs(self.sim.dt_s - PHYSICS_STEP_S) > 1e-12:
             raise RuntimeError(f"model timestep {self.sim.dt_s} s, expected {PHYSICS_STEP_S} s")
         self._torso = mujoco.mj_name2id(self.sim.model, mujoco.mjtObj.mjOBJ_BODY, "torso")
@@ -334,7 +343,11 @@ class SimBridge(WalkerNode):
 
     # -- output ----------------------------------------------------------------------------------------
     def _publish_sample(self) -> None:
-        s = self.sim.sensors()
+        # a new sample goes through the sensor model once; republishing (start-up, paused) sends it again,
+        # so the noise and delay do not depend on how long the graph took to come up
+        if self._measured is None or self._measured.time_s != self.sim.time_s:
+            self._measured = self.sim.measure()
+        s = self._measured
         ns = _ns(s.time_s)
         self._cur_ns = ns
         sec, nanosec = divmod(ns, 1_000_000_000)

@@ -14,6 +14,7 @@ Everything returned is a copy: nothing handed out aliases MuJoCo's live arrays (
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,7 +22,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-__all__ = ["SCENE", "SimCommandError", "SimSample", "WalkerSim"]
+__all__ = ["SCENE", "SensorModel", "SimCommandError", "SimSample", "WalkerSim"]
 
 SCENE = Path(__file__).resolve().parent / "model" / "scene.xml"
 SENSED_JOINTS = ("boom_x", "boom_z", "boom_pitch", "left_hip", "left_leg", "left_spring", "right_hip",
@@ -44,10 +45,30 @@ class SimSample:
     effort: dict[str, float]  # actuator forces: N*m (hips), N (legs)
 
 
+@dataclass(frozen=True)
+class SensorModel:
+    """What the robot's sensors add to the truth (:meth:`WalkerSim.measure`): white Gaussian noise on every
+    joint position (m or rad) and velocity, and a transport delay of ``delay_samples`` samples (the values
+    of that many calls ago, stamped now -- as a bus delivers them). Seeded: a run is still deterministic."""
+
+    position_std: float = 0.0
+    velocity_std: float = 0.0
+    delay_samples: int = 0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not (self.position_std >= 0 and self.velocity_std >= 0 and self.delay_samples >= 0):
+            raise ValueError(f"sensor model: stds and delay must be >= 0, got {self}")
+
+
 class WalkerSim:
     """The biped of ``sim_bridge/model/scene.xml``. Deterministic: the same commands give the same run."""
 
-    def __init__(self, model_path: str | Path = SCENE, keyframe: str = "standing"):
+    def __init__(self, model_path: str | Path = SCENE, keyframe: str = "standing",
+                 sensor_model: SensorModel | None = None):
+        self.sensor_model = sensor_model or SensorModel()
+        self._rng = np.random.default_rng(self.sensor_model.seed)
+        self._history: deque[SimSample] = deque(maxlen=self.sensor_model.delay_samples + 1)
         self.model = mujoco.MjModel.from_xml_path(str(model_path))
         self.data = mujoco.MjData(self.model)
         m = self.model
@@ -84,6 +105,8 @@ class WalkerSim:
             mujoco.mj_resetDataKeyframe(self.model, self.data, self._id(mujoco.mjtObj.mjOBJ_KEY, keyframe))
         self._leg_rate = dict.fromkeys(LEGS, 0.0)
         self._push_until_s = -math.inf
+        self._history.clear()
+        self._rng = np.random.default_rng(self.sensor_model.seed)
         mujoco.mj_forward(self.model, self.data)
 
     def _set_ctrl(self, joint: str, value: float) -> None:
@@ -132,6 +155,24 @@ class WalkerSim:
         return SimSample(self.time_s, {j: float(q[i]) for j, i in self._qadr.items()},
                          {j: float(v[i]) for j, i in self._vadr.items()},
                          {j: float(force[a]) for j, a in self._act.items()})
+
+    def measure(self) -> SimSample:
+        """What the sensors report now: :meth:`sensors` through the :class:`SensorModel` (the truth when
+        the model is the default). Call once per control period: the delay counts calls."""
+        truth = self.sensors()
+        sm = self.sensor_model
+        if not (sm.position_std or sm.velocity_std or sm.delay_samples):
+            return truth
+        self._history.append(truth)
+        past = self._history[0]
+        pos, vel = dict(past.position), dict(past.velocity)
+        if sm.position_std:
+            noise = self._rng.normal(0.0, sm.position_std, len(pos))
+            pos = {j: v + float(n) for (j, v), n in zip(pos.items(), noise, strict=True)}
+        if sm.velocity_std:
+            noise = self._rng.normal(0.0, sm.velocity_std, len(vel))
+            vel = {j: v + float(n) for (j, v), n in zip(vel.items(), noise, strict=True)}
+        return SimSample(truth.time_s, pos, vel, dict(past.effort))
 
     def foot_speed(self, side: str) -> float:
         """Ground truth: horizontal speed of the ``left``/``right`` foot point in the world, m/s."""

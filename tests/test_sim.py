@@ -86,3 +86,40 @@ def test_reset_clears_commands():
     sim.step(100)
     sim.reset()
     assert sim.time_s == 0.0 and sim._leg_rate["left_leg"] == 0.0
+
+
+def test_sensor_model_noise_and_delay_are_seeded():
+    from sim_bridge.sim import SensorModel
+
+    def run(model):
+        sim = WalkerSim(keyframe="ready", sensor_model=model)
+        out = []
+        for _ in range(200):
+            out.append(sim.measure())
+            sim.step(2)
+        return sim, out
+
+    exact_sim, exact = run(None)
+    noisy_sim, noisy = run(SensorModel(position_std=1e-3, velocity_std=1e-2, seed=3))
+    err = np.array([[n.position[j] - e.position[j] for j in e.position]
+                    for n, e in zip(noisy, exact, strict=True)])
+    assert 0.8e-3 < err.std() < 1.2e-3 and abs(err.mean()) < 2e-4
+    assert [s.position for s in run(SensorModel(position_std=1e-3, seed=3))[1]] == \
+        [s.position for s in run(SensorModel(position_std=1e-3, seed=3))[1]]  # deterministic
+    _, delayed = run(SensorModel(delay_samples=5))
+    assert delayed[10].position == exact[5].position and delayed[10].time_s == exact[10].time_s
+    assert exact_sim.sensors().position == noisy_sim.sensors().position  # the truth stays exact
+
+
+def test_the_controller_walks_with_sensor_noise_and_delay():
+    from gait.params import GaitParams, RobotParams, load_yaml
+    from sim_bridge.batch import run_trial
+    from sim_bridge.sim import SensorModel
+
+    root = __import__("pathlib").Path(__file__).resolve().parents[1] / "params"
+    sim = WalkerSim(keyframe="ready", sensor_model=SensorModel(2e-4, 2e-3, delay_samples=1, seed=1))
+    r = run_trial(load_yaml(RobotParams, root / "robot.yaml"), load_yaml(GaitParams, root / "gait.yaml"),
+                  duration_s=6.0, sim=sim)
+    assert not r.fell, r.fall_reason
+    v = [s.midstance_speed for s in r.complete()[3:]]
+    assert abs(np.mean(v) - 0.3) < 0.05
