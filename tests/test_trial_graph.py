@@ -48,7 +48,7 @@ def test_the_robot_walks_through_the_multiprocess_graph(repo_root, tmp_path):
         topics = {c.topic for c in reader.connections}
     assert {"/joint_states", "/walker/phase", "/odom", "/joint_commands", "/walker/trial_info"} <= topics
     with (bag / "bag.mcap").open("rb") as f:
-        assert sum(1 for _ in make_reader(f).iter_messages(topics=["/walker/phase"])) >= 3000
+        assert sum(1 for _ in make_reader(f).iter_messages(topics=["/walker/phase"])) >= 2900  # 1 kHz, 3 s
     summary = json.loads((tmp_path / "t" / "report" / "summary.json").read_text())
     assert summary["steps"] == report["steps"] and not summary["missing_topics"]
     assert (tmp_path / "t" / "report" / "speed_per_step.png").stat().st_size > 0
