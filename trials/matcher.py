@@ -22,8 +22,10 @@ MATCH_WINDOW_NS = 2_000_000_000  # sim time a sample's records may trail each ot
 class StepMatcher:
     """Feed records as they come (any order between topics, in order within one); read :attr:`log`."""
 
-    def __init__(self, target_speed: float = math.nan, keep: int | None = KEEP_SAMPLES):
+    def __init__(self, target_speed: float = math.nan, keep: int | None = KEEP_SAMPLES,
+                 until_s: float | None = None):
         self.log = StepLog()
+        self.until_ns = None if until_s is None else round(until_s * 1e9)  # samples after it are ignored
         self.target_speed = target_speed
         self.unmatched = 0
         self.keep = keep
@@ -56,7 +58,10 @@ class StepMatcher:
 
     def phase(self, ph) -> None:
         """A msgs_py WalkerPhase."""
-        self._waiting.append((self._ns(ph.stamp_sec, ph.stamp_nanosec), ph))
+        ns = self._ns(ph.stamp_sec, ph.stamp_nanosec)
+        if self.until_ns is not None and ns >= self.until_ns:
+            return  # past the trial's duration: the sim ran on while it was being stopped
+        self._waiting.append((ns, ph))
         self.drain()
 
     def drain(self, final: bool = False) -> None:

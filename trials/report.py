@@ -72,7 +72,8 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
     rec, bad = _decode_all(messages)
     trial = info.get("trial") or {}
     target = trial.get("target_speed", math.nan)
-    matcher = StepMatcher(target if target is not None else math.nan, keep=None)
+    matcher = StepMatcher(target if target is not None else math.nan, keep=None,
+                          until_s=trial.get("duration_s"))  # the trial's own span, as its monitor took
     schedule = sorted((float(t), float(v)) for t, v in trial.get("speed_schedule", []))
     for _, s in rec["state"]:
         matcher.state(s)

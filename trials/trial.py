@@ -126,7 +126,7 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
     latest: dict[str, object] = {}
     clock = {"t": -1.0}
 
-    matcher = StepMatcher(cfg.speed)
+    matcher = StepMatcher(cfg.speed, until_s=cfg.duration_s)
     steps = matcher.log
     result = TrialResult(cfg.speed, cfg.duration_s, steps.steps, pushes=list(cfg.pushes))
 
@@ -252,10 +252,15 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
                 result.fall_reason = (f"t = {t:.3f} s: torso at {odom.pose.pose.position.z:.3f} m, "
                                       f"below {cfg.fall_height_m} m")
                 break
-        # the last word of every node: sim_bridge's lockstep counters and latency, the nodes' late plans
+        # stop the sim, take in what is still in flight, and hear the last word of every node (the sim
+        # bridge's lockstep counters and latency, the nodes' late plans)
+        fut = pause_cli.call_async(SetBool.Request(data=True))
+        executor.spin_until_future_complete(fut, timeout_sec=5.0)
         end = time.monotonic() + 2.0
-        while time.monotonic() < end and "/sim_bridge" not in diagnostics:
+        while time.monotonic() < end or "/sim_bridge" not in diagnostics:
             executor.spin_once(timeout_sec=0.1)
+            if time.monotonic() > end + 3.0:
+                break
     finally:
         result.diagnostics = diagnostics
         matcher.drain(final=True)
