@@ -397,7 +397,7 @@ def _tracking(args) -> dict:
 
 
 def _num(x) -> str:
-    return "-" if x is None else f"{x:.4f}"
+    return "-" if x is None or x != x else f"{x:.4f}"  # None or NaN: not measured
 
 
 def main(argv: list[str] | None = None) -> int:
