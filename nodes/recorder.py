@@ -17,11 +17,13 @@ Crash safety: SIGINT/SIGTERM close the bag (``metadata.yaml`` written); the pend
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import os
 import time
 from dataclasses import dataclass
 
+import rclpy
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from gait.params import ParamError, spec
@@ -44,6 +46,8 @@ class RecorderParams:
     queue_depth: int = spec(1000, "", "subscription queue per topic (no drops while the recorder catches "
                             "up)", lo=1, hi=100000)
     discovery_period_s: float = spec(0.5, "s", "how often the graph is looked up for new topics", lo=0.05)
+    take_period_s: float = spec(0.01, "s", "messages are taken from the subscriptions in batches this often "
+                                "(no executor wake-up per message); 0 = one callback per message", lo=0.0)
     nice: int = spec(19, "", "scheduling niceness of the recorder process: it yields the CPU to the control "
                      "loop and catches up from its queues (0 = as the other nodes)", lo=0, hi=19)
 
@@ -75,10 +79,17 @@ class Recorder(WalkerNode):
             raise ParamError(f"out: {err}") from err
         self.recorded: dict[str, int] = {}
         self._subs = {}
+        self._writers = {}
         self._wanted = p.topic_list
         self.get_logger().info(f"recording into {self.bag.paths[0]}: {', '.join(self._wanted)}")
+        # Batched intake: the subscriptions live on a node no executor spins, and a timer takes whatever
+        # has queued up -- one wake-up per period instead of one per message (rclpy's per-callback cost is
+        # most of the recorder's CPU at 1 kHz; bench/bench_graph_latency.py --record measures it).
+        self._intake = rclpy.create_node("recorder_intake", context=self.context) if p.take_period_s else None
         self._discover()
         self.create_timer(p.discovery_period_s, self._discover)
+        if self._intake is not None:
+            self.create_timer(p.take_period_s, self._take_all)
         self.create_timer(p.flush_interval_s, self.bag.flush)
 
     def _discover(self) -> None:
@@ -106,18 +117,30 @@ class Recorder(WalkerNode):
                              durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
                              else DurabilityPolicy.VOLATILE)
             self.recorded[topic] = 0
-            self._subs[topic] = self.create_subscription(cls, topic, self._writer_for(topic), qos, raw=True)
+            owner = self._intake or self
+            self._subs[topic] = owner.create_subscription(cls, topic, self._writer_for(topic), qos, raw=True)
             self.get_logger().info(f"recording {topic} [{type_name}]")
 
+    def _take_all(self) -> None:
+        for topic, sub in self._subs.items():
+            if sub is None:
+                continue
+            write = self._writers[topic]
+            with sub.handle:
+                while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
+                    data, info = taken
+                    write(data, info.get("received_timestamp") or self.get_clock().now().nanoseconds)
+
     def _writer_for(self, topic: str):
-        def on_message(data: bytes) -> None:
-            self.bag.write(topic, self.get_clock().now().nanoseconds, data)
+        def on_message(data: bytes, t_ns: int | None = None) -> None:
+            self.bag.write(topic, self.get_clock().now().nanoseconds if t_ns is None else t_ns, data)
             self.recorded[topic] += 1
             if topic == TRIAL_INFO_TOPIC:
                 from rosbags.typesys import Stores, get_typestore
 
                 msg = get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(data, "std_msgs/msg/String")
                 self.bag.custom_data[TRIAL_INFO_KEY] = msg.data
+        self._writers[topic] = on_message
         return on_message
 
     def diagnostic_values(self) -> dict[str, str]:
@@ -126,6 +149,10 @@ class Recorder(WalkerNode):
         return values
 
     def destroy_node(self) -> None:
+        if self._intake is not None:
+            with contextlib.suppress(Exception):  # the context may be shut down already (Ctrl-C)
+                self._take_all()
+            self._intake.destroy_node()
         self.bag.close()
         self.get_logger().info(f"closed {', '.join(map(str, self.bag.paths))}: {self.bag.messages} messages")
         super().destroy_node()

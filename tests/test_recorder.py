@@ -40,7 +40,7 @@ def stream(ros):
 
     def wait_for_recorder(timeout=60.0):
         return ros.spin_until(lambda: all(
-            any(i.node_name == "recorder" for i in probe.get_subscriptions_info_by_topic(t))
+            any(i.node_name.startswith("recorder") for i in probe.get_subscriptions_info_by_topic(t))
             for t in ("/joint_states", STATE, TRIAL_INFO_TOPIC)), timeout=timeout)
 
     def publish(n, rate_hz=200.0):

@@ -201,7 +201,7 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
         def listening() -> bool:
             return cfg.record is None or all(
-                any(i.node_name == "recorder" for i in node.get_subscriptions_info_by_topic(t))
+                any(i.node_name.startswith("recorder") for i in node.get_subscriptions_info_by_topic(t))
                 for t in RECORDED)
 
         while not (all(k in latest for k in ("phase", "state", "odom", "energy")) and listening()):
