@@ -21,8 +21,7 @@ import numpy as np
 from .energy import conserved_energy, midstance_leg_length
 from .kinematics import leg_com_distance, pendulum_distance, stance_leg_from_pendulum
 from .params import GaitParams, RobotParams
-from .planar import rotation
-from .trajectory import SwingEvents, solve_constraint
+from .trajectory import SwingEvents, seed1_events, solve_constraint
 
 __all__ = ["StepPlan", "StepPlanner", "liftoff_pose", "midstance_target_energy", "robot_events",
            "swing_mass_from_foot"]
@@ -41,8 +40,8 @@ def robot_events(robot: RobotParams, la_ii: float, ha_ii: float, ha_iii: float, 
     """Events (13a-13c) for a robot whose swing mass is the leg CoM (docs/errata.md E13).
 
     Seed 1 puts ``p_a^iv`` on the floor, which a CoM cannot reach. Events iii and iv are therefore
-    defined for the FOOT: at iv the feet are ``l_a^iv`` apart, both legs ``l_s`` long (the hip at
-    ``l_s (cos a, sin a)``, ``cos a = l_a^iv / 2 l_s``); iii is iv turned back by
+    defined for the FOOT: they are (13a-13c) (gait.trajectory.seed1_events) read as the hip and the
+    foot -- at iv the feet ``l_a^iv`` apart, both legs ``l_s`` long; iii is iv turned back by
     ``beta = asin(h_a^iii / l_a^iv)`` about the stance foot (errata E1). Each hip/foot pair is then mapped
     to the model: ``p_p = lam(l_s) / l_s * hip`` (the pendulum mass on the stance leg) and ``p_a`` = the
     swing-leg CoM (:func:`swing_mass_from_foot`). Event ii stays a CoM point, ``p_p^ii = (0, lam(l_s))``,
@@ -50,24 +49,15 @@ def robot_events(robot: RobotParams, la_ii: float, ha_ii: float, ha_iii: float, 
     ``lam(l) = l``, ``r(l) = l``) these are exactly (13a-13c).
     """
     l_s = np.asarray(l_s, dtype=float)
-    if np.any(la_iv >= 2.0 * l_s):
-        raise ValueError(f"stride l_a^iv = {la_iv} m cannot be reached with legs of {l_s} m")
-    if not 0.0 < ha_iii < la_iv:
-        raise ValueError(f"swing-end clearance h_a^iii = {ha_iii} m must lie in (0, l_a^iv = {la_iv})")
-    ones = np.ones_like(l_s)
-    alpha = np.arccos(la_iv / (2.0 * l_s))
-    hip_iv = np.stack([l_s * np.cos(alpha), l_s * np.sin(alpha)], axis=-1)
-    foot_iv = np.stack([la_iv * ones, 0.0 * ones], axis=-1)
-    rot = rotation(np.arcsin(ha_iii / la_iv))
-    hip_iii, foot_iii = hip_iv @ rot.T, foot_iv @ rot.T
+    feet = seed1_events(la_ii, ha_ii, ha_iii, la_iv, l_s)  # read as hip (pp) and foot (pa) points
     lam = (pendulum_distance(robot, l_s) / l_s)[..., None]
     return SwingEvents(
-        pp_ii=np.stack([0.0 * ones, pendulum_distance(robot, l_s)], axis=-1),
-        pa_ii=np.stack([la_ii * ones, ha_ii * ones], axis=-1),
-        pp_iii=lam * hip_iii,
-        pa_iii=swing_mass_from_foot(robot, hip_iii, foot_iii),
-        pp_iv=lam * hip_iv,
-        pa_iv=swing_mass_from_foot(robot, hip_iv, foot_iv),
+        pp_ii=lam * feet.pp_ii,  # (0, lam(l_s))
+        pa_ii=feet.pa_ii,
+        pp_iii=lam * feet.pp_iii,
+        pa_iii=swing_mass_from_foot(robot, feet.pp_iii, feet.pa_iii),
+        pp_iv=lam * feet.pp_iv,
+        pa_iv=swing_mass_from_foot(robot, feet.pp_iv, feet.pa_iv),
     )
 
 
