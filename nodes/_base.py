@@ -146,9 +146,11 @@ def _descriptor(spec: dict) -> ParameterDescriptor:
     return desc
 
 
-def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
+def run_node(factory: Callable[[], Node], args: list[str] | None = None,
+             spin: Callable[[Node, SingleThreadedExecutor], None] | None = None) -> int:
     """Jazzy ``main()``: init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown; returns the
-    exit status (2 for a parameter error, named).
+    exit status (2 for a parameter error, named). ``spin(node, executor)`` replaces ``executor.spin()``
+    for a node that runs its own loop (the sim bridge's lockstep).
 
     Executor: single-threaded by default. ``WALKER_EXECUTOR=events`` selects rclpy's EventsExecutor, but
     in rclpy 7.1.6 (the PyPI Jazzy wheel) its ``spin()`` does not return on SIGINT/SIGTERM -- checked
@@ -172,12 +174,16 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
             node.get_logger().warning("EventsExecutor: Ctrl-C will not stop this node (rclpy 7.1.6)")
             executor = EventsExecutor()
         executor.add_node(node)
-        executor.spin()
+        if spin is None:
+            executor.spin()
+        else:
+            spin(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:
         # rclpy 7.1.6 can fail to take a message that arrives while SIGINT shuts the context down
-        # ("Unable to convert call argument"); only then is it part of a clean stop
+        # ("Unable to convert call argument"), and a node's own loop can meet the context shut down
+        # between rclpy.ok() and the executor's wait; only then is it part of a clean stop
         if rclpy.ok():
             raise
     finally:

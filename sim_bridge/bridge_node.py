@@ -34,7 +34,6 @@ efforts 0, leg velocities 0), ignores the controllers until ``~/reset`` and repo
 from __future__ import annotations
 
 import math
-import sys
 import time
 from collections import Counter, deque
 from dataclasses import dataclass
@@ -44,7 +43,6 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
@@ -54,7 +52,7 @@ from gait.params import ParamError, spec
 from msgs_py.joints import JointCommand, JointSample, decode_joint_command, encode_joint_state
 from msgs_py.records import CodecError
 from msgs_py.topics import CLOCK, CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, TOPIC_QOS
-from nodes._base import WalkerNode
+from nodes._base import WalkerNode, run_node
 
 from .falls import FallMonitor
 from .sim import HIPS, LEGS, SensorModel, SimCommandError, WalkerSim
@@ -440,33 +438,15 @@ class SimBridge(WalkerNode):
         return response
 
 
+def _lockstep_loop(node: SimBridge, executor) -> None:
+    while rclpy.ok():
+        node.spin_once(executor)
+
+
 def main(args: list[str] | None = None) -> int:
-    """Init, run the bridge's own loop (SingleThreadedExecutor.spin_once + lockstep), clean shutdown on
-    Ctrl-C / SIGTERM / external shutdown; exit status 2 for a parameter error, named."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        try:
-            node = SimBridge()
-        except ParamError as err:
-            print(f"parameter error: {err}", file=sys.stderr)
-            return 2
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while rclpy.ok():
-            node.spin_once(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # SIGINT/SIGTERM shut the context down between rclpy.ok() and the executor's wait (RCLError
-        # "the given context is not valid"), or while a message was being taken: a clean stop
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    """nodes._base.run_node with the bridge's own loop (SimBridge.spin_once: executor.spin_once + the
+    lockstep); exit status 2 for a parameter error, named."""
+    return run_node(SimBridge, args, spin=_lockstep_loop)
 
 
 if __name__ == "__main__":
