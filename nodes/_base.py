@@ -24,8 +24,10 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
 from gait.params import ParamError, RobotParams, from_mapping, param_specs
-from msgs_py.records import CodecError, decode
-from msgs_py.topics import DIAGNOSTICS, DIAGNOSTICS_QOS
+from gait.planner import StepPlan
+from msgs_py.records import CodecError, WalkerPhase, WalkerPlan, WalkerState, decode
+from msgs_py.topics import DIAGNOSTICS, DIAGNOSTICS_QOS, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
+from nodes._convert import PlanGate, StampPairs, step_plan
 
 __all__ = ["WalkerNode", "run_node"]
 
@@ -96,6 +98,24 @@ class WalkerNode(Node):
             callback(record)
 
         self.create_subscription(Float64MultiArray, topic, on_message, qos)
+
+    def subscribe_samples(self, on_sample: Callable[[WalkerState, WalkerPhase], None]) -> None:
+        """The controllers' input. ``/walker/plan`` is kept as ``self.plan`` (the record) and
+        ``self.step_plan`` (gait.planner.StepPlan); each ``/walker/state`` meets the ``/walker/phase``
+        computed from it (nodes._convert.StampPairs) and ``on_sample(state, phase)`` runs once its step's
+        plan is in (nodes._convert.PlanGate, ``self.plan_gate``)."""
+        self.plan: WalkerPlan | None = None
+        self.step_plan: StepPlan | None = None
+        self.plan_gate = PlanGate(on_sample)
+        pairs = StampPairs(self.plan_gate.sample)
+
+        def on_plan(plan: WalkerPlan) -> None:
+            self.plan, self.step_plan = plan, step_plan(plan)
+            self.plan_gate.plan(plan.step_index)
+
+        self.subscribe_record(WalkerPlan, PLAN, PLAN_QOS, on_plan)
+        self.subscribe_record(WalkerPhase, PHASE, SAMPLE_QOS, pairs.add_b)
+        self.subscribe_record(WalkerState, STATE, SAMPLE_QOS, pairs.add_a)
 
     def reject(self, topic: str, err: Exception) -> None:
         """Count and log (throttled) a message that is not acted on."""

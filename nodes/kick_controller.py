@@ -22,10 +22,10 @@ from gait.controller import KickCore
 from gait.params import GaitParams, RobotParams
 from gait.phase import Event, Phase
 from msgs_py.joints import encode_joint_command
-from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, encode
-from msgs_py.topics import CONTROL_QOS, ENERGY, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
+from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState, encode
+from msgs_py.topics import CONTROL_QOS, ENERGY, JOINT_COMMANDS
 from nodes._base import WalkerNode, run_node
-from nodes._convert import PlanGate, StampPairs, joint_command, model_state, step_plan
+from nodes._convert import joint_command, model_state
 from nodes._realtime import RealtimeParams
 
 
@@ -34,27 +34,17 @@ class KickController(WalkerNode):
         super().__init__("kick_controller", (RobotParams, GaitParams, RealtimeParams), **kwargs)
         self.core = KickCore(self.config[0], self.config[1])
         self.on_config(lambda config: self.core.configure(config[1]))  # live gains; the law keeps its state
-        self.plan: WalkerPlan | None = None
-        self._plan = None
         self.phase = Phase.DS
         self.step_index = 0
         self._last_t: float | None = None
         self.commands = 0
         self._cmd_pub = self.create_publisher(JointState, JOINT_COMMANDS, CONTROL_QOS)
         self._energy_pub = self.create_publisher(Float64MultiArray, ENERGY, CONTROL_QOS)
-        self.subscribe_record(WalkerPlan, PLAN, PLAN_QOS, self._on_plan)
-        self._gate = PlanGate(self._on_sample)  # a step's samples wait for its plan
-        self._pairs = StampPairs(self._gate.sample)  # each state with the phase computed from it
-        self.subscribe_record(WalkerPhase, PHASE, SAMPLE_QOS, self._pairs.add_b)
-        self.subscribe_record(WalkerState, STATE, SAMPLE_QOS, self._pairs.add_a)
+        self.subscribe_samples(self._on_sample)
 
     @property
     def law(self):
         return self.core.law
-
-    def _on_plan(self, plan: WalkerPlan) -> None:
-        self.plan, self._plan = plan, step_plan(plan)
-        self._gate.plan(plan.step_index)
 
     def _on_sample(self, s: WalkerState, ph: WalkerPhase) -> None:
         if ph.event in (Event.TOUCHDOWN, Event.LIFT_OFF):
@@ -65,24 +55,24 @@ class KickController(WalkerNode):
 
     def energy_now(self, s: WalkerState) -> float:
         """The energy the kick controls (gait.controller.KickCore.energy)."""
-        return self.core.energy(model_state(s), self._plan)
+        return self.core.energy(model_state(s), self.step_plan)
 
     def _on_state(self, s: WalkerState) -> None:
         dt = 0.0 if self._last_t is None else s.stamp_s - self._last_t
         self._last_t = s.stamp_s
-        if self._plan is None or dt < 0.0:
+        if self.step_plan is None or dt < 0.0:
             return  # nothing to aim at yet, or an out-of-order sample (a repeated one gets the hold)
-        out = self.core.update(model_state(s), self._plan, self.phase, dt, self.step_index)
+        out = self.core.update(model_state(s), self.step_plan, self.phase, dt, self.step_index)
         self._cmd_pub.publish(encode_joint_command(joint_command(out.commands, s, self.get_name())))
         self._energy_pub.publish(encode(EnergyStatus(
             stamp_sec=s.stamp_sec, stamp_nanosec=s.stamp_nanosec, step_index=self.plan.step_index,
-            energy_j=out.energy_j, target_energy_j=self._plan.target_energy_j,
+            energy_j=out.energy_j, target_energy_j=self.step_plan.target_energy_j,
             energy_error_j=out.energy_error_j, kick_rate_mps=out.rate_mps,
             kick_displacement_m=out.displacement_m)))
         self.commands += 1
 
     def diagnostic_values(self) -> dict[str, str]:
-        return {"late plans": str(self._gate.late), "commands": str(self.commands),
+        return {"late plans": str(self.plan_gate.late), "commands": str(self.commands),
                 "have plan": str(self.plan is not None),
                 "kp": str(self.law.gains.kp)}
 

@@ -19,10 +19,10 @@ from gait.controller import SwingCore
 from gait.params import RobotParams, SwingParams
 from gait.phase import Phase
 from msgs_py.joints import encode_joint_command
-from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState
-from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
+from msgs_py.records import WalkerPhase, WalkerState
+from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS
 from nodes._base import WalkerNode, run_node
-from nodes._convert import PlanGate, StampPairs, joint_command, model_state, step_plan
+from nodes._convert import joint_command, model_state
 from nodes._realtime import RealtimeParams
 
 
@@ -31,33 +31,23 @@ class SwingGenerator(WalkerNode):
         super().__init__("swing_generator", (RobotParams, SwingParams, RealtimeParams), **kwargs)
         self.core = SwingCore(self.config[0], self.config[1])
         self.on_config(lambda config: setattr(self, "core", SwingCore(config[0], config[1])))
-        self.plan: WalkerPlan | None = None
-        self._plan = None
         self.phase = Phase.DS
         self.commands = 0
         self.clamped = 0
         self._pub = self.create_publisher(JointState, JOINT_COMMANDS, CONTROL_QOS)
-        self.subscribe_record(WalkerPlan, PLAN, PLAN_QOS, self._on_plan)
-        self._gate = PlanGate(self._on_sample)  # a step's samples wait for its plan
-        self._pairs = StampPairs(self._gate.sample)  # each state with the phase computed from it
-        self.subscribe_record(WalkerPhase, PHASE, SAMPLE_QOS, self._pairs.add_b)
-        self.subscribe_record(WalkerState, STATE, SAMPLE_QOS, self._pairs.add_a)
-
-    def _on_plan(self, plan: WalkerPlan) -> None:
-        self.plan, self._plan = plan, step_plan(plan)
-        self._gate.plan(plan.step_index)
+        self.subscribe_samples(self._on_sample)
 
     def _on_sample(self, s: WalkerState, phase: WalkerPhase) -> None:
         self.phase = Phase(phase.phase)
-        if self._plan is None:
+        if self.step_plan is None:
             return
-        out = self.core.update(model_state(s), self._plan, self.phase)
+        out = self.core.update(model_state(s), self.step_plan, self.phase)
         self.clamped += int(out.clamped)
         self._pub.publish(encode_joint_command(joint_command(out.commands, s, self.get_name())))
         self.commands += 1
 
     def diagnostic_values(self) -> dict[str, str]:
-        return {"late plans": str(self._gate.late), "commands": str(self.commands),
+        return {"late plans": str(self.plan_gate.late), "commands": str(self.commands),
                 "clamped targets": str(self.clamped)}
 
 
