@@ -17,17 +17,16 @@ import math
 from geometry_msgs.msg import Twist
 from std_msgs.msg import Float64MultiArray
 
-from gait.controller import plan_from
+from gait.controller import PlanScheduler, plan_from
 from gait.params import GaitParams, RobotParams
 from gait.phase import Event, Phase
 from gait.planner import StepPlan, StepPlanner
 from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, encode
 from msgs_py.topics import CMD_VEL, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE, USER_QOS
 from nodes._base import WalkerNode, run_node
-from nodes._convert import model_state
+from nodes._convert import StampPairs, model_state
 
 MAX_SPEED_MPS = 2.0
-RECENT_STATES = 32
 
 
 def plan_record(plan: StepPlan, **meta) -> WalkerPlan:
@@ -48,14 +47,16 @@ class EnergyPlanner(WalkerNode):
         self._planner = self._make_planner(self.config)
         self.target_speed = self.config[1].target_speed_mps
         self.on_config(self._apply_config)
-        self.state: WalkerState | None = None
-        self._recent: dict[tuple[int, int], WalkerState] = {}  # by stamp, insertion-ordered
-        self._pending: tuple[int, int] | None = None  # a touchdown whose state has not arrived yet
+        self.state: WalkerState | None = None  # the latest
+        self.scheduler = PlanScheduler()
         self.step_index = 0
         self.plans_published = 0
         self._pub = self.create_publisher(Float64MultiArray, PLAN, PLAN_QOS)
+        # plan from the very sample that touched down (the stance foot switches at that sample): each state
+        # meets the phase computed from it, in whichever order the two topics arrive
+        self._pairs = StampPairs(self._on_sample)
         self.subscribe_record(WalkerState, STATE, SAMPLE_QOS, self._on_state)
-        self.subscribe_record(WalkerPhase, PHASE, SAMPLE_QOS, self._on_phase)
+        self.subscribe_record(WalkerPhase, PHASE, SAMPLE_QOS, self._pairs.add_b)
         self.create_subscription(Twist, CMD_VEL, self._on_cmd_vel, USER_QOS)
 
     def _apply_config(self, config: tuple) -> None:
@@ -71,12 +72,7 @@ class EnergyPlanner(WalkerNode):
 
     def _on_state(self, state: WalkerState) -> None:
         self.state = state
-        self._recent[(state.stamp_sec, state.stamp_nanosec)] = state
-        while len(self._recent) > RECENT_STATES:
-            self._recent.pop(next(iter(self._recent)))
-        if self._pending == (state.stamp_sec, state.stamp_nanosec):
-            self._pending = None
-            self.publish_plan(state)
+        self._pairs.add_a(state)
 
     def _on_cmd_vel(self, msg: Twist) -> None:
         v = msg.linear.x
@@ -85,28 +81,14 @@ class EnergyPlanner(WalkerNode):
             return
         self.target_speed = v
 
-    def _on_phase(self, phase: WalkerPhase) -> None:
-        if phase.phase != Phase.DS:
-            return
-        if phase.event == Event.TOUCHDOWN:
-            # plan from the very sample that touched down: the stance foot switches at that sample, and
-            # the state and phase topics arrive in either order
+    def _on_sample(self, s: WalkerState, phase: WalkerPhase) -> None:
+        """At start-up in double support and at every touchdown (gait.controller.PlanScheduler)."""
+        if self.scheduler.due(Phase(phase.phase), Event(phase.event)):
             self.step_index = phase.step_index
-            stamp = (phase.stamp_sec, phase.stamp_nanosec)
-            if stamp in self._recent:
-                self.publish_plan(self._recent[stamp])
-            else:
-                self._pending = stamp
-        elif self.plans_published == 0 and self.state is not None:
-            self.publish_plan()  # standing in double support at start-up: plan the first step
+            self.publish_plan(s)
 
-    def publish_plan(self, state: WalkerState | None = None) -> WalkerPlan | None:
-        """Plan from ``state`` (default: the latest) and publish it; None (and a warning) without one."""
-        s = state or self.state
-        if s is None:
-            self.get_logger().warning("touchdown before any /walker/state: no plan",
-                                      throttle_duration_sec=1.0)
-            return None
+    def publish_plan(self, s: WalkerState) -> WalkerPlan:
+        """Plan from the state ``s`` and publish it."""
         plan = plan_from(self._planner, model_state(s), self.target_speed)
         record = plan_record(plan, stamp_sec=s.stamp_sec, stamp_nanosec=s.stamp_nanosec,
                              step_index=self.step_index, stance_left=s.stance_left)
