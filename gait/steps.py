@@ -22,7 +22,9 @@ from dataclasses import asdict, dataclass, field
 
 from .phase import Phase
 
-__all__ = ["Step", "StepLog"]
+__all__ = ["STEADY_SKIP", "Step", "StepLog", "mean_sd", "steady_speeds"]
+
+STEADY_SKIP = 3  # steps after the start (or a target change) that are not steady
 
 
 @dataclass
@@ -76,3 +78,17 @@ class StepLog:
     def complete(self) -> list[Step]:
         """Steps with a midstance speed (the last one may not have reached it)."""
         return [s for s in self.steps if math.isfinite(s.midstance_speed)]
+
+
+def steady_speeds(steps: list[Step], skip: int = STEADY_SKIP) -> list[float]:
+    """Midstance speeds of the steady steps: after the first ``skip``, those that reached midstance."""
+    return [s.midstance_speed for s in steps[skip:] if math.isfinite(s.midstance_speed)]
+
+
+def mean_sd(values: list[float]) -> tuple[float | None, float | None]:
+    """Mean and (population) SD of the finite values; ``(None, None)`` without any."""
+    v = [x for x in values if x is not None and math.isfinite(x)]
+    if not v:
+        return None, None
+    mean = sum(v) / len(v)
+    return mean, (sum((x - mean) ** 2 for x in v) / len(v)) ** 0.5

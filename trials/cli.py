@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 
 from gait.params import GaitParams, NumericalSimParams, ParamError, RobotParams, load_yaml
+from gait.steps import mean_sd, steady_speeds
 from gait.trajectory import METHODS
 
 PARAMS_DIR = Path(os.environ.get("WALKER_PARAMS_DIR", Path(__file__).resolve().parents[1] / "params"))
@@ -213,19 +214,6 @@ def _merge(current, path: Path):
     return from_mapping(type(current), {**dataclasses.asdict(current), **mine}, str(path))
 
 
-def steady(steps, skip: int = 3) -> list[float]:
-    """Midstance speeds of the steady steps: after the first ``skip`` (the start)."""
-    return [s.midstance_speed for s in steps if s.midstance_speed is not None
-            and s.midstance_speed == s.midstance_speed][skip:]
-
-
-def _stats(values: list[float]) -> tuple[float | None, float | None]:
-    if not values:
-        return None, None
-    mean = sum(values) / len(values)
-    return mean, (sum((v - mean) ** 2 for v in values) / len(values)) ** 0.5
-
-
 def _trial(args) -> dict:
     import dataclasses
 
@@ -266,7 +254,7 @@ def _trial(args) -> dict:
         _, written = write_report(bag, args.out / "report")
         report.update(bag=str(bag), report=str(args.out / "report"))
         _log(f"report: {args.out / 'report'} ({len(written)} files)")
-    mean, sd = _stats(steady(result.steps))
+    mean, sd = mean_sd(steady_speeds(result.steps))
     report.update(mode=mode, steady_mean_speed=mean, steady_sd_speed=sd,
                   real_time_factor=round(result.sim_s / result.wall_s, 3) if result.wall_s else None)
     if not args.json:
@@ -322,7 +310,7 @@ def _sweep(args) -> dict:
         results = list(pool.map(_sweep_one, jobs))
     rows = []
     for v, r in zip(args.targets, results, strict=True):
-        mean, sd = _stats(steady(r.steps))
+        mean, sd = mean_sd(steady_speeds(r.steps))
         rows.append({"target": v, "mean": mean, "sd": sd, "error": None if mean is None else mean - v,
                      "steps": len(r.steps), "fell": r.fell, "fall_reason": r.fall_reason or None,
                      "swing_rms_m": r.swing_rms_m, "wall_s": round(r.wall_s, 3), "sim_s": round(r.sim_s, 3)})

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from gait.phase import Phase
+from gait.steps import mean_sd, steady_speeds
 from msgs_py.records import CodecError, EnergyStatus, WalkerPhase, WalkerState, decode
 from trials.bag import read_bag
 from trials.matcher import StepMatcher
@@ -37,16 +38,6 @@ NEEDED = {"/walker/phase": "steps and phases", "/walker/state": "steps and traje
           "/odom": "midstance speeds", "/walker/energy": "energy and kick",
           "/joint_states": "sample gaps", "/joint_commands": "latency", "/diagnostics": "falls",
           "/walker/trial_info": "trial metadata (robot, target, pushes)"}
-STEADY_SKIP = 3  # steps after a target change that are not steady
-
-
-def _stats(values):
-    v = [x for x in values if x is not None and math.isfinite(x)]
-    if not v:
-        return None, None
-    return float(np.mean(v)), float(np.std(v))
-
-
 def _decode_all(messages):
     """Typed records per topic; malformed ones counted."""
     out = defaultdict(list)
@@ -99,8 +90,8 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
         segments[-1]["steps"].append(s)
     seg_rows = []
     for seg in segments:
-        steady = [s.midstance_speed for s in seg["steps"][STEADY_SKIP:]]
-        mean, sd = _stats(steady)
+        steady = steady_speeds(seg["steps"])
+        mean, sd = mean_sd(steady)
         seg_rows.append({"target": seg["target"], "steps": len(seg["steps"]), "steady_steps": len(steady),
                          "mean": mean, "sd": sd,
                          "error": None if mean is None or not math.isfinite(seg["target"] or math.nan)
@@ -119,7 +110,7 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
                 variation[current.name].append(max(values) - min(values))
             current, values = ph, []
         values.append(e.energy_j)
-    energy_variation = {k: {"mean_J": _stats(v)[0], "max_J": max(v) if v else None, "phases": len(v)}
+    energy_variation = {k: {"mean_J": mean_sd(v)[0], "max_J": max(v) if v else None, "phases": len(v)}
                         for k, v in variation.items()}
 
     # sample gaps: missing /joint_states samples (by stamp period), and states missing for samples
