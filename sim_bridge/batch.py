@@ -25,7 +25,7 @@ from gait.steps import Step, StepLog
 from .falls import FallMonitor
 from .sim import WalkerSim
 
-__all__ = ["Push", "TrialResult", "parse_push", "run_trial"]
+__all__ = ["Push", "TrialResult", "TrialSchedule", "parse_push", "run_trial"]
 
 START_PUSH_N = 60.0  # N on the torso, forward
 START_PUSH_S = 0.2  # s: the robot leaves the ready pose at ~0.6 m/s; the kick takes over from step 1
@@ -66,6 +66,32 @@ def parse_push(text: str) -> Push:
     if not (math.isfinite(force) and math.isfinite(duration) and duration >= 0):
         raise ValueError(f"--push {text!r}: force and duration must be finite, duration >= 0")
     return push
+
+
+class TrialSchedule:
+    """A trial's pushes and target-speed changes, due at a sim time or at a step's midstance; each is
+    handed out once (the batch runner and the graph trial's monitor both take them from here)."""
+
+    def __init__(self, pushes: Sequence[Push] = (), speed_schedule: Sequence[tuple[float, float]] = ()):
+        self._speeds = sorted(speed_schedule)
+        self._timed = sorted((p for p in pushes if p.t_s is not None), key=lambda p: p.t_s)
+        self._by_step = {p.at_step: p for p in pushes if p.at_step is not None}
+
+    def speeds_due(self, t_s: float) -> list[float]:
+        """Target speeds whose time has come, in order."""
+        due = []
+        while self._speeds and self._speeds[0][0] <= t_s:
+            due.append(self._speeds.pop(0)[1])
+        return due
+
+    def pushes_due(self, t_s: float, midstance_of: int | None = None) -> list[Push]:
+        """Pushes whose time has come, and the one for the step ``midstance_of`` is at the midstance of."""
+        due = []
+        while self._timed and self._timed[0].t_s <= t_s:
+            due.append(self._timed.pop(0))
+        if midstance_of is not None and midstance_of in self._by_step:
+            due.append(self._by_step.pop(midstance_of))
+        return due
 
 
 @dataclass
@@ -109,9 +135,7 @@ def run_trial(robot: RobotParams, gait: GaitParams, swing: SwingParams | None = 
     ctl = WalkerController(robot, gait, swing)
     log = StepLog()
     result = TrialResult(gait.target_speed_mps, duration_s, log.steps, pushes=list(pushes))
-    schedule = sorted(speed_schedule)
-    timed = sorted((p for p in pushes if p.t_s is not None), key=lambda p: p.t_s)
-    by_step = {p.at_step: p for p in pushes if p.at_step is not None}
+    schedule = TrialSchedule(pushes, speed_schedule)
     sim.push(START_PUSH_N, START_PUSH_S)
     pending: Commands | None = None
     sq_err, n_err = 0.0, 0
@@ -120,10 +144,9 @@ def run_trial(robot: RobotParams, gait: GaitParams, swing: SwingParams | None = 
     n_steps_seen = 0
     while sim.time_s < duration_s - 1e-9:
         t = sim.time_s
-        while schedule and schedule[0][0] <= t:
-            ctl.target_speed = schedule.pop(0)[1]
-        while timed and timed[0].t_s <= t:
-            p = timed.pop(0)
+        for v in schedule.speeds_due(t):
+            ctl.target_speed = v
+        for p in schedule.pushes_due(t):
             sim.push(p.force_n, p.duration_s)
         sample = sim.measure()  # through the sensor model (noise, delay), if any
         tick = ctl.update(t, sample.position, sample.velocity)
@@ -134,9 +157,9 @@ def run_trial(robot: RobotParams, gait: GaitParams, swing: SwingParams | None = 
             if on_step and n_steps_seen:
                 on_step(log.steps[n_steps_seen - 1])
             n_steps_seen = len(log.steps)
-        if tick.phase == Phase.SS_II and tick.event and log.steps and log.steps[-1].index in by_step:
-            p = by_step.pop(log.steps[-1].index)
-            sim.push(p.force_n, p.duration_s)
+        if tick.phase == Phase.SS_II and tick.event and log.steps:
+            for p in schedule.pushes_due(t, midstance_of=log.steps[-1].index):
+                sim.push(p.force_n, p.duration_s)
         if tick.swing is not None and tick.phase != Phase.DS:
             sq_err += tick.swing.tracking_error_m ** 2
             n_err += 1

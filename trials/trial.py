@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from gait.phase import Phase
-from sim_bridge.batch import Push, TrialResult
+from sim_bridge.batch import Push, TrialResult, TrialSchedule
 from trials.matcher import StepMatcher
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -180,9 +180,7 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
         executor.spin_until_future_complete(fut, timeout_sec=5.0)
         log(f"t = {clock['t']:.3f} s: push {p.force_n:+.1f} N for {p.duration_s} s")
 
-    timed = sorted((p for p in cfg.pushes if p.t_s is not None), key=lambda p: p.t_s)
-    by_step = {p.at_step: p for p in cfg.pushes if p.at_step is not None}
-    schedule = sorted(cfg.speed_schedule)
+    schedule = TrialSchedule(cfg.pushes, cfg.speed_schedule)
     t0 = time.perf_counter()
     recorder = None
     try:
@@ -229,19 +227,16 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
             elif time.monotonic() - last_progress > cfg.stall_timeout_s:
                 raise RuntimeError(f"sim time stuck at {t:.3f} s for {cfg.stall_timeout_s:.0f} s")
             _check_alive(procs)
-            while schedule and schedule[0][0] <= t:
-                v = schedule.pop(0)[1]
+            for v in schedule.speeds_due(t):
                 matcher.target_speed = v
                 msg = Twist()
                 msg.linear.x = float(v)
                 cmd_vel.publish(msg)
                 log(f"t = {t:.3f} s: /cmd_vel {v} m/s")
-            while timed and timed[0].t_s <= t:
-                push_now(timed.pop(0))
             ph = latest.get("phase")
-            if (ph is not None and ph.phase == Phase.SS_II and steps.steps
-                    and steps.steps[-1].index in by_step):
-                push_now(by_step.pop(steps.steps[-1].index))
+            at_midstance = ph is not None and ph.phase == Phase.SS_II and steps.steps
+            for p in schedule.pushes_due(t, steps.steps[-1].index if at_midstance else None):
+                push_now(p)
             if len(steps.steps) > n_seen:
                 if on_step and n_seen:
                     on_step(steps.steps[n_seen - 1])
