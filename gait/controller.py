@@ -6,8 +6,9 @@
 * :class:`SwingCore` -- the ``swing_generator``: the swing leg on the constraint (10) by hip torque (a PD
   on the inverse kinematics of (10), plus gravity) and a leg-length position target; the stance hip
   cancels the swing hip's reaction on the torso.
-* :class:`PlanScheduler` -- the ``energy_planner``'s "when": a plan at start-up in double support and at
-  every touchdown (event iv).
+* :class:`GaitSequencer` -- the ``energy_planner``'s "when" and "what": a plan at start-up in double
+  support and at every touchdown (event iv); on a stop request the next one is the stop step (seed 2
+  FPE), whose touchdown plans standing; on a start request while standing, the first step.
 * :class:`WalkerController` -- all of it in one object for the batch runner: estimator -> phase ->
   planner -> kick + swing, one call per sample, and the contact monitor (gait.contact) of the
   ``phase_detector``.
@@ -31,10 +32,10 @@ from .kick import KickGains, KickLaw
 from .kinematics import stance_leg_from_pendulum, swing_leg_ik, swing_leg_ik_velocity
 from .params import ContactParams, EstimatorParams, GaitParams, RobotParams, SwingParams
 from .phase import Event, Phase, PhaseTracker
-from .planner import StepPlan, StepPlanner
+from .planner import GaitMode, StepPlan, StepPlanner
 from .swing import swing_target
 
-__all__ = ["Commands", "KickCore", "KickOutput", "PlanScheduler", "SwingCore", "SwingOutput",
+__all__ = ["Commands", "GaitSequencer", "KickCore", "KickOutput", "SwingCore", "SwingOutput",
            "WalkerController", "merge"]
 
 
@@ -81,16 +82,36 @@ class KickCore:
         self.law = KickLaw(KickGains.from_gait(gait))
         self.catch_up = gait.liftoff_catch_up
         self.kick_from_step = gait.kick_from_step
+        self.start_rate = gait.start_lean_rate_radps
 
     def configure(self, gait: GaitParams) -> None:
         """Live gains; the law keeps its state."""
         self.law.gains = KickGains.from_gait(gait)
         self.catch_up = gait.liftoff_catch_up
         self.kick_from_step = gait.kick_from_step
+        self.start_rate = gait.start_lean_rate_radps
 
     def reset(self) -> None:
         """At touchdown and lift-off: a new double support starts from ``l_f = 0``."""
         self.law.reset()
+
+    def _start(self, s: ModelState, energy: float, e_err: float, in_ds: bool) -> KickOutput:
+        """The first push from standing (a START plan's double support): the rear leg lengthens so that the
+        hip turns forward about the front foot at ``start_lean_rate_radps``, the front leg's length held --
+        the hip neither rises (the front foot would unload: a hop) nor sinks. At lift-off the pendulum is
+        near upright over the front foot, moving forward: it falls forward into the first step, as seed 2
+        §3 starts from standing; the kicks of the next double supports bring the speed up."""
+        stance, rear = _sides(s.stance_left)
+        cmd = Commands(position={f"{stance}_leg": 0.0}, velocity={f"{stance}_leg": 0.0})
+        rate = 0.0
+        if in_ds:
+            _, length = stance_leg_from_pendulum(self.robot, s.p_p)
+            hip = s.p_p * float(length / np.hypot(*s.p_p))  # relative to the front foot
+            to_hip = hip - np.array([s.rear_foot_x - s.stance_foot_x, 0.0])
+            d_hip = self.start_rate * np.array([hip[1], -hip[0]])  # d/dt of L (sin th, cos th)
+            rate = float(to_hip @ d_hip / np.hypot(*to_hip))
+            cmd.velocity[f"{rear}_leg"] = rate
+        return KickOutput(cmd, energy, e_err, rate, float(self.law.lf[0]))
 
     def energy(self, s: ModelState, plan: StepPlan) -> float:
         """(12) with phase I's constraint plus the stance spring (A5).
@@ -109,12 +130,20 @@ class KickCore:
     def update(self, s: ModelState, plan: StepPlan, phase: Phase, dt_s: float, step_index: int = 1
                ) -> KickOutput:
         """One sample ``dt_s`` after the last (0: a repeated sample). In DS the rear leg kicks (from step
-        ``kick_from_step`` on: the double support of the start belongs to the start push); in SS the
-        stance leg holds."""
+        ``kick_from_step`` on: the double support of the start belongs to the start push -- unless the
+        plan is a start from standing); in SS the stance leg holds. Standing (a STAND plan) both spring
+        bases hold ``l_f = 0``."""
         energy = self.energy(s, plan)
         e_err = plan.target_energy_j - energy
-        in_ds = phase == Phase.DS and step_index >= self.kick_from_step
+        if plan.mode == GaitMode.STAND:
+            legs = ("left_leg", "right_leg")
+            return KickOutput(Commands(position=dict.fromkeys(legs, 0.0), velocity=dict.fromkeys(legs, 0.0)),
+                              energy, 0.0, 0.0, 0.0)
+        kicking = step_index >= self.kick_from_step or plan.mode == GaitMode.START
+        in_ds = phase == Phase.DS and kicking
         # a repeated sample (dt 0: the sim bridge waiting for the graph) gets the hold, the law is not run
+        if plan.mode == GaitMode.START:
+            return self._start(s, energy, e_err, in_ds)
         rate = float(self.law.step(np.array([e_err]), dt_s, np.array([in_ds]))[0]) if dt_s > 0 else 0.0
         stance, rear = _sides(s.stance_left)
         # The stance (in DS: the front) leg's spring base sits at l_f = 0, the natural length l0 of the
@@ -164,6 +193,8 @@ class SwingCore:
         torque += p.gravity_compensation * r.m_a_kg * r.g_mps2 * float(com[0])
         limit = p.hip_torque_max_nm
         torque = min(max(torque, -limit), limit)
+        if plan.mode == GaitMode.START and phase == Phase.SS_I and getattr(s, f"contact_{swing}"):
+            torque = 0.0  # from standing the rear foot still carries load at lift-off: torque would slide it
         leg = target.length_m - r.l0_m
         cmd = Commands(position={f"{swing}_leg": leg}, velocity={f"{swing}_leg": target.length_rate_mps},
                        effort={f"{swing}_hip": torque, f"{stance}_hip": -p.stance_hip_compensation * torque})
@@ -171,23 +202,70 @@ class SwingCore:
 
 
 # --------------------------------------------------------------------------------------------- plan
-class PlanScheduler:
-    """When the energy planner plans: once at start-up in double support, then at every touchdown."""
+class GaitSequencer:
+    """When the energy planner plans, and what (gait.planner.GaitMode).
 
-    def __init__(self) -> None:
+    A plan is due once at start-up in double support (WALK, or STAND with ``standing``), then at every
+    touchdown: WALK; after a stop request the stop step (LAST_STEP, seed 2 FPE), and at its touchdown
+    STAND. While standing, a start request makes the first step (START) at once. Requests answer with a
+    sentence for the ``~/stop`` / ``~/start`` service response and are kept until they take effect."""
+
+    def __init__(self, standing: bool = False) -> None:
         self.plans = 0
+        self.mode = GaitMode.STAND if standing else GaitMode.WALK
+        self.stop_requested = False
+        self.start_requested = False
 
-    def due(self, phase: Phase, event: Event) -> bool:
+    def request_stop(self) -> tuple[bool, str]:
+        """``(accepted, message)``: a stop is planned from the next touchdown on."""
+        self.start_requested = False
+        if self.mode == GaitMode.STAND:
+            return False, "already standing"
+        if self.mode == GaitMode.LAST_STEP or self.stop_requested:
+            return True, "already stopping: this step is the last"
+        self.stop_requested = True
+        return True, ("stopping: the step planned at the next touchdown is the last "
+                      "(foot-placement estimation)")
+
+    def request_start(self) -> tuple[bool, str]:
+        """``(accepted, message)``: standing (or stopping), the gait starts at once (or once standing)."""
+        if self.mode in (GaitMode.WALK, GaitMode.START) and not self.stop_requested:
+            return False, "already walking"
+        self.stop_requested = False
+        self.start_requested = True
+        if self.mode == GaitMode.STAND:
+            return True, "starting: the rear leg turns the hip forward over the front foot"
+        return True, "starting once standing: this step is the last of the stop"
+
+    def due(self, phase: Phase, event: Event) -> GaitMode | None:
+        """The mode of the plan to make at this sample, or None."""
         if phase != Phase.DS:
-            return False
-        due = event == Event.TOUCHDOWN or self.plans == 0
-        self.plans += int(due)
-        return due
+            return None
+        if self.plans == 0:
+            mode = self.mode
+        elif event == Event.TOUCHDOWN:
+            if self.mode == GaitMode.LAST_STEP:
+                mode = GaitMode.STAND
+            elif self.stop_requested:
+                mode, self.stop_requested = GaitMode.LAST_STEP, False
+            else:
+                mode = GaitMode.WALK
+        elif self.mode == GaitMode.STAND and self.start_requested:
+            mode, self.start_requested = GaitMode.START, False
+        else:
+            return None
+        self.mode = mode
+        self.plans += 1
+        return mode
 
 
-def plan_from(planner: StepPlanner, s: ModelState, speed: float, stride_m: float | None = None) -> StepPlan:
+def plan_from(planner: StepPlanner, s: ModelState, speed: float, stride_m: float | None = None,
+              mode: GaitMode = GaitMode.WALK) -> StepPlan:
     """The step plan from the state relative to the (new) stance foot."""
-    return planner.plan(s.p_p, np.array([s.rear_foot_x - s.stance_foot_x, 0.0]), speed, stride_m)
+    rear = np.array([s.rear_foot_x - s.stance_foot_x, 0.0])
+    if mode == GaitMode.STAND:
+        return planner.plan(s.p_p, rear, speed, stride_m).stand()
+    return planner.plan(s.p_p, rear, speed, stride_m, mode)
 
 
 # --------------------------------------------------------------------------------------------- all
@@ -207,17 +285,19 @@ class Tick:
 
 
 class WalkerController:
-    """The five nodes' logic in one object, for the ROS-free batch runner (``walker sweep``) and tests."""
+    """The five nodes' logic in one object, for the ROS-free batch runner (``walker sweep``) and tests.
+    ``standing``: start standing, waiting for :meth:`start` (``~/start``); :meth:`stop` is ``~/stop``."""
 
     def __init__(self, robot: RobotParams, gait: GaitParams, swing: SwingParams | None = None,
-                 estimator: EstimatorParams | None = None, contact: ContactParams | None = None):
+                 estimator: EstimatorParams | None = None, contact: ContactParams | None = None,
+                 standing: bool = False):
         self.robot, self.gait = robot, gait
         self.estimator = StateEstimator.from_params(robot, estimator or EstimatorParams())
         self.contact = ContactMonitor(contact)
         self.planner = StepPlanner(robot, gait)
         self.tracker = PhaseTracker(float(self.planner.events(gait.target_speed_mps).theta_iii),
-                                    gait.liftoff_lean_fraction)
-        self.scheduler = PlanScheduler()
+                                    gait.liftoff_lean_fraction, hold=True)
+        self.sequencer = GaitSequencer(standing)
         self.kick = KickCore(robot, gait)
         self.swing = SwingCore(robot, swing or SwingParams())
         self.target_speed = gait.target_speed_mps
@@ -225,15 +305,23 @@ class WalkerController:
         self.plan: StepPlan | None = None
         self._last_t: float | None = None
 
+    def stop(self) -> tuple[bool, str]:
+        return self.sequencer.request_stop()
+
+    def start(self) -> tuple[bool, str]:
+        return self.sequencer.request_start()
+
     def update(self, t_s: float, position: Mapping[str, float], velocity: Mapping[str, float],
                effort: Mapping[str, float] | None = None) -> Tick:
         s = self.estimator.update(position, velocity, effort)
         phase, event = self.tracker.update(t_s, math.atan2(s.p_p[0], s.p_p[1]), s.double_support)
         contact = self.contact.update(t_s, phase, s.stance_left, by_leg(s.stance_left, s.stance_grf,
                                                                         s.rear_grf), s.hip_z)
-        if self.scheduler.due(phase, event):
-            self.plan = plan_from(self.planner, s, self.target_speed, self.stride)
-            self.tracker.theta_iii = self.plan.theta_iii_rad
+        mode = self.sequencer.due(phase, event)
+        if mode is not None:
+            self.plan = plan_from(self.planner, s, self.target_speed, self.stride, mode)
+            self.tracker.follow(self.plan.theta_iii_rad, self.plan.liftoff_lean_rad,
+                                self.plan.mode == GaitMode.STAND)
         if event in (Event.TOUCHDOWN, Event.LIFT_OFF):
             self.kick.reset()
         dt = 0.0 if self._last_t is None else t_s - self._last_t

@@ -148,6 +148,17 @@ class GaitParams:
     ha_iii_stride_exponent: float = spec(2.5, "1", "a step-length command L (seed 2 eq 1) plans with the "
                                          "clearance ha_iii_m * (L / la_iv_m) ** this: a longer stride lifts "
                                          "the foot higher at event iii", lo=0.0, hi=5.0)
+    start_standing: bool = spec(False, "", "the energy planner's first plan stands: the robot waits in "
+                                "double support for ~/start (the sim bridge's keyframe: standing, no push)")
+    stop_energy_margin_j: float = spec(0.3, "J", "the stop step (seed 2 B.10, gait.fpe) is planned to leave "
+                                       "the robot this much short of the energy to rise upright over the "
+                                       "new foot, so it settles back into double support", lo=0.0, hi=5.0)
+    start_liftoff_lean_rad: float = spec(0.04, "rad", "the first step from standing lifts off when the "
+                                         "lean over the front foot reaches minus this (the kick has moved "
+                                         "the hip forward)", lo=0.0, lo_open=True, hi=0.5)
+    start_lean_rate_radps: float = spec(0.3, "rad/s", "the first push from standing turns the hip forward "
+                                        "about the front foot at this rate (gait.controller.KickCore)",
+                                        lo=0.0, lo_open=True, hi=3.0)
 
     def validate_against(self, robot: RobotParams) -> None:
         """Cross-file checks: raise ParamError naming the key when the gait cannot fit the robot."""

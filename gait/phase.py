@@ -12,7 +12,8 @@
 * ii, midstance: the pendulum's forward lean crosses 0 (``p_p`` over the stance foot).
 * iii, motion fix: the lean reaches that of ``p_p^iii`` (13c).
 * iv, touchdown: the swing foot reaches the ground. Accepted from SS_II as well (an early touchdown of a
-  comparison trajectory), never before midstance.
+  comparison trajectory), never before midstance, and only once the swing foot has been off the ground
+  since lift-off (from standing the rear foot may still bear load past midstance).
 
 One transition per sample at most, so every event is seen by every consumer.
 """
@@ -42,18 +43,20 @@ class Event(IntEnum):
 
 
 def advance(phase: np.ndarray, theta: np.ndarray, theta_iii: np.ndarray, ds_time: np.ndarray,
-            swing_down: np.ndarray, ds_timeout_s: float = 0.5,
-            liftoff_fraction: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+            swing_down: np.ndarray, ds_timeout_s: float = 0.5, liftoff_fraction: float = 1.0,
+            liftoff_lean: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Next phase and the event that caused it (``Event.NONE`` where nothing happened).
 
     ``theta``: pendulum lean over the stance foot; ``theta_iii``: lean at event iii; ``ds_time``: time
-    spent in DS; ``swing_down``: the swing foot is on the ground (only read in SS_II/SS_III).
+    spent in DS; ``swing_down``: the swing foot is on the ground (only read in SS_II/SS_III);
+    ``liftoff_lean``: lift off at lean ``-liftoff_lean`` (default ``liftoff_fraction * theta_iii``).
     """
     phase = np.asarray(phase)
     new = phase.copy()
     event = np.zeros_like(phase)
     ds, ss1, ss2, ss3 = int(Phase.DS), int(Phase.SS_I), int(Phase.SS_II), int(Phase.SS_III)
-    lift = (phase == ds) & ((theta >= -liftoff_fraction * theta_iii) | (ds_time >= ds_timeout_s))
+    lean = liftoff_fraction * theta_iii if liftoff_lean is None else liftoff_lean
+    lift = (phase == ds) & ((theta >= -lean) | (ds_time >= ds_timeout_s))
     mid = (phase == ss1) & (theta >= 0.0)
     fix = (phase == ss2) & (theta >= theta_iii) & ~swing_down
     touch = ((phase == ss2) | (phase == ss3)) & swing_down
@@ -66,12 +69,21 @@ def advance(phase: np.ndarray, theta: np.ndarray, theta_iii: np.ndarray, ds_time
 
 class PhaseTracker:
     """One walker's phase from a stream of samples (the phase_detector node): :func:`advance` plus the
-    time bookkeeping. Starts in double support (standing on both feet)."""
+    time bookkeeping. Starts in double support (standing on both feet).
 
-    def __init__(self, theta_iii: float, liftoff_fraction: float = 1.0, ds_timeout_s: float = 0.5):
+    From a plan (:meth:`follow`): ``theta_iii``, the lift-off lean, and ``hold`` -- standing (a STAND
+    plan, gait.planner.GaitMode): double support does not end, neither by lean nor by timeout.
+    ``hold=True`` at construction: hold until the first plan (the controllers' rule: no gait before a
+    plan -- a robot that starts standing must not lift off before its planner has said so)."""
+
+    def __init__(self, theta_iii: float, liftoff_fraction: float = 1.0, ds_timeout_s: float = 0.5,
+                 hold: bool = False):
         self.theta_iii = theta_iii
         self.liftoff_fraction = liftoff_fraction
+        self.liftoff_lean: float | None = None  # None: liftoff_fraction * theta_iii
+        self.hold = hold
         self.ds_timeout_s = ds_timeout_s
+        self._swing_lifted = False  # the swing foot has been seen off the ground since lift-off
         self.phase = Phase.DS
         self.step_index = 0
         self._t_phase: float | None = None
@@ -84,14 +96,30 @@ class PhaseTracker:
         whether the swing foot is on the ground."""
         if self._t_phase is None:
             self._t_phase = t_s
+        if self.hold and self.phase == Phase.DS:
+            self._t_phase = t_s  # standing: the double support that follows a start counts from it
+            return self.phase, Event.NONE
         ds_time = self.time_in_phase(t_s) if self.phase == Phase.DS else 0.0
+        if self.phase != Phase.DS and not swing_down:
+            self._swing_lifted = True
+        swing_down = swing_down and self._swing_lifted  # a touchdown is a foot that lifted coming down
+        lean = None if self.liftoff_lean is None else np.array([self.liftoff_lean])
         new, event = advance(np.array([int(self.phase)]), np.array([theta]), np.array([self.theta_iii]),
                              np.array([ds_time]), np.array([swing_down]), self.ds_timeout_s,
-                             self.liftoff_fraction)
+                             self.liftoff_fraction, lean)
         event = Event(int(event[0]))
         if event != Event.NONE:
             self.phase = Phase(int(new[0]))
             self._t_phase = t_s
             if event == Event.TOUCHDOWN:
                 self.step_index += 1
+            elif event == Event.LIFT_OFF:
+                self._swing_lifted = False
         return self.phase, event
+
+    def follow(self, theta_iii: float, liftoff_lean: float | None, stand: bool) -> None:
+        """Take a new plan's events (gait.planner.StepPlan): its ``theta_iii``, its lift-off lean (None
+        or NaN: ``liftoff_fraction * theta_iii``) and whether it stands."""
+        self.theta_iii = theta_iii
+        self.liftoff_lean = None if liftoff_lean is None or liftoff_lean != liftoff_lean else liftoff_lean
+        self.hold = stand

@@ -17,15 +17,17 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from enum import IntEnum
 
 import numpy as np
 
 from .energy import conserved_energy, midstance_leg_length
+from .fpe import FpeResult, StopEstimator, point_mass_energy
 from .kinematics import leg_com_distance, pendulum_distance, stance_leg_from_pendulum
 from .params import GaitParams, ParamError, RobotParams
 from .trajectory import SwingEvents, seed1_events, solve_constraint
 
-__all__ = ["StepPlan", "StepPlanner", "liftoff_pose", "midstance_target_energy", "robot_events",
+__all__ = ["GaitMode", "StepPlan", "StepPlanner", "liftoff_pose", "midstance_target_energy", "robot_events",
            "swing_mass_from_foot"]
 
 
@@ -83,9 +85,22 @@ def midstance_target_energy(C: np.ndarray, B: np.ndarray, support_length: np.nda
     return e + spring + offset_j
 
 
+class GaitMode(IntEnum):
+    """What a plan asks of the step it is for (gait.controller.GaitSequencer decides which)."""
+
+    WALK = 0  # a step of the gait
+    LAST_STEP = 1  # the stop step: its stride from foot-placement estimation (gait.fpe); it ends standing
+    STAND = 2  # standing in double support: no lift-off, no kick, both spring bases at l_f = 0, hips limp
+    START = 3  # the first step from standing: the rear leg kicks in this double support, lift-off at
+    #            the plan's ``liftoff_lean_rad``
+
+
 @dataclass(frozen=True)
 class StepPlan:
-    """One step's plan: ``C`` (3, 2, 2) and ``B`` (3, 2) for swing phases I-III, and the kick target."""
+    """One step's plan: ``C`` (3, 2, 2) and ``B`` (3, 2) for swing phases I-III, and the kick target.
+
+    ``liftoff_lean_rad``: lift-off (event i) when the lean over the stance foot reaches minus this;
+    ``stride_m``: the step length planned (event iv's feet apart)."""
 
     target_speed_mps: float
     target_energy_j: float
@@ -93,6 +108,13 @@ class StepPlan:
     theta_iii_rad: float
     C: np.ndarray
     B: np.ndarray
+    mode: GaitMode = GaitMode.WALK
+    liftoff_lean_rad: float = math.nan
+    stride_m: float = math.nan
+
+    def stand(self) -> StepPlan:
+        """This plan made the standing one (the constraint kept, unused: nothing swings)."""
+        return dataclasses.replace(self, mode=GaitMode.STAND, target_speed_mps=0.0)
 
 
 class StepPlanner:
@@ -101,6 +123,7 @@ class StepPlanner:
     def __init__(self, robot: RobotParams, gait: GaitParams):
         gait.validate_against(robot)
         self.robot, self.gait = robot, gait
+        self.stop_estimator = StopEstimator(robot)
 
     def support_length(self, speed: float | np.ndarray) -> np.ndarray:
         r = self.robot
@@ -132,19 +155,35 @@ class StepPlanner:
         return robot_events(self.robot, g.la_ii_m, g.ha_ii_m, g.ha_iii_m, g.la_iv_m,
                             self.support_length(speed))
 
+    def stop_stride(self, speed: float) -> FpeResult:
+        """The stride of the last step of a stop at ``speed`` (seed 2 B.10 with ``stop_energy_margin_j``
+        to spare, gait.fpe), within the strides this robot takes (:meth:`stride_gait`)."""
+        g, r = self.gait, self.robot
+        l_s = float(self.support_length(speed))
+        energy = point_mass_energy(r, speed, l_s)
+        return self.stop_estimator.stride(energy, l_s, g.stop_energy_margin_j, lo_m=2.0 * g.la_ii_m,
+                                          hi_m=min(r.l0_m, 0.9 * 2.0 * l_s))
+
     def plan(self, pendulum_rel: np.ndarray, rear_foot_rel: np.ndarray, speed: float,
-             stride_m: float | None = None) -> StepPlan:
+             stride_m: float | None = None, mode: GaitMode = GaitMode.WALK) -> StepPlan:
         """Plan from the pendulum and rear-foot positions relative to the new stance foot (m), for a step of
         stride ``stride_m`` (seed 2's step-to-step command; None: the configured ``la_iv_m``).
 
         Phase I starts at the predicted lift-off: the pendulum at :func:`liftoff_pose`, the swing mass
-        where the rear leg's CoM is then, its foot still on the ground at ``rear_foot_rel``."""
+        where the rear leg's CoM is then, its foot still on the ground at ``rear_foot_rel``. A ``START``
+        plan lifts off ``start_liftoff_lean_rad`` behind the stance foot (standing leans further back than
+        a walking double support: the kick must bring the hip forward first); a ``LAST_STEP`` plan takes
+        the stop stride (:meth:`stop_stride`) instead of ``stride_m``."""
         g = self.gait
+        if mode == GaitMode.LAST_STEP:
+            stride_m = self.stop_stride(speed).stride_m
         ev = self.events(speed, stride_m)
         cond, bz = g.condition, g.condition1_bz_m
         C = np.empty((3, 2, 2))
         B = np.empty((3, 2))
-        p_lift = liftoff_pose(np.asarray(pendulum_rel, dtype=float), ev.theta_iii, g.liftoff_lean_fraction)
+        start = mode == GaitMode.START
+        lean = g.start_liftoff_lean_rad if start else g.liftoff_lean_fraction * float(ev.theta_iii)
+        p_lift = liftoff_pose(np.asarray(pendulum_rel, dtype=float), lean)
         _, leg = stance_leg_from_pendulum(self.robot, p_lift)
         hip_lift = p_lift * (leg / np.hypot(*p_lift))
         a_lift = swing_mass_from_foot(self.robot, hip_lift, np.asarray(rear_foot_rel, dtype=float))
@@ -153,4 +192,5 @@ class StepPlanner:
         C[2], B[2] = solve_constraint(ev.pp_iii, ev.pp_iv, ev.pa_iii, ev.pa_iv, cond, bz)
         l_s = float(self.support_length(speed))
         e_target = float(midstance_target_energy(C[0], B[0], l_s, speed, self.robot, g.energy_offset_j))
-        return StepPlan(float(speed), e_target, l_s, float(ev.theta_iii), C, B)
+        stride = self.stride_gait(stride_m).la_iv_m
+        return StepPlan(float(speed), e_target, l_s, float(ev.theta_iii), C, B, GaitMode(mode), lean, stride)

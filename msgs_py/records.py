@@ -119,9 +119,13 @@ class WalkerPlan(_Record):
     """``/walker/plan``: one step's constraint (10) per swing phase and the kick target (energy_planner).
 
     ``c<k>_<row><col>`` is ``C_a`` of swing phase k (1 = I, 2 = II, 3 = III), ``b<k>_<x|z>`` its ``B_a``.
+    ``mode`` (gait.planner.GaitMode): 0 walk, 1 the last step of a stop, 2 standing, 3 the first step
+    from standing; ``liftoff_lean_rad``: lift-off at minus this lean (0: the phase detector's own rule);
+    ``stride_m``: the step length planned (2: added).
     """
 
-    SCHEMA: ClassVar[str] = "walker_plan/1"
+    SCHEMA: ClassVar[str] = "walker_plan/2"
+    OLDER: ClassVar[dict[str, int]] = {"walker_plan/1": 26}
     step_index: int = 0
     stance_left: bool = True
     target_speed_mps: float = 0.0
@@ -146,6 +150,9 @@ class WalkerPlan(_Record):
     c3_zz: float = 1.0
     b3_x: float = 0.0
     b3_z: float = 0.0
+    mode: int = 0
+    liftoff_lean_rad: float = 0.0
+    stride_m: float = 0.0
 
     def constraint(self, swing_phase: int) -> tuple[tuple[tuple[float, float], tuple[float, float]],
                                                       tuple[float, float]]:

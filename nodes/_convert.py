@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from collections import deque
 
 import numpy as np
 
 from gait.controller import Commands
 from gait.estimator import ModelState
-from gait.planner import StepPlan
+from gait.planner import GaitMode, StepPlan
 from msgs_py.joints import JointCommand
 from msgs_py.records import WalkerPlan, WalkerState
 
@@ -29,7 +30,8 @@ def model_state(s: WalkerState) -> ModelState:
 def step_plan(p: WalkerPlan) -> StepPlan:
     C = np.array([p.constraint(k)[0] for k in (1, 2, 3)])
     B = np.array([p.constraint(k)[1] for k in (1, 2, 3)])
-    return StepPlan(p.target_speed_mps, p.target_energy_j, p.support_length_m, p.theta_iii_rad, C, B)
+    return StepPlan(p.target_speed_mps, p.target_energy_j, p.support_length_m, p.theta_iii_rad, C, B,
+                    GaitMode(p.mode), p.liftoff_lean_rad or math.nan, p.stride_m or math.nan)
 
 
 def joint_command(c: Commands, s: WalkerState, source: str) -> JointCommand:

@@ -8,6 +8,12 @@ command of the stride, from the next step on; the event-iii clearance scales wit
 transient-local: a kick or swing node started mid-walk gets the current one at once.
 The math is gait.planner.StepPlanner.
 
+Services (std_srvs/Trigger): ``~/stop`` -- the step planned at the next touchdown is the last, its stride
+from seed 2's foot-placement estimation (gait.fpe), and its touchdown plans standing (``mode`` 2 on
+``/walker/plan``: no lift-off, no kick); ``~/start`` -- standing, the first step at once (the rear leg
+turns the hip forward over the front foot, then it falls into the gait). With ``start_standing: true``
+the first plan stands. The response says what was done, or why not (``success: false``).
+
     ros2 run intermittent_walker energy_planner --ros-args --params-file params/robot.yaml \\
         --params-file params/gait.yaml
 """
@@ -18,11 +24,12 @@ import math
 
 from geometry_msgs.msg import Twist
 from std_msgs.msg import Float64, Float64MultiArray
+from std_srvs.srv import Trigger
 
-from gait.controller import PlanScheduler, plan_from
+from gait.controller import GaitSequencer, plan_from
 from gait.params import GaitParams, ParamError, RobotParams
 from gait.phase import Event, Phase
-from gait.planner import StepPlan, StepPlanner
+from gait.planner import GaitMode, StepPlan, StepPlanner
 from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, encode
 from msgs_py.topics import CMD_VEL, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE, STEP_LENGTH, USER_QOS
 from nodes._base import WalkerNode, run_node
@@ -40,7 +47,8 @@ def plan_record(plan: StepPlan, **meta) -> WalkerPlan:
                        f"b{k + 1}_x": plan.B[k][0], f"b{k + 1}_z": plan.B[k][1]})
     return WalkerPlan(target_speed_mps=plan.target_speed_mps, target_energy_j=plan.target_energy_j,
                       support_length_m=plan.support_length_m, theta_iii_rad=plan.theta_iii_rad,
-                      **{k: float(v) for k, v in fields.items()}, **meta)
+                      **{k: float(v) for k, v in fields.items()}, mode=int(plan.mode),
+                      liftoff_lean_rad=plan.liftoff_lean_rad, stride_m=plan.stride_m, **meta)
 
 
 class EnergyPlanner(WalkerNode):
@@ -50,7 +58,7 @@ class EnergyPlanner(WalkerNode):
         self.target_speed = self.config[1].target_speed_mps
         self.on_config(self._apply_config)
         self.state: WalkerState | None = None  # the latest
-        self.scheduler = PlanScheduler()
+        self.sequencer = GaitSequencer(self.config[1].start_standing)
         self.step_index = 0
         self.plans_published = 0
         self._pub = self.create_publisher(Float64MultiArray, PLAN, PLAN_QOS)
@@ -62,6 +70,16 @@ class EnergyPlanner(WalkerNode):
         self.create_subscription(Twist, CMD_VEL, self._on_cmd_vel, USER_QOS)
         self.stride: float | None = None  # /walker/step_length: the stride of the steps planned from now on
         self.create_subscription(Float64, STEP_LENGTH, self._on_step_length, USER_QOS)
+        self.create_service(Trigger, "~/stop", self._srv(self.sequencer.request_stop))
+        self.create_service(Trigger, "~/start", self._srv(self.sequencer.request_start))
+        self.last_stop_stride: float | None = None
+
+    def _srv(self, request):
+        def handle(_req, response):
+            response.success, response.message = request()
+            self.get_logger().info(f"{response.message}")
+            return response
+        return handle
 
     def _apply_config(self, config: tuple) -> None:
         """A parameter change: new planner; a new ``target_speed_mps`` sets the target (as /cmd_vel does)."""
@@ -94,14 +112,20 @@ class EnergyPlanner(WalkerNode):
         self.stride = float(msg.data)
 
     def _on_sample(self, s: WalkerState, phase: WalkerPhase) -> None:
-        """At start-up in double support and at every touchdown (gait.controller.PlanScheduler)."""
-        if self.scheduler.due(Phase(phase.phase), Event(phase.event)):
+        """At start-up in double support, at every touchdown, and at a start from standing
+        (gait.controller.GaitSequencer)."""
+        mode = self.sequencer.due(Phase(phase.phase), Event(phase.event))
+        if mode is not None:
             self.step_index = phase.step_index
-            self.publish_plan(s)
+            self.publish_plan(s, mode)
 
-    def publish_plan(self, s: WalkerState) -> WalkerPlan:
+    def publish_plan(self, s: WalkerState, mode: GaitMode = GaitMode.WALK) -> WalkerPlan:
         """Plan from the state ``s`` and publish it."""
-        plan = plan_from(self._planner, model_state(s), self.target_speed, self.stride)
+        plan = plan_from(self._planner, model_state(s), self.target_speed, self.stride, mode)
+        if mode == GaitMode.LAST_STEP:
+            self.last_stop_stride = plan.stride_m
+            self.get_logger().info(f"stop: the last step's stride is {plan.stride_m:.3f} m (foot-placement "
+                                   f"estimation at {self.target_speed:.3f} m/s)")
         record = plan_record(plan, stamp_sec=s.stamp_sec, stamp_nanosec=s.stamp_nanosec,
                              step_index=self.step_index, stance_left=s.stance_left)
         self._pub.publish(encode(record))
@@ -110,8 +134,10 @@ class EnergyPlanner(WalkerNode):
 
     def diagnostic_values(self) -> dict[str, str]:
         stride = self.stride if self.stride is not None else self.config[1].la_iv_m
-        return {"plans published": str(self.plans_published),
-                "target speed [m/s]": f"{self.target_speed:.3f}", "step length [m]": f"{stride:.3f}"}
+        stop = "none" if self.last_stop_stride is None else f"{self.last_stop_stride:.3f}"
+        return {"plans published": str(self.plans_published), "gait": self.sequencer.mode.name.lower(),
+                "target speed [m/s]": f"{self.target_speed:.3f}", "step length [m]": f"{stride:.3f}",
+                "last stop stride [m]": stop}
 
 
 def main(args: list[str] | None = None) -> int:

@@ -3,8 +3,9 @@ events), per sample.
 
 Lift-off (i) is commanded at lean ``-theta_iii`` over the new stance foot, midstance (ii) at lean 0,
 motion fix (iii) at ``theta_iii``, touchdown (iv) when the swing foot lands (both feet in contact after
-midstance). ``theta_iii`` comes from the latest ``/walker/plan`` (from the gait parameters before the
-first one). The math is gait.phase.PhaseTracker; each phase message carries its state's stamp.
+midstance). ``theta_iii`` and the lift-off lean come from the latest ``/walker/plan`` (no
+lift-off before the first one), and a standing plan (``mode`` 2) holds double support. The math is
+gait.phase.PhaseTracker; each phase message carries its state's stamp.
 
 Contact monitoring (seed 2 App. A.5, gait.contact.ContactMonitor): the state's ground reaction forces
 are checked against (A.9) and the friction cone (A.10) with the phase just found; a slip, an early
@@ -25,7 +26,7 @@ from std_msgs.msg import Float64MultiArray
 from gait.contact import ContactKind, ContactMonitor, by_leg
 from gait.params import ContactParams, GaitParams, RobotParams
 from gait.phase import Event, PhaseTracker
-from gait.planner import StepPlanner
+from gait.planner import GaitMode, StepPlanner
 from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, encode
 from msgs_py.topics import CONTROL_QOS, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
 from nodes._base import WalkerNode, run_node
@@ -37,7 +38,7 @@ class PhaseDetector(WalkerNode):
         super().__init__("phase_detector", (RobotParams, GaitParams, RealtimeParams, ContactParams), **kwargs)
         robot, gait = self.config[0], self.config[1]
         theta_iii = float(StepPlanner(robot, gait).events(gait.target_speed_mps).theta_iii)
-        self.tracker = PhaseTracker(theta_iii, gait.liftoff_lean_fraction)
+        self.tracker = PhaseTracker(theta_iii, gait.liftoff_lean_fraction, hold=True)  # until the first plan
         self.contact = ContactMonitor(self.config[3])
         self.on_config(self._apply_config)
         self.events_seen = 0
@@ -50,7 +51,7 @@ class PhaseDetector(WalkerNode):
         self.contact.params = config[3]
 
     def _on_plan(self, plan: WalkerPlan) -> None:
-        self.tracker.theta_iii = plan.theta_iii_rad
+        self.tracker.follow(plan.theta_iii_rad, plan.liftoff_lean_rad or None, plan.mode == GaitMode.STAND)
 
     def _on_state(self, s: WalkerState) -> None:
         theta = math.atan2(s.x_p_m, s.z_p_m)

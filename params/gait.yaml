@@ -15,3 +15,7 @@
     lf_max_m: 0.05
     energy_offset_j: 0.0
     midstance_compression: true
+    stop_energy_margin_j: 0.3     # the stop step (FPE, seed 2 B.10) leaves this much short of upright
+    start_liftoff_lean_rad: 0.04  # first step from standing: lift-off at this lean behind the front foot
+    start_lean_rate_radps: 0.3    # first push from standing: the hip turns forward at this rate
+    start_standing: false         # true: the first plan stands; the robot waits for ~/start

@@ -6,8 +6,11 @@ control period ``k + 1`` -- a fixed one-period actuation delay, as through the g
 
 Start (``start="push"``, the default): the robot stands in the ``ready`` keyframe, feet one stride apart,
 and a documented push (``START_PUSH_N`` for ``START_PUSH_S``) sets it going; the controller runs from the
-first sample. A fall (sim_bridge.falls: the torso too low, or a loaded foot sliding) stops the run, the
-joints go limp, and ``fell`` says why.
+first sample. ``start="standing"``: the ``standing`` keyframe, the controller standing
+(GaitMode.STAND) until its start request at ``start_at_s`` (the ``~/start`` service): the rear leg
+turns the hip forward and the robot falls into the gait. ``stop_at_s``: the stop request
+(``~/stop``): the stop step of seed 2's FPE, then standing. A fall (sim_bridge.falls: the torso too
+low, or a loaded foot sliding) stops the run, the joints go limp, and ``fell`` says why.
 """
 
 from __future__ import annotations
@@ -19,7 +22,8 @@ from dataclasses import dataclass, field
 
 from gait.controller import Commands, Tick, WalkerController
 from gait.params import ContactParams, GaitParams, RobotParams, SwingParams
-from gait.phase import Phase
+from gait.phase import Event, Phase
+from gait.planner import GaitMode, StepPlan
 from gait.steps import Step, StepLog
 
 from .falls import FallMonitor
@@ -27,6 +31,9 @@ from .sim import WalkerSim
 
 __all__ = ["Push", "TrialResult", "TrialSchedule", "parse_push", "run_trial"]
 
+STARTS = ("push", "standing")
+START_STANDING_AT_S = 0.5  # s: standing still this long before the start request
+REST_SPEED_MPS = 0.02  # torso speed below which a stopped robot is at rest (issue 7's acceptance)
 START_PUSH_N = 60.0  # N on the torso, forward
 START_PUSH_S = 0.2  # s: the robot leaves the ready pose at ~0.6 m/s; the kick takes over from step 1
 PUSH_DURATION_S = 0.15  # default push duration (seed 1 Fig 8e)
@@ -118,7 +125,11 @@ class TrialResult:
     unmatched_phase_samples: int = 0  # through the graph: phase messages whose state/odom never came
     contact_events: list[dict] = field(default_factory=list)  # gait.contact.ContactEvent.as_dict(), in order
     floor_friction: float | None = None  # the sim floor's sliding friction, when set for the trial
-
+    start: str = "push"
+    stop_at_s: float | None = None
+    stopped: bool = False  # standing (a STAND plan) at the end, after a stop request
+    final_speed: float = math.nan  # torso horizontal speed at the end of the trial, m/s
+    stop: dict = field(default_factory=dict)  # the stop: stride planned, steps and time to rest
     def complete(self) -> list[Step]:
         """Steps that reached midstance."""
         return [s for s in self.steps if math.isfinite(s.midstance_speed)]
@@ -130,7 +141,48 @@ class TrialResult:
                 "pushes": [p.as_dict() for p in self.pushes], "diagnostics": self.diagnostics,
                 "unmatched_phase_samples": self.unmatched_phase_samples,
                 "floor_friction": self.floor_friction, "contact_events": list(self.contact_events),
-                "steps": [s.as_dict() for s in self.steps]}
+                "start": self.start, "stop_at": self.stop_at_s, "stopped": self.stopped,
+                "final_speed": None if math.isnan(self.final_speed) else round(self.final_speed, 5),
+                "stop": dict(self.stop), "steps": [s.as_dict() for s in self.steps]}
+
+
+class StopWatch:
+    """What a stop did: the stride its last step planned, the touchdowns from the request to standing, and
+    how long after the request the torso last moved faster than ``REST_SPEED_MPS`` (the graph trial's
+    monitor keeps one too)."""
+
+    def __init__(self) -> None:
+        self.request_s: float | None = None
+        self.stride_m = math.nan
+        self.touchdowns = 0
+        self.standing_s: float | None = None
+        self.moving_s: float | None = None  # the last sample faster than REST_SPEED_MPS
+
+    def request(self, t: float) -> None:
+        if self.request_s is None:
+            self.request_s = t
+
+    def sample(self, t: float, plan: StepPlan | None, event: Event, torso_vx: float) -> None:
+        if self.request_s is None:
+            return
+        if event == Event.TOUCHDOWN and self.standing_s is None:
+            self.touchdowns += 1
+        if plan is not None and plan.mode == GaitMode.LAST_STEP:
+            self.stride_m = plan.stride_m
+        if plan is not None and plan.mode == GaitMode.STAND and self.standing_s is None:
+            self.standing_s = t
+        if abs(torso_vx) > REST_SPEED_MPS:
+            self.moving_s = t
+
+    def summary(self) -> dict:
+        """``{}`` without a stop request; times in s after the request."""
+        if self.request_s is None:
+            return {}
+        after = lambda t: None if t is None else round(t - self.request_s, 4)  # noqa: E731
+        stride = None if math.isnan(self.stride_m) else round(self.stride_m, 4)
+        return {"requested_at": round(self.request_s, 4), "stride_m": stride,
+                "touchdowns": self.touchdowns, "standing_after_s": after(self.standing_s),
+                "at_rest_after_s": after(self.moving_s) if self.standing_s is not None else None}
 
 
 def run_trial(robot: RobotParams, gait: GaitParams, swing: SwingParams | None = None, *,
@@ -140,26 +192,34 @@ def run_trial(robot: RobotParams, gait: GaitParams, swing: SwingParams | None = 
               slip_speed_mps: float = 0.5, sim: WalkerSim | None = None,
               on_step: Callable[[Step], None] | None = None, contact: ContactParams | None = None,
               floor_friction: float | None = None,
-              on_tick: Callable[[Tick, WalkerSim], None] | None = None) -> TrialResult:
+              on_tick: Callable[[Tick, WalkerSim], None] | None = None, start: str = "push",
+              start_at_s: float = START_STANDING_AT_S, stop_at_s: float | None = None) -> TrialResult:
     """One trial. ``speed_schedule``: ``(t_s, speed)`` changes of the target (as ``/cmd_vel`` would);
     ``stride_schedule``: ``(t_s, step length m)`` commands, planned from the next touchdown on.
     ``contact``: the contact monitor's parameters (gait.contact); ``floor_friction``: the floor's sliding
     friction for this trial (WalkerSim.set_floor_friction; None: the model's). The monitor's events are
     ``result.contact_events``. ``on_tick(tick, sim)`` runs after the controller's update of every sample,
-    before the fall check (tests read the simulator's ground truth beside the estimate there)."""
-    sim = sim or WalkerSim(keyframe="ready")
+    before the fall check (tests read the simulator's ground truth beside the estimate there).
+    ``start``, ``start_at_s``, ``stop_at_s``: the module docstring."""
+    if start not in STARTS:
+        raise ValueError(f"start {start!r}: one of {', '.join(STARTS)}")
+    standing = start == "standing"
+    sim = sim or WalkerSim(keyframe="standing" if standing else "ready")
     if floor_friction is not None:
         sim.set_floor_friction(floor_friction)
     n_sub = round(control_period_s / sim.dt_s)
     if n_sub < 1 or abs(n_sub * sim.dt_s - control_period_s) > 1e-9:
         raise ValueError(f"control period {control_period_s} s is not a multiple of the physics step "
                          f"{sim.dt_s} s")
-    ctl = WalkerController(robot, gait, swing, contact=contact)
+    ctl = WalkerController(robot, gait, swing, contact=contact, standing=standing)
     log = StepLog()
     result = TrialResult(gait.target_speed_mps, duration_s, log.steps, pushes=list(pushes),
-                         floor_friction=floor_friction)
+                         floor_friction=floor_friction, start=start, stop_at_s=stop_at_s)
     schedule = TrialSchedule(pushes, speed_schedule, stride_schedule)
-    sim.push(START_PUSH_N, START_PUSH_S)
+    requests = sorted([(start_at_s, "start")] * standing + [(stop_at_s, "stop")] * (stop_at_s is not None))
+    stops = StopWatch()
+    if not standing:
+        sim.push(START_PUSH_N, START_PUSH_S)
     pending: Commands | None = None
     sq_err, n_err = 0.0, 0
     falls = FallMonitor(fall_height_m, slip_speed_mps)
@@ -173,6 +233,11 @@ def run_trial(robot: RobotParams, gait: GaitParams, swing: SwingParams | None = 
             ctl.target_speed = v
         for p in schedule.pushes_due(t):
             sim.push(p.force_n, p.duration_s)
+        while requests and requests[0][0] <= t:
+            kind = requests.pop(0)[1]
+            getattr(ctl, kind)()
+            if kind == "stop":
+                stops.request(t)
         sample = sim.measure()  # through the sensor model (noise, delay), if any
         tick = ctl.update(t, sample.position, sample.velocity, sample.effort)
         if tick.contact is not None and tick.contact.event is not None:
@@ -180,6 +245,7 @@ def run_trial(robot: RobotParams, gait: GaitParams, swing: SwingParams | None = 
         if on_tick is not None:
             on_tick(tick, sim)
         pos, vel = sim.torso_pose()
+        stops.sample(t, tick.plan, tick.event, float(vel[0]))
         energy = tick.kick.energy_j if tick.kick else math.nan
         log.sample(t, tick.phase, tick.state.stance_foot_x, float(vel[0]), energy, ctl.target_speed)
         if len(log.steps) > n_steps_seen:
@@ -204,5 +270,8 @@ def run_trial(robot: RobotParams, gait: GaitParams, swing: SwingParams | None = 
         sim.step(n_sub)
     result.sim_s = sim.time_s
     result.wall_s = time.perf_counter() - t0
+    result.final_speed = float(sim.torso_pose()[1][0])
+    result.stopped = stop_at_s is not None and not result.fell and ctl.sequencer.mode == GaitMode.STAND
+    result.stop = stops.summary()
     result.swing_rms_m = math.sqrt(sq_err / n_err) if n_err else math.nan
     return result

@@ -47,7 +47,7 @@ def test_records_round_trip(cls, data):
 
 def test_labels_travel_in_the_message():
     msg = encode(WalkerPlan(step_index=3, target_energy_j=58.4))
-    assert msg.layout.dim[0].label == "walker_plan/1"
+    assert msg.layout.dim[0].label == "walker_plan/2"
     labels = [d.label for d in msg.layout.dim[1:]]
     assert labels[:4] == ["stamp_sec", "stamp_nanosec", "step_index", "stance_left"]
     assert msg.data[labels.index("target_energy_j")] == 58.4

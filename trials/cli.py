@@ -62,6 +62,16 @@ def _positive(text: str) -> float:
     return value
 
 
+def _nonnegative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}") from None
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}")
+    return value
+
+
 def _offset(text: str) -> float | str:
     if text in ("auto", "none"):
         return text
@@ -141,6 +151,14 @@ def build_parser() -> argparse.ArgumentParser:
                      help="sliding friction of the sim floor (default: the model's 1.0), also the contact "
                           "monitor's friction_mu (the sim bridge's floor_friction, the phase detector's "
                           "friction_mu)")
+    tri.add_argument("--start", choices=("push", "standing"), default="push",
+                     help="push: from the ready pose with the start push (the default); standing: from the "
+                          "standing pose, the energy planner's ~/start at sim time 0.5 s (the rear leg "
+                          "turns the hip forward, then the robot falls into the gait)")
+    tri.add_argument("--stop-at", type=_nonnegative, metavar="T",
+                     help="call the energy planner's ~/stop at sim time T s: the last step's stride from "
+                          "foot-placement estimation (seed 2 B.10), then standing; the summary adds "
+                          "stopped, final_speed and stop")
     tri.add_argument("--composed", action="store_true", help="the five nodes in one process")
     tri.add_argument("--realtime", action="store_true", help="wall-paced sim instead of lockstep")
     tri.add_argument("--batch", action="store_true", help="no ROS: gait.controller against the simulator")
@@ -264,20 +282,26 @@ def _trial(args) -> dict:
 
     if args.batch and args.robot != "sim":
         raise ParamError(f"--batch runs the ROS-free simulator: it has no --robot {args.robot}")
+    if args.start == "standing" and args.robot != "sim":
+        raise ParamError(f"--start standing: the {args.robot} robot starts hanging in its harness; only the "
+                         f"sim starts from the standing pose")
+    if args.stop_at is not None and args.stop_at >= args.duration:
+        raise ParamError(f"--stop-at {args.stop_at}: not before the end of the trial (--duration "
+                         f"{args.duration})")
     if args.batch:
         from sim_bridge.batch import run_trial
 
         result = run_trial(robot, gait, swing, duration_s=args.duration, pushes=args.pushes,
                            speed_schedule=args.speed_schedule, stride_schedule=args.stride_schedule,
                            on_step=progress, contact=contact,
-                           floor_friction=args.floor_friction)
+                           floor_friction=args.floor_friction, start=args.start, stop_at_s=args.stop_at)
         mode = "batch"
     else:
         from trials.trial import GraphTrialConfig, run_graph_trial
 
         mode = ("composed" if args.composed else "separate") + (" realtime" if args.realtime else " lockstep")
         info = {"robot": args.robot, "target_speed": args.speed, "duration_s": args.duration, "mode": mode,
-                "floor_friction": args.floor_friction,
+                "floor_friction": args.floor_friction, "start": args.start, "stop_at": args.stop_at,
                 "speed_schedule": [list(x) for x in args.speed_schedule],
                 "step_length_schedule": [list(x) for x in args.stride_schedule],
                 "pushes": [p.as_dict() for p in args.pushes],
@@ -287,7 +311,8 @@ def _trial(args) -> dict:
         cfg = GraphTrialConfig(args.speed, args.duration, args.pushes, args.speed_schedule, args.composed,
                                args.realtime, files, PARAMS_DIR / "sim.yaml", record=bag, info=info,
                                robot=args.robot, floor_friction=args.floor_friction,
-                               stride_schedule=args.stride_schedule)
+                               stride_schedule=args.stride_schedule, start=args.start,
+                               stop_at_s=args.stop_at)
         result = run_graph_trial(cfg, _log, progress)
     report = result.as_dict()
     if not args.batch and args.record:
@@ -305,6 +330,8 @@ def _trial(args) -> dict:
               f"{result.wall_s:.1f} s wall (RTF {report['real_time_factor']}); steady midstance speed "
               f"{_num(mean)} ± {_num(sd)} m/s; swing CoM RMS {_num(result.swing_rms_m)} m"
               + (f"; FELL: {result.fall_reason}" if result.fell else "")
+              + (f"; stopped {result.stopped}, final speed {_num(result.final_speed)} m/s"
+                 if args.stop_at is not None else "")
               + (f"; {len(report.get('contact_events') or [])} contact event(s)"
                  if report.get("contact_events") else ""))
     return report

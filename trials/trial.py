@@ -17,6 +17,7 @@ also on Ctrl-C and on failure.
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import signal
 import subprocess
@@ -26,8 +27,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from gait.phase import Phase
-from sim_bridge.batch import Push, TrialResult, TrialSchedule
+from gait.phase import Event, Phase
+from gait.planner import GaitMode
+from sim_bridge.batch import START_STANDING_AT_S, Push, StopWatch, TrialResult, TrialSchedule
 from trials.matcher import StepMatcher
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,6 +58,9 @@ class GraphTrialConfig:
     bridge_args: Sequence[str] = ()  # extra ROS args for the bridge (e.g. -p lockstep_timeout_s:=0.05)
     floor_friction: float | None = None  # the sim floor's sliding friction (None: the model's)
     stride_schedule: Sequence[tuple[float, float]] = ()  # (sim time s, step length m) on /walker/step_length
+    start: str = "push"  # "standing": the standing keyframe, no push, /energy_planner/start at start_at_s
+    stop_at_s: float | None = None  # sim time of the /energy_planner/stop call
+    start_at_s: float = START_STANDING_AT_S
 
     @property
     def bridge(self) -> tuple[str, str]:
@@ -104,7 +109,7 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
     from std_msgs.msg import Float64, Float64MultiArray, String
     from std_srvs.srv import SetBool, Trigger
 
-    from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState, decode
+    from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, decode
     from msgs_py.topics import (
         CLOCK,
         CMD_VEL,
@@ -112,6 +117,7 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
         DIAGNOSTICS_QOS,
         ENERGY,
         PHASE,
+        PLAN,
         PLAN_QOS,
         STATE,
         STEP_LENGTH,
@@ -136,12 +142,17 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
                  *cfg.bridge_args]
     if cfg.floor_friction is not None:  # the floor, and the phase detector's friction cone (A.10) with it
         sim_args += ["-p", f"floor_friction:={cfg.floor_friction}"]
+    standing = cfg.start == "standing"
+    if standing:
+        sim_args += ["-p", "keyframe:=standing", "-p", "start_push_n:=0.0"]
     graph_cmd = [sys.executable, "-m", "trials.cli", "graph"] + (["--composed"] if cfg.composed else [])
     for f in cfg.params_files:
         graph_cmd += ["--params-file", str(f)]
     graph_cmd += ["--ros-args", "-p", "use_sim_time:=true", "-p", f"target_speed_mps:={cfg.speed}"]
     if cfg.floor_friction is not None:
         graph_cmd += ["-p", f"friction_mu:={cfg.floor_friction}"]
+    if standing:
+        graph_cmd += ["-p", "start_standing:=true"]
     procs: list[subprocess.Popen] = []
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -154,12 +165,17 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
 
     matcher = StepMatcher(cfg.speed, until_s=cfg.duration_s)
     steps = matcher.log
-    result = TrialResult(cfg.speed, cfg.duration_s, steps.steps, pushes=list(cfg.pushes))
+    result = TrialResult(cfg.speed, cfg.duration_s, steps.steps, pushes=list(cfg.pushes), start=cfg.start,
+                         stop_at_s=cfg.stop_at_s)
+    stops = StopWatch()
 
     def on_phase(msg):
         ph = decode(WalkerPhase, msg, PHASE)
         latest["phase"] = ph
         matcher.phase(ph)
+        odom = latest.get("odom")
+        stops.sample(ph.stamp_s, latest.get("plan"), Event(ph.event),
+                     math.nan if odom is None else float(odom.twist.twist.linear.x))
 
     def on_record(kind: str, cls, topic: str, feed):
         def callback(m):
@@ -178,6 +194,8 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
                              on_record("energy", EnergyStatus, ENERGY, matcher.energy), deep)
     node.create_subscription(Odometry, "/odom", on_odom, deep)
     node.create_subscription(Float64MultiArray, PHASE, on_phase, deep)
+    node.create_subscription(Float64MultiArray, PLAN, on_record("plan", WalkerPlan, PLAN, lambda r: None),
+                             PLAN_QOS)
     node.create_subscription(Clock, CLOCK, lambda m: clock.__setitem__(
         "t", m.clock.sec + m.clock.nanosec * 1e-9), deep)
     diagnostics: dict[str, dict[str, str]] = {}
@@ -197,6 +215,18 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
     pause_cli = node.create_client(SetBool, f"/{bridge}/pause")
     param_cli = node.create_client(SetParameters, f"/{bridge}/set_parameters")
     arm_cli = node.create_client(Trigger, f"/{bridge}/arm")
+    gait_cli = {kind: node.create_client(Trigger, f"/energy_planner/{kind}") for kind in ("start", "stop")}
+    requests = sorted([(cfg.start_at_s, "start")] * standing
+                      + [(cfg.stop_at_s, "stop")] * (cfg.stop_at_s is not None))
+
+    def gait_request(kind: str) -> None:
+        fut = gait_cli[kind].call_async(Trigger.Request())
+        executor.spin_until_future_complete(fut, timeout_sec=10.0)
+        if not (fut.done() and fut.result() is not None):
+            raise RuntimeError(f"/energy_planner/{kind} did not answer")
+        log(f"t = {clock['t']:.3f} s: /energy_planner/{kind}: {fut.result().message}")
+        if kind == "stop":
+            stops.request(clock["t"])
 
     def push_now(p: Push) -> None:
         req = SetParameters.Request(parameters=[
@@ -270,6 +300,8 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
                 msg.linear.x = float(v)
                 cmd_vel.publish(msg)
                 log(f"t = {t:.3f} s: /cmd_vel {v} m/s")
+            while requests and requests[0][0] <= t:
+                gait_request(requests.pop(0)[1])
             for stride in schedule.strides_due(t):
                 step_length.publish(Float64(data=float(stride)))
                 log(f"t = {t:.3f} s: {STEP_LENGTH} {stride} m")
@@ -302,6 +334,12 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
         result.unmatched_phase_samples = matcher.unmatched
         result.contact_events = list(matcher.contact_events)
         result.floor_friction = cfg.floor_friction
+        odom, plan = latest.get("odom"), latest.get("plan")
+        if odom is not None:
+            result.final_speed = float(odom.twist.twist.linear.x)
+        result.stopped = (cfg.stop_at_s is not None and not result.fell and plan is not None
+                          and plan.mode == GaitMode.STAND)
+        result.stop = stops.summary()
         result.sim_s = max(clock["t"], 0.0)
         result.wall_s = time.perf_counter() - t0
         _stop(procs)
