@@ -165,12 +165,14 @@ class StopWatch:
     def sample(self, t: float, plan: StepPlan | None, event: Event, torso_vx: float) -> None:
         if self.request_s is None:
             return
-        if event == Event.TOUCHDOWN and self.standing_s is None:
-            self.touchdowns += 1
         if plan is not None and plan.mode == GaitMode.LAST_STEP:
             self.stride_m = plan.stride_m
         if plan is not None and plan.mode == GaitMode.STAND and self.standing_s is None:
-            self.standing_s = t
+            # through the graph the plan (msgs_py WalkerPlan) may come in before the touchdown's phase
+            # message: it carries the stamp of the sample it was planned at
+            self.standing_s = getattr(plan, "stamp_s", t)
+        if event == Event.TOUCHDOWN and (self.standing_s is None or t <= self.standing_s):
+            self.touchdowns += 1
         if abs(torso_vx) > REST_SPEED_MPS:
             self.moving_s = t
 

@@ -103,3 +103,58 @@ def test_a_step_length_command_sets_the_next_plans_stride_and_a_bad_one_is_refus
     theta = plans[-1].theta_iii_rad
     assert theta == pytest.approx(plan_from(planner._planner, state, speed, 0.35).theta_iii_rad)
     assert theta != pytest.approx(plan_from(planner._planner, state, speed).theta_iii_rad)
+
+
+def _cli(spin_until, *args):
+    """``walker ARGS`` in a subprocess while this test's executor spins (the planner answers in here)."""
+    import json
+    import subprocess
+    import sys
+
+    from conftest import stop_process
+
+    proc = subprocess.Popen([sys.executable, "-m", "trials.cli", *args, "--json", "--timeout", "20"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert spin_until(lambda: proc.poll() is not None, timeout=60.0)
+        out = proc.stdout.read()
+    finally:
+        stop_process(proc, timeout=10)
+    return proc.returncode, json.loads(out)
+
+
+def test_walker_stop_and_start_drive_the_gait_modes(graph):
+    """Issue 7: ``walker stop`` -> the next touchdown plans the last step (FPE stride), the one after it
+    stands; a second stop is refused; ``walker start`` -> the first step from standing at once."""
+    import dataclasses
+
+    from gait.planner import GaitMode
+
+    planner, pubs, plans, spin_until = graph
+
+    def sample(k: int, event: Event) -> None:
+        state = dataclasses.replace(STATE_AT_TOUCHDOWN, stamp_sec=20 + k, stamp_nanosec=0)
+        pubs[STATE].publish(encode(state))
+        assert spin_until(lambda: planner.state == state)
+        pubs[PHASE].publish(encode(WalkerPhase(stamp_sec=20 + k, phase=int(Phase.DS), event=int(event),
+                                               step_index=k)))
+
+    sample(0, Event.NONE)  # the start-up plan: walking
+    assert spin_until(lambda: plans and plans[-1].stamp_sec == 20)
+    assert plans[-1].mode == GaitMode.WALK and plans[-1].stride_m == pytest.approx(0.30)
+    rc, answer = _cli(spin_until, "stop")
+    assert rc == 0 and answer == {"service": "/energy_planner/stop", "success": True,
+                                  "message": answer["message"]} and "next touchdown" in answer["message"]
+    sample(1, Event.TOUCHDOWN)
+    assert spin_until(lambda: plans[-1].stamp_sec == 21)
+    assert plans[-1].mode == GaitMode.LAST_STEP
+    assert plans[-1].stride_m == pytest.approx(planner._planner.stop_stride(0.3).stride_m)
+    sample(2, Event.TOUCHDOWN)
+    assert spin_until(lambda: plans[-1].stamp_sec == 22) and plans[-1].mode == GaitMode.STAND
+    rc, answer = _cli(spin_until, "stop")
+    assert rc == 1 and answer["success"] is False and answer["message"] == "already standing"
+    rc, answer = _cli(spin_until, "start")
+    assert rc == 0 and answer["success"]
+    sample(3, Event.NONE)
+    assert spin_until(lambda: plans[-1].stamp_sec == 23) and plans[-1].mode == GaitMode.START
+    assert plans[-1].liftoff_lean_rad == pytest.approx(planner.config[1].start_liftoff_lean_rad)

@@ -96,3 +96,17 @@ def test_a_step_length_command_is_followed_through_the_graph(repo_root):
     assert report["fell"] is False
     after = [s for s in report["steps"] if s["t"] > 3.0 and s["step_length"] is not None]
     assert len(after) >= 2 and all(abs(s["step_length"] - 0.35) < 0.015 for s in after), report["steps"]
+
+
+def test_start_from_standing_and_stop_through_the_graph(repo_root):
+    """Issue 7 item 2 through the graph: ~/start from the standing pose, walking at 0.3 m/s, then ~/stop:
+    the last step's stride from FPE, standing within 3 touchdowns and at rest (< 0.02 m/s)."""
+    report = trial(repo_root, 8.5, "--no-record", "--start", "standing", "--stop-at", "4.5")
+    assert report["fell"] is False, report["_log_tail"]
+    assert report["start"] == "standing" and report["stop_at"] == 4.5
+    walking = [s["midstance_speed"] for s in report["steps"] if s["t"] < 4.5 and s["midstance_speed"]]
+    assert walking and all(abs(v - 0.3) <= 0.03 for v in walking[1:]), report["steps"]
+    stop = report["stop"]
+    assert report["stopped"] is True and stop["touchdowns"] <= 3, stop
+    assert stop["stride_m"] and abs(report["steps"][-1]["step_length"] - stop["stride_m"]) < 0.02
+    assert abs(report["final_speed"]) < 0.02, report["final_speed"]

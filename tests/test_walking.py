@@ -131,3 +131,32 @@ def test_step_length_commands_are_followed_without_a_fall(stride):
     after = [s for s in result.steps if s.t > 5.0 and math.isfinite(s.step_length)]
     assert len(after) >= 4
     assert all(abs(s.step_length - stride) < 0.015 for s in after), [s.step_length for s in after]
+
+
+@pytest.mark.parametrize("stop_at", [4.1, 4.45, 4.8])
+def test_stop_comes_to_rest_standing_within_three_steps(stop_at):
+    """Seed 2 FPE (issue 7): from 0.3 m/s a stop request leads to at most 3 touchdowns, then the robot
+    stands in double support; 4 s after the request the torso moves slower than 0.02 m/s."""
+    result = run_trial(ROBOT, GAIT, duration_s=stop_at + 4.0, stop_at_s=stop_at)
+    assert not result.fell, result.fall_reason
+    assert result.stopped and result.stop["touchdowns"] <= 3, result.stop
+    assert abs(result.final_speed) < 0.02
+    assert result.stop["at_rest_after_s"] is not None and result.stop["at_rest_after_s"] < 4.0
+    last = result.steps[-1]
+    assert last.step_length == pytest.approx(result.stop["stride_m"], abs=0.02)  # the FPE stride was taken
+
+
+def test_start_from_standing_reaches_the_target_within_eight_steps():
+    """Issue 7: from the standing pose, the start request (the rear leg turns the hip over the front foot,
+    then the robot falls into the gait) reaches 0.3 m/s +- 0.03 within 8 steps, and walks on."""
+    result = run_trial(ROBOT, GAIT, duration_s=6.0, start="standing")
+    assert not result.fell, result.fall_reason
+    speeds = [s.midstance_speed for s in result.complete()]
+    assert len(speeds) >= 6
+    first = next(i for i, v in enumerate(speeds) if abs(v - 0.3) <= 0.03)
+    assert first < 8 and all(abs(v - 0.3) <= 0.03 for v in speeds[first:]), speeds
+
+
+def test_standing_waits_for_the_start():
+    result = run_trial(ROBOT, GAIT, duration_s=1.5, start="standing", start_at_s=10.0)
+    assert not result.fell and result.steps == [] and abs(result.final_speed) < 1e-3
