@@ -321,7 +321,7 @@ class WalkerController:
         if mode is not None:
             self.plan = plan_from(self.planner, s, self.target_speed, self.stride, mode)
             self.tracker.follow(self.plan.theta_iii_rad, self.plan.liftoff_lean_rad,
-                                self.plan.mode == GaitMode.STAND)
+                                self.plan.mode == GaitMode.STAND, self.plan.mode == GaitMode.LAST_STEP)
         if event in (Event.TOUCHDOWN, Event.LIFT_OFF):
             self.kick.reset()
         dt = 0.0 if self._last_t is None else t_s - self._last_t

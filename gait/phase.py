@@ -72,7 +72,9 @@ class PhaseTracker:
     time bookkeeping. Starts in double support (standing on both feet).
 
     From a plan (:meth:`follow`): ``theta_iii``, the lift-off lean, and ``hold`` -- standing (a STAND
-    plan, gait.planner.GaitMode): double support does not end, neither by lean nor by timeout.
+    plan, gait.planner.GaitMode): double support does not end, neither by lean nor by timeout. The
+    touchdown that ends a last step holds at once: through the graph the standing plan made at that
+    touchdown comes a few samples later, and the robot, rocking forward, must not lift off meanwhile.
     ``hold=True`` at construction: hold until the first plan (the controllers' rule: no gait before a
     plan -- a robot that starts standing must not lift off before its planner has said so)."""
 
@@ -84,6 +86,7 @@ class PhaseTracker:
         self.hold = hold
         self.ds_timeout_s = ds_timeout_s
         self._swing_lifted = False  # the swing foot has been seen off the ground since lift-off
+        self._last_step = False  # the plan is the last step of a stop: its touchdown stands
         self.phase = Phase.DS
         self.step_index = 0
         self._t_phase: float | None = None
@@ -113,13 +116,17 @@ class PhaseTracker:
             self._t_phase = t_s
             if event == Event.TOUCHDOWN:
                 self.step_index += 1
+                self.hold = self.hold or self._last_step
             elif event == Event.LIFT_OFF:
                 self._swing_lifted = False
         return self.phase, event
 
-    def follow(self, theta_iii: float, liftoff_lean: float | None, stand: bool) -> None:
+    def follow(self, theta_iii: float, liftoff_lean: float | None, stand: bool, last_step: bool = False
+               ) -> None:
         """Take a new plan's events (gait.planner.StepPlan): its ``theta_iii``, its lift-off lean (None
-        or NaN: ``liftoff_fraction * theta_iii``) and whether it stands."""
+        or NaN: ``liftoff_fraction * theta_iii``), whether it stands, and whether it is a stop's last
+        step (its touchdown then holds)."""
         self.theta_iii = theta_iii
         self.liftoff_lean = None if liftoff_lean is None or liftoff_lean != liftoff_lean else liftoff_lean
         self.hold = stand
+        self._last_step = last_step

@@ -51,7 +51,8 @@ class PhaseDetector(WalkerNode):
         self.contact.params = config[3]
 
     def _on_plan(self, plan: WalkerPlan) -> None:
-        self.tracker.follow(plan.theta_iii_rad, plan.liftoff_lean_rad or None, plan.mode == GaitMode.STAND)
+        self.tracker.follow(plan.theta_iii_rad, plan.liftoff_lean_rad or None, plan.mode == GaitMode.STAND,
+                            plan.mode == GaitMode.LAST_STEP)
 
     def _on_state(self, s: WalkerState) -> None:
         theta = math.atan2(s.x_p_m, s.z_p_m)

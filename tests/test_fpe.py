@@ -143,3 +143,13 @@ def test_touchdown_needs_a_foot_that_lifted():
     assert tr.update(0.2, 0.05, True) == (Phase.SS_II, Event.NONE)  # still down: never lifted
     assert tr.update(0.3, 0.10, False) == (Phase.SS_II, Event.NONE)  # now in the air
     assert tr.update(0.4, 0.15, True) == (Phase.DS, Event.TOUCHDOWN)
+
+
+def test_the_last_steps_touchdown_holds_before_the_standing_plan_comes():
+    tr = PhaseTracker(theta_iii=0.2)
+    tr.follow(0.2, None, stand=False, last_step=True)
+    tr.update(0.0, -0.19, True)  # lift-off
+    tr.update(0.1, 0.01, False)  # midstance, the swing foot in the air
+    assert tr.update(0.3, 0.2, True) == (Phase.DS, Event.TOUCHDOWN)
+    assert tr.update(0.4, -0.1, True) == (Phase.DS, Event.NONE)  # rocking forward: no lift-off
+    assert tr.update(1.5, -0.1, True) == (Phase.DS, Event.NONE)  # nor by timeout
