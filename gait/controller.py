@@ -83,6 +83,8 @@ class KickCore:
         self.catch_up = gait.liftoff_catch_up
         self.kick_from_step = gait.kick_from_step
         self.start_rate = gait.start_lean_rate_radps
+        self.stance_omega = gait.stance_leg_omega_radps
+        self.ss_time_s = 0.0  # time since lift-off (the stance leg's transition on stairs)
 
     def configure(self, gait: GaitParams) -> None:
         """Live gains; the law keeps its state."""
@@ -90,10 +92,22 @@ class KickCore:
         self.catch_up = gait.liftoff_catch_up
         self.kick_from_step = gait.kick_from_step
         self.start_rate = gait.start_lean_rate_radps
+        self.stance_omega = gait.stance_leg_omega_radps
 
     def reset(self) -> None:
         """At touchdown and lift-off: a new double support starts from ``l_f = 0``."""
         self.law.reset()
+
+    def stance_leg(self, plan: StepPlan) -> tuple[float, float]:
+        """The stance leg's ``(l_f, dl_f/dt)`` now: on stairs (seed 2 §4) a critically damped filter of the
+        step from the plan's start to its end value at lift-off (``stance_leg_omega_radps``); held at the
+        start value in double support. Both are 0 on the flat."""
+        a, b = plan.stance_lf_start_m, plan.stance_lf_end_m
+        if a == b:
+            return b, 0.0
+        w, t = self.stance_omega, self.ss_time_s
+        decay = math.exp(-w * t)
+        return b + (a - b) * (1.0 + w * t) * decay, -(a - b) * w * w * t * decay
 
     def _start(self, s: ModelState, energy: float, e_err: float, in_ds: bool) -> KickOutput:
         """The first push from standing (a START plan's double support): the rear leg lengthens so that the
@@ -147,8 +161,10 @@ class KickCore:
         rate = float(self.law.step(np.array([e_err]), dt_s, np.array([in_ds]))[0]) if dt_s > 0 else 0.0
         stance, rear = _sides(s.stance_left)
         # The stance (in DS: the front) leg's spring base sits at l_f = 0, the natural length l0 of the
-        # model's spring; in DS the rear leg's base moves at the kick rate.
-        cmd = Commands(position={f"{stance}_leg": 0.0}, velocity={f"{stance}_leg": 0.0})
+        # model's spring (on stairs: the plan's transition); in DS the rear leg's base moves at the kick rate.
+        self.ss_time_s = 0.0 if phase == Phase.DS else self.ss_time_s + max(dt_s, 0.0)
+        lf, d_lf = self.stance_leg(plan)
+        cmd = Commands(position={f"{stance}_leg": lf}, velocity={f"{stance}_leg": d_lf})
         if in_ds:
             cmd.velocity[f"{rear}_leg"] = rate
         return KickOutput(cmd, energy, e_err, rate, float(self.law.lf[0]))
@@ -261,11 +277,13 @@ class GaitSequencer:
 
 def plan_from(planner: StepPlanner, s: ModelState, speed: float, stride_m: float | None = None,
               mode: GaitMode = GaitMode.WALK) -> StepPlan:
-    """The step plan from the state relative to the (new) stance foot."""
-    rear = np.array([s.rear_foot_x - s.stance_foot_x, 0.0])
+    """The step plan from the state relative to the (new) stance foot, on the planner's terrain."""
+    t = planner.terrain
+    rear = np.array([s.rear_foot_x - s.stance_foot_x, t.height(s.rear_foot_x) - t.height(s.stance_foot_x)])
+    step = planner.terrain_step(s.stance_foot_x, s.rear_foot_x, stride_m)
     if mode == GaitMode.STAND:
         return planner.plan(s.p_p, rear, speed, stride_m).stand()
-    return planner.plan(s.p_p, rear, speed, stride_m, mode)
+    return planner.plan(s.p_p, rear, speed, stride_m, mode, step)
 
 
 # --------------------------------------------------------------------------------------------- all

@@ -150,6 +150,15 @@ class GaitParams:
                                          "the foot higher at event iii", lo=0.0, hi=5.0)
     start_standing: bool = spec(False, "", "the energy planner's first plan stands: the robot waits in "
                                 "double support for ~/start (the sim bridge's keyframe: standing, no push)")
+    terrain: str = spec("flat", "", "the ground ahead (seed 2 §4's terrain hint): flat, or stairs:H:N -- N "
+                        "steps of H m up, then down (gait.terrain)")
+    foothold_margin_m: float = spec(0.08, "m", "on stairs the stride is moved so the foot lands at least "
+                                    "this far from a step edge", lo=0.0, hi=0.2)
+    riser_margin_m: float = spec(0.15, "m", "on stairs a foot lands at least this far before a riser: it "
+                                 "swings up over it next", lo=0.0, hi=0.3)
+    stance_leg_omega_radps: float = spec(25.0, "rad/s", "stairs: the stance leg's transition to its new "
+                                         "length follows a critically damped filter of this bandwidth "
+                                         "(seed 2 §4's PD filter on a step reference)", lo=1.0, hi=200.0)
     stop_energy_margin_j: float = spec(0.3, "J", "the stop step (seed 2 B.10, gait.fpe) is planned to leave "
                                        "the robot this much short of the energy to rise upright over the "
                                        "new foot, so it settles back into double support", lo=0.0, hi=5.0)
@@ -168,6 +177,9 @@ class GaitParams:
         if self.ha_iii_m >= self.la_iv_m:
             raise ParamError(f"ha_iii_m: clearance {self.ha_iii_m} m must be below the stride "
                              f"la_iv_m {self.la_iv_m} m (13c)")
+        from .terrain import Terrain  # here: gait.terrain imports this module
+
+        Terrain.parse(self.terrain)
         if self.ha_ii_m >= robot.l0_m:
             raise ParamError(f"ha_ii_m: midstance swing height {self.ha_ii_m} m must be below the hip "
                              f"(l0_m = {robot.l0_m} m)")

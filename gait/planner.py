@@ -25,6 +25,8 @@ from .energy import conserved_energy, midstance_leg_length
 from .fpe import FpeResult, StopEstimator, point_mass_energy
 from .kinematics import leg_com_distance, pendulum_distance, stance_leg_from_pendulum
 from .params import GaitParams, ParamError, RobotParams
+from .planar import rotation
+from .terrain import Terrain
 from .trajectory import SwingEvents, seed1_events, solve_constraint
 
 __all__ = ["GaitMode", "StepPlan", "StepPlanner", "liftoff_pose", "midstance_target_energy", "robot_events",
@@ -65,6 +67,53 @@ def robot_events(robot: RobotParams, la_ii: float, ha_ii: float, ha_iii: float, 
     )
 
 
+def stair_events(robot: RobotParams, la_ii: float, ha_ii: float, ha_iii: float, la_iv: float, l_s: float,
+                 rise_m: float, stance_lf_m: float) -> SwingEvents:
+    """Events for a step onto ground ``rise_m`` above the stance foot (below it: < 0), seed 2 §4.
+
+    Going up the landing leg is shortened by the rise (it lands ``l_s - rise`` long, and extends to full
+    length during the next step); going down the stance leg shortens during the step by ``-stance_lf_m``
+    and the landing leg lands at full length. At iv the foot is at ``(la_iv, rise)``, the hip where the
+    stance leg (``l_s + stance_lf_m``) and the landing leg meet; iii is iv turned back by
+    ``beta = asin(h_a^iii / |foot|)`` about the stance foot (as (13c), errata E1); ii is the hip over the
+    stance foot, the swing-leg CoM at ``(l_a^ii, h_a^ii + max(rise, 0))`` (lifted by the rise: the foot
+    must clear the riser). Mapped to the model as :func:`robot_events`. ``rise_m = 0``, ``stance_lf_m =
+    0`` give :func:`robot_events`' events."""
+    l_st, l_sw = l_s + stance_lf_m, l_s - max(rise_m, 0.0)
+    foot = np.array([la_iv, rise_m])
+    d = float(np.hypot(*foot))
+    a = (l_st**2 - l_sw**2 + d**2) / (2.0 * d)
+    if not (0.0 < ha_iii < d and a < l_st):
+        raise ParamError(f"stairs: a step of {la_iv} m rising {rise_m} m cannot be reached with legs of "
+                         f"{l_st:.3f} / {l_sw:.3f} m")
+    u = foot / d
+    hip_iv = a * u + math.sqrt(l_st**2 - a**2) * np.array([-u[1], u[0]])
+    rot = rotation(math.asin(ha_iii / d))
+    hip_iii, foot_iii = hip_iv @ rot.T, foot @ rot.T
+    lam = float(pendulum_distance(robot, l_st)) / l_st
+    return SwingEvents(
+        pp_ii=np.array([0.0, float(pendulum_distance(robot, l_st))]),
+        pa_ii=np.array([la_ii, ha_ii + max(rise_m, 0.0)]),
+        pp_iii=lam * hip_iii,
+        pa_iii=swing_mass_from_foot(robot, hip_iii, foot_iii),
+        pp_iv=lam * hip_iv,
+        pa_iv=swing_mass_from_foot(robot, hip_iv, foot),
+    )
+
+
+@dataclass(frozen=True)
+class TerrainStep:
+    """What the terrain (seed 2 §4) asks of one step: its stride (moved off the step edges), the rise of
+    the landing point over the stance foot, and the stance leg's forced displacement ``l_f`` at the
+    start of the step (short by the last rise after a step up) and at its midstance (short by the coming
+    drop before a step down)."""
+
+    stride_m: float | None
+    rise_m: float = 0.0
+    stance_lf_start_m: float = 0.0
+    stance_lf_end_m: float = 0.0
+
+
 def liftoff_pose(rel: np.ndarray, theta_iii: np.ndarray, fraction: float = 1.0) -> np.ndarray:
     """Pendulum position at the planned lift-off: the present leg length |rel| at lean -fraction*theta_iii."""
     lean = -fraction * np.asarray(theta_iii)
@@ -73,12 +122,15 @@ def liftoff_pose(rel: np.ndarray, theta_iii: np.ndarray, fraction: float = 1.0) 
 
 
 def midstance_target_energy(C: np.ndarray, B: np.ndarray, support_length: np.ndarray, speed: np.ndarray,
-                            robot: RobotParams, offset_j: float = 0.0) -> np.ndarray:
+                            robot: RobotParams, offset_j: float = 0.0, stance_lf_m: float = 0.0
+                            ) -> np.ndarray:
     """E of (14) for the desired midstance state ``p = (0, lam(l_s))``, ``dp = (v, 0)`` with phase I's
-    ``(C, B)``, plus the stance spring's energy (A5) at the leg length ``l_s``."""
+    ``(C, B)``, plus the stance spring's energy (A5) at the leg length ``l_s``; ``stance_lf_m``: the
+    stance leg's forced displacement at midstance (stairs: shortened before a step down)."""
     support_length = np.asarray(support_length, dtype=float)
     speed = np.broadcast_to(np.asarray(speed, dtype=float), support_length.shape)
-    p_d = np.stack([np.zeros_like(support_length), pendulum_distance(robot, support_length)], axis=-1)
+    p_d = np.stack([np.zeros_like(support_length), pendulum_distance(robot, support_length + stance_lf_m)],
+                   axis=-1)
     v_d = np.stack([speed, np.zeros_like(speed)], axis=-1)
     e = conserved_energy(p_d, v_d, C, B, robot.m_p_kg, robot.m_a_kg, robot.g_mps2)
     spring = 0.5 * robot.k0_npm * np.maximum(robot.l0_m - support_length, 0.0) ** 2
@@ -111,6 +163,9 @@ class StepPlan:
     mode: GaitMode = GaitMode.WALK
     liftoff_lean_rad: float = math.nan
     stride_m: float = math.nan
+    rise_m: float = 0.0  # the landing point's height over the stance foot
+    stance_lf_start_m: float = 0.0  # the stance leg's l_f at the plan ...
+    stance_lf_end_m: float = 0.0  # ... and from midstance on (stairs: the transition of seed 2 §4)
 
     def stand(self) -> StepPlan:
         """This plan made the standing one (the constraint kept, unused: nothing swings)."""
@@ -124,6 +179,25 @@ class StepPlanner:
         gait.validate_against(robot)
         self.robot, self.gait = robot, gait
         self.stop_estimator = StopEstimator(robot)
+        self.terrain = Terrain.parse(gait.terrain)
+
+    def terrain_step(self, stance_x_m: float, rear_x_m: float, stride_m: float | None) -> TerrainStep:
+        """The stride nearest the commanded one (``None``: ``la_iv_m``) whose landing point is at least
+        ``foothold_margin_m`` from a step edge (``riser_margin_m`` before a riser), and the rises of the
+        last and the coming step (seed 2 §4): going up the landing leg is shortened by the rise, and the
+        stance leg extends back to full length during the next step; going down the stance leg shortens
+        by the drop during this one."""
+        t, g = self.terrain, self.gait
+        if t.flat:
+            return TerrainStep(stride_m)
+        nominal = g.la_iv_m if stride_m is None else stride_m
+        lo, hi = 2.0 * g.la_ii_m, 0.9 * self.robot.l0_m
+        candidates = sorted((nominal + 0.005 * k for k in range(-20, 21)), key=lambda s: abs(s - nominal))
+        stride = next((s for s in candidates if lo <= s <= hi
+                       and t.foothold_ok(stance_x_m + s, g.foothold_margin_m, g.riser_margin_m)), nominal)
+        h = t.height(stance_x_m)
+        rise, last_rise = t.height(stance_x_m + stride) - h, h - t.height(rear_x_m)
+        return TerrainStep(stride, rise, -max(last_rise, 0.0), -max(-rise, 0.0))
 
     def support_length(self, speed: float | np.ndarray) -> np.ndarray:
         r = self.robot
@@ -165,7 +239,8 @@ class StepPlanner:
                                           hi_m=min(r.l0_m, 0.9 * 2.0 * l_s))
 
     def plan(self, pendulum_rel: np.ndarray, rear_foot_rel: np.ndarray, speed: float,
-             stride_m: float | None = None, mode: GaitMode = GaitMode.WALK) -> StepPlan:
+             stride_m: float | None = None, mode: GaitMode = GaitMode.WALK,
+             terrain: TerrainStep | None = None) -> StepPlan:
         """Plan from the pendulum and rear-foot positions relative to the new stance foot (m), for a step of
         stride ``stride_m`` (seed 2's step-to-step command; None: the configured ``la_iv_m``).
 
@@ -173,11 +248,21 @@ class StepPlanner:
         where the rear leg's CoM is then, its foot still on the ground at ``rear_foot_rel``. A ``START``
         plan lifts off ``start_liftoff_lean_rad`` behind the stance foot (standing leans further back than
         a walking double support: the kick must bring the hip forward first); a ``LAST_STEP`` plan takes
-        the stop stride (:meth:`stop_stride`) instead of ``stride_m``."""
+        the stop stride (:meth:`stop_stride`) instead of ``stride_m``. ``terrain`` (:meth:`terrain_step`):
+        the stride, the rise and the stance leg's transition of a step on stairs; the kick's target then
+        leaves out the work the stance leg does, ``M g (l_f end - l_f start)`` (seed 2 §4, Fig 4: single
+        support is not conservative while the leg moves)."""
         g = self.gait
+        step = terrain or TerrainStep(stride_m)
+        stride_m = step.stride_m
         if mode == GaitMode.LAST_STEP:
             stride_m = self.stop_stride(speed).stride_m
-        ev = self.events(speed, stride_m)
+        if step.rise_m or step.stance_lf_end_m:
+            sg = self.stride_gait(stride_m)
+            ev = stair_events(self.robot, sg.la_ii_m, sg.ha_ii_m, sg.ha_iii_m, sg.la_iv_m,
+                              float(self.support_length(speed)), step.rise_m, step.stance_lf_end_m)
+        else:
+            ev = self.events(speed, stride_m)
         cond, bz = g.condition, g.condition1_bz_m
         C = np.empty((3, 2, 2))
         B = np.empty((3, 2))
@@ -191,6 +276,10 @@ class StepPlanner:
         C[1], B[1] = solve_constraint(ev.pp_ii, ev.pp_iii, ev.pa_ii, ev.pa_iii, cond, bz)
         C[2], B[2] = solve_constraint(ev.pp_iii, ev.pp_iv, ev.pa_iii, ev.pa_iv, cond, bz)
         l_s = float(self.support_length(speed))
-        e_target = float(midstance_target_energy(C[0], B[0], l_s, speed, self.robot, g.energy_offset_j))
+        e_target = float(midstance_target_energy(C[0], B[0], l_s, speed, self.robot, g.energy_offset_j,
+                                                 step.stance_lf_end_m))
+        r = self.robot
+        e_target -= (r.m_p_kg + r.m_a_kg) * r.g_mps2 * (step.stance_lf_end_m - step.stance_lf_start_m)
         stride = self.stride_gait(stride_m).la_iv_m
-        return StepPlan(float(speed), e_target, l_s, float(ev.theta_iii), C, B, GaitMode(mode), lean, stride)
+        return StepPlan(float(speed), e_target, l_s, float(ev.theta_iii), C, B, GaitMode(mode), lean, stride,
+                        step.rise_m, step.stance_lf_start_m, step.stance_lf_end_m)

@@ -9,7 +9,8 @@ A step runs from one touchdown (event iv) to the next. For each step:
 * ``step_length``: how far the stance foot moved from the previous step's; ``period``: time between the
   touchdowns;
 * ``energy``: the controlled energy (12) at the start of each phase (DS, SS_I, SS_II, SS_III);
-* ``kick_work_j``: the energy the kick added over the double support, ``E(lift-off) - E(touchdown)``.
+* ``kick_work_j``: the energy the kick added over the double support, ``E(lift-off) - E(touchdown)``;
+* ``terrain_height``: the ground height under the stance foot (stairs: the terrain hint).
 
 Fed by the batch runner (sim_bridge.batch) and by the trial monitor (trials.monitor) alike, so both
 report the same numbers for the same run.
@@ -38,6 +39,7 @@ class Step:
     energy: dict[str, float] = field(default_factory=dict)  # phase name -> E at its start, J
     kick_work_j: float = math.nan
     target_speed: float = math.nan
+    terrain_height: float = 0.0  # ground height under the stance foot (the terrain hint, gait.terrain), m
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -48,7 +50,8 @@ class StepLog:
     """Feed :meth:`sample` with every sample (or every sample that arrives: phase changes are detected
     from the phase value, so a dropped sample shifts a figure by one period, never loses a step)."""
 
-    def __init__(self) -> None:
+    def __init__(self, terrain=None) -> None:
+        self.terrain = terrain  # gait.terrain.Terrain: each step's terrain_height
         self.steps: list[Step] = []
         self._phase: Phase | None = None
         self._e_touchdown = math.nan
@@ -60,7 +63,8 @@ class StepLog:
             return
         if phase == Phase.DS:  # touchdown: a new step
             last = self.steps[-1] if self.steps else None
-            step = Step(len(self.steps), t, stance_foot_x, target_speed=target_speed)
+            step = Step(len(self.steps), t, stance_foot_x, target_speed=target_speed,
+                        terrain_height=self.terrain.height(stance_foot_x) if self.terrain else 0.0)
             if last is not None:
                 last.period = t - last.t
                 step.step_length = stance_foot_x - last.stance_foot_x

@@ -121,7 +121,9 @@ class WalkerPlan(_Record):
     ``c<k>_<row><col>`` is ``C_a`` of swing phase k (1 = I, 2 = II, 3 = III), ``b<k>_<x|z>`` its ``B_a``.
     ``mode`` (gait.planner.GaitMode): 0 walk, 1 the last step of a stop, 2 standing, 3 the first step
     from standing; ``liftoff_lean_rad``: lift-off at minus this lean (0: the phase detector's own rule);
-    ``stride_m``: the step length planned (2: added).
+    ``stride_m``: the step length planned; on stairs ``rise_m`` (the landing point's height over the
+    stance foot) and the stance leg's forced displacement at the plan and from midstance on,
+    ``stance_lf_start_m`` / ``stance_lf_end_m`` (2: these six added).
     """
 
     SCHEMA: ClassVar[str] = "walker_plan/2"
@@ -153,6 +155,9 @@ class WalkerPlan(_Record):
     mode: int = 0
     liftoff_lean_rad: float = 0.0
     stride_m: float = 0.0
+    rise_m: float = 0.0
+    stance_lf_start_m: float = 0.0
+    stance_lf_end_m: float = 0.0
 
     def constraint(self, swing_phase: int) -> tuple[tuple[tuple[float, float], tuple[float, float]],
                                                       tuple[float, float]]:

@@ -31,7 +31,8 @@ def step_plan(p: WalkerPlan) -> StepPlan:
     C = np.array([p.constraint(k)[0] for k in (1, 2, 3)])
     B = np.array([p.constraint(k)[1] for k in (1, 2, 3)])
     return StepPlan(p.target_speed_mps, p.target_energy_j, p.support_length_m, p.theta_iii_rad, C, B,
-                    GaitMode(p.mode), p.liftoff_lean_rad or math.nan, p.stride_m or math.nan)
+                    GaitMode(p.mode), p.liftoff_lean_rad or math.nan, p.stride_m or math.nan, p.rise_m,
+                    p.stance_lf_start_m, p.stance_lf_end_m)
 
 
 def joint_command(c: Commands, s: WalkerState, source: str) -> JointCommand:

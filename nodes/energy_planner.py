@@ -48,7 +48,8 @@ def plan_record(plan: StepPlan, **meta) -> WalkerPlan:
     return WalkerPlan(target_speed_mps=plan.target_speed_mps, target_energy_j=plan.target_energy_j,
                       support_length_m=plan.support_length_m, theta_iii_rad=plan.theta_iii_rad,
                       **{k: float(v) for k, v in fields.items()}, mode=int(plan.mode),
-                      liftoff_lean_rad=plan.liftoff_lean_rad, stride_m=plan.stride_m, **meta)
+                      liftoff_lean_rad=plan.liftoff_lean_rad, stride_m=plan.stride_m, rise_m=plan.rise_m,
+                      stance_lf_start_m=plan.stance_lf_start_m, stance_lf_end_m=plan.stance_lf_end_m, **meta)
 
 
 class EnergyPlanner(WalkerNode):

@@ -25,6 +25,7 @@ from gait.params import ContactParams, GaitParams, RobotParams, SwingParams
 from gait.phase import Event, Phase
 from gait.planner import GaitMode, StepPlan
 from gait.steps import Step, StepLog
+from gait.terrain import Terrain
 
 from .falls import FallMonitor
 from .sim import WalkerSim
@@ -130,6 +131,7 @@ class TrialResult:
     stopped: bool = False  # standing (a STAND plan) at the end, after a stop request
     final_speed: float = math.nan  # torso horizontal speed at the end of the trial, m/s
     stop: dict = field(default_factory=dict)  # the stop: stride planned, steps and time to rest
+    terrain: str = "flat"
     def complete(self) -> list[Step]:
         """Steps that reached midstance."""
         return [s for s in self.steps if math.isfinite(s.midstance_speed)]
@@ -142,6 +144,7 @@ class TrialResult:
                 "unmatched_phase_samples": self.unmatched_phase_samples,
                 "floor_friction": self.floor_friction, "contact_events": list(self.contact_events),
                 "start": self.start, "stop_at": self.stop_at_s, "stopped": self.stopped,
+                "terrain": self.terrain,
                 "final_speed": None if math.isnan(self.final_speed) else round(self.final_speed, 5),
                 "stop": dict(self.stop), "steps": [s.as_dict() for s in self.steps]}
 
@@ -206,7 +209,8 @@ def run_trial(robot: RobotParams, gait: GaitParams, swing: SwingParams | None = 
     if start not in STARTS:
         raise ValueError(f"start {start!r}: one of {', '.join(STARTS)}")
     standing = start == "standing"
-    sim = sim or WalkerSim(keyframe="standing" if standing else "ready")
+    terrain = Terrain.parse(gait.terrain)
+    sim = sim or WalkerSim(keyframe="standing" if standing else "ready", terrain=terrain)
     if floor_friction is not None:
         sim.set_floor_friction(floor_friction)
     n_sub = round(control_period_s / sim.dt_s)
@@ -214,9 +218,10 @@ def run_trial(robot: RobotParams, gait: GaitParams, swing: SwingParams | None = 
         raise ValueError(f"control period {control_period_s} s is not a multiple of the physics step "
                          f"{sim.dt_s} s")
     ctl = WalkerController(robot, gait, swing, contact=contact, standing=standing)
-    log = StepLog()
+    log = StepLog(terrain)
     result = TrialResult(gait.target_speed_mps, duration_s, log.steps, pushes=list(pushes),
-                         floor_friction=floor_friction, start=start, stop_at_s=stop_at_s)
+                         floor_friction=floor_friction, start=start, stop_at_s=stop_at_s,
+                         terrain=gait.terrain)
     schedule = TrialSchedule(pushes, speed_schedule, stride_schedule)
     requests = sorted([(start_at_s, "start")] * standing + [(stop_at_s, "stop")] * (stop_at_s is not None))
     stops = StopWatch()

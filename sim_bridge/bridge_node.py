@@ -46,6 +46,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
 from gait.params import ParamError, spec
+from gait.terrain import Terrain
 from msgs_py.joints import JointSample, decode_joint_command, encode_joint_state
 from msgs_py.records import CodecError
 from msgs_py.topics import CLOCK, CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, TOPIC_QOS
@@ -102,6 +103,8 @@ class SimBridgeParams:
     sensor_seed: int = spec(0, "", "seed of the sensor noise", lo=0)
     floor_friction: float = spec(0.0, "1", "the floor's sliding friction (start-up; 0: the model's, 1.0)",
                                  lo=0.0, hi=10.0)
+    terrain: str = spec("flat", "", "the ground (start-up): flat, or stairs:H:N -- N steps of H m up, then "
+                        "down, as the energy planner's terrain hint (gait.terrain)")
     odom_frame: str = spec("odom", "", "/odom header.frame_id")
     child_frame: str = spec("torso", "", "/odom child_frame_id")
 
@@ -110,6 +113,7 @@ class SimBridgeParams:
         if n < 1 or abs(n * PHYSICS_STEP_S - self.control_period_s) > 1e-9:
             raise ParamError(f"control_period_s: {self.control_period_s} s is not a multiple of the "
                              f"physics step {PHYSICS_STEP_S} s")
+        Terrain.parse(self.terrain)  # a named ParamError for a malformed one
         for key in ("odom_frame", "child_frame"):
             if not getattr(self, key).strip():
                 raise ParamError(f"{key}: must not be empty")
@@ -134,7 +138,7 @@ class SimBridge(WalkerNode):
         p = self.params
         self.sim = WalkerSim(keyframe=p.keyframe, sensor_model=SensorModel(
             p.sensor_position_std, p.sensor_velocity_std, p.sensor_delay_samples, p.sensor_seed),
-            floor_friction=p.floor_friction or None)
+            floor_friction=p.floor_friction or None, terrain=Terrain.parse(p.terrain))
         self._measured = None
         if abs(self.sim.dt_s - PHYSICS_STEP_S) > 1e-12:
             raise RuntimeError(f"model timestep {self.sim.dt_s} s, expected {PHYSICS_STEP_S} s")

@@ -22,6 +22,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from gait.terrain import Terrain
+
 __all__ = ["SCENE", "SensorModel", "SimCommandError", "SimSample", "WalkerSim"]
 
 SCENE = Path(__file__).resolve().parent / "model" / "scene.xml"
@@ -29,6 +31,21 @@ SENSED_JOINTS = ("boom_x", "boom_z", "boom_pitch", "left_hip", "left_leg", "left
                  "right_leg", "right_spring")
 HIPS = ("left_hip", "right_hip")
 LEGS = ("left_leg", "right_leg")
+
+
+def _compile(model_path: str | Path, terrain: Terrain) -> mujoco.MjModel:
+    """The model, with a box per raised tread of ``terrain`` (gait.terrain): the floor's contact
+    parameters, 1 m wide across the walking plane."""
+    if terrain.flat:
+        return mujoco.MjModel.from_xml_path(str(model_path))
+    spec = mujoco.MjSpec.from_file(str(model_path))
+    floor = spec.geom("floor")
+    for i, (x0, x1, h) in enumerate(terrain.treads()):
+        g = spec.worldbody.add_geom(name=f"tread_{i}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                                    size=[0.5 * (x1 - x0), 0.5, 0.5 * h], pos=[0.5 * (x0 + x1), 0.0, 0.5 * h])
+        g.friction, g.solref, g.condim = floor.friction, floor.solref, floor.condim
+        g.contype, g.conaffinity, g.rgba = floor.contype, floor.conaffinity, [0.55, 0.6, 0.7, 1.0]
+    return spec.compile()
 
 
 class SimCommandError(ValueError):
@@ -65,11 +82,13 @@ class WalkerSim:
     """The biped of ``sim_bridge/model/scene.xml``. Deterministic: the same commands give the same run."""
 
     def __init__(self, model_path: str | Path = SCENE, keyframe: str = "standing",
-                 sensor_model: SensorModel | None = None, floor_friction: float | None = None):
+                 sensor_model: SensorModel | None = None, floor_friction: float | None = None,
+                 terrain: Terrain | None = None):
         self.sensor_model = sensor_model or SensorModel()
         self._rng = np.random.default_rng(self.sensor_model.seed)
         self._history: deque[SimSample] = deque(maxlen=self.sensor_model.delay_samples + 1)
-        self.model = mujoco.MjModel.from_xml_path(str(model_path))
+        self.terrain = terrain or Terrain()
+        self.model = _compile(model_path, self.terrain)
         self.data = mujoco.MjData(self.model)
         m = self.model
         self._qadr = {j: int(m.jnt_qposadr[self._id(mujoco.mjtObj.mjOBJ_JOINT, j)]) for j in SENSED_JOINTS}
@@ -81,6 +100,8 @@ class WalkerSim:
         self._foot_geom = {self._id(mujoco.mjtObj.mjOBJ_GEOM, f"{side}_foot"): side
                            for side in ("left", "right")}
         self._floor = self._id(mujoco.mjtObj.mjOBJ_GEOM, "floor")
+        self._ground = [self._floor] + [self._id(mujoco.mjtObj.mjOBJ_GEOM, f"tread_{i}")
+                                        for i in range(len(self.terrain.treads()))]
         if floor_friction is not None:
             self.set_floor_friction(floor_friction)
         self._leg_rate = dict.fromkeys(LEGS, 0.0)
@@ -196,8 +217,9 @@ class WalkerSim:
         if not (math.isfinite(mu) and mu > 0.0):
             raise ValueError(f"floor friction must be a finite number > 0, got {mu}")
         feet = max(int(self.model.geom_priority[g]) for g in self._foot_geom)
-        self.model.geom_priority[self._floor] = feet + 1
-        self.model.geom_friction[self._floor, 0] = float(mu)
+        for g in self._ground:  # the floor and the stairs' treads
+            self.model.geom_priority[g] = feet + 1
+            self.model.geom_friction[g, 0] = float(mu)
 
     def foot_forces(self) -> dict[str, tuple[float, float]]:
         """Ground truth: the floor's force on each foot in the world frame, ``{"left": (fx, fz), ...}``, N

@@ -110,3 +110,13 @@ def test_start_from_standing_and_stop_through_the_graph(repo_root):
     assert report["stopped"] is True and stop["touchdowns"] <= 3, stop
     assert stop["stride_m"] and abs(report["steps"][-1]["step_length"] - stop["stride_m"]) < 0.02
     assert abs(report["final_speed"]) < 0.02, report["final_speed"]
+
+
+def test_a_step_up_and_down_through_the_graph(repo_root):
+    """Issue 7 item 5 through the graph: the sim's stairs and the planner's terrain hint from one
+    --terrain; per step the JSON gives the ground height under the stance foot."""
+    report = trial(repo_root, 9, "--no-record", "--terrain", "stairs:0.04:1")
+    assert report["fell"] is False, report["_log_tail"]
+    assert report["terrain"] == "stairs:0.04:1"
+    heights = [s["terrain_height"] for s in report["steps"]]
+    assert 0.04 in heights and heights[-1] == 0.0 and heights[0] == 0.0, heights

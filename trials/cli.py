@@ -159,6 +159,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="call the energy planner's ~/stop at sim time T s: the last step's stride from "
                           "foot-placement estimation (seed 2 B.10), then standing; the summary adds "
                           "stopped, final_speed and stop")
+    tri.add_argument("--terrain", default="flat", metavar="flat|stairs:H:N",
+                     help="the ground: flat, or stairs:H:N -- N steps of H m up (the first riser at 1.2 m, "
+                          "treads 0.6 m), a landing, N steps down; the sim's scene and the energy planner's "
+                          "terrain hint (seed 2 §4) (default: flat)")
     tri.add_argument("--composed", action="store_true", help="the five nodes in one process")
     tri.add_argument("--realtime", action="store_true", help="wall-paced sim instead of lockstep")
     tri.add_argument("--batch", action="store_true", help="no ROS: gait.controller against the simulator")
@@ -282,7 +286,10 @@ def _trial(args) -> dict:
     args.out = args.out or Path("out") / "trials" / time.strftime("%Y%m%d_%H%M%S")
     if (args.out / "bag").exists():
         raise ParamError(f"--out {args.out}: it already holds a bag (choose another directory)")
-    gait = dataclasses.replace(gait, target_speed_mps=args.speed)
+    from gait.terrain import Terrain
+
+    Terrain.parse(args.terrain)  # a malformed --terrain is a parameter error before anything runs
+    gait = dataclasses.replace(gait, target_speed_mps=args.speed, terrain=args.terrain)
     from gait.planner import StepPlanner
 
     planner = StepPlanner(robot, gait)
@@ -298,6 +305,9 @@ def _trial(args) -> dict:
     if args.start == "standing" and args.robot != "sim":
         raise ParamError(f"--start standing: the {args.robot} robot starts hanging in its harness; only the "
                          f"sim starts from the standing pose")
+    if args.terrain != "flat" and args.robot != "sim":
+        raise ParamError(f"--terrain {args.terrain}: the {args.robot} robot's emulated plant has a flat "
+                         f"floor")
     if args.stop_at is not None and args.stop_at >= args.duration:
         raise ParamError(f"--stop-at {args.stop_at}: not before the end of the trial (--duration "
                          f"{args.duration})")
@@ -315,6 +325,7 @@ def _trial(args) -> dict:
         mode = ("composed" if args.composed else "separate") + (" realtime" if args.realtime else " lockstep")
         info = {"robot": args.robot, "target_speed": args.speed, "duration_s": args.duration, "mode": mode,
                 "floor_friction": args.floor_friction, "start": args.start, "stop_at": args.stop_at,
+                "terrain": args.terrain,
                 "speed_schedule": [list(x) for x in args.speed_schedule],
                 "step_length_schedule": [list(x) for x in args.stride_schedule],
                 "pushes": [p.as_dict() for p in args.pushes],
@@ -325,7 +336,7 @@ def _trial(args) -> dict:
                                args.realtime, files, PARAMS_DIR / "sim.yaml", record=bag, info=info,
                                robot=args.robot, floor_friction=args.floor_friction,
                                stride_schedule=args.stride_schedule, start=args.start,
-                               stop_at_s=args.stop_at)
+                               stop_at_s=args.stop_at, terrain=args.terrain)
         result = run_graph_trial(cfg, _log, progress)
     report = result.as_dict()
     if not args.batch and args.record:

@@ -26,8 +26,8 @@ class StepMatcher:
     """Feed records as they come (any order between topics, in order within one); read :attr:`log`."""
 
     def __init__(self, target_speed: float = math.nan, keep: int | None = KEEP_SAMPLES,
-                 until_s: float | None = None):
-        self.log = StepLog()
+                 until_s: float | None = None, terrain=None):
+        self.log = StepLog(terrain)
         self.until_ns = None if until_s is None else round(until_s * 1e9)  # samples after it are ignored
         self.target_speed = target_speed
         self.unmatched = 0

@@ -29,6 +29,7 @@ from pathlib import Path
 
 from gait.phase import Event, Phase
 from gait.planner import GaitMode
+from gait.terrain import Terrain
 from sim_bridge.batch import START_STANDING_AT_S, Push, StopWatch, TrialResult, TrialSchedule
 from trials.matcher import StepMatcher
 
@@ -61,6 +62,7 @@ class GraphTrialConfig:
     start: str = "push"  # "standing": the standing keyframe, no push, /energy_planner/start at start_at_s
     stop_at_s: float | None = None  # sim time of the /energy_planner/stop call
     start_at_s: float = START_STANDING_AT_S
+    terrain: str = "flat"  # gait.terrain: the sim's scene and the energy planner's hint
 
     @property
     def bridge(self) -> tuple[str, str]:
@@ -145,6 +147,8 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
     standing = cfg.start == "standing"
     if standing:
         sim_args += ["-p", "keyframe:=standing", "-p", "start_push_n:=0.0"]
+    if cfg.terrain != "flat":
+        sim_args += ["-p", f"terrain:={cfg.terrain}"]
     graph_cmd = [sys.executable, "-m", "trials.cli", "graph"] + (["--composed"] if cfg.composed else [])
     for f in cfg.params_files:
         graph_cmd += ["--params-file", str(f)]
@@ -153,6 +157,8 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
         graph_cmd += ["-p", f"friction_mu:={cfg.floor_friction}"]
     if standing:
         graph_cmd += ["-p", "start_standing:=true"]
+    if cfg.terrain != "flat":
+        graph_cmd += ["-p", f"terrain:={cfg.terrain}"]
     procs: list[subprocess.Popen] = []
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -163,10 +169,10 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
     latest: dict[str, object] = {}
     clock = {"t": -1.0}
 
-    matcher = StepMatcher(cfg.speed, until_s=cfg.duration_s)
+    matcher = StepMatcher(cfg.speed, until_s=cfg.duration_s, terrain=Terrain.parse(cfg.terrain))
     steps = matcher.log
     result = TrialResult(cfg.speed, cfg.duration_s, steps.steps, pushes=list(cfg.pushes), start=cfg.start,
-                         stop_at_s=cfg.stop_at_s)
+                         stop_at_s=cfg.stop_at_s, terrain=cfg.terrain)
     stops = StopWatch()
 
     def on_phase(msg):
