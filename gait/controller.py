@@ -153,11 +153,10 @@ class KickCore:
             legs = ("left_leg", "right_leg")
             return KickOutput(Commands(position=dict.fromkeys(legs, 0.0), velocity=dict.fromkeys(legs, 0.0)),
                               energy, 0.0, 0.0, 0.0)
-        kicking = step_index >= self.kick_from_step or plan.mode == GaitMode.START
-        in_ds = phase == Phase.DS and kicking
-        # a repeated sample (dt 0: the sim bridge waiting for the graph) gets the hold, the law is not run
         if plan.mode == GaitMode.START:
-            return self._start(s, energy, e_err, in_ds)
+            return self._start(s, energy, e_err, phase == Phase.DS)
+        in_ds = phase == Phase.DS and step_index >= self.kick_from_step
+        # a repeated sample (dt 0: the sim bridge waiting for the graph) gets the hold, the law is not run
         rate = float(self.law.step(np.array([e_err]), dt_s, np.array([in_ds]))[0]) if dt_s > 0 else 0.0
         stance, rear = _sides(s.stance_left)
         # The stance (in DS: the front) leg's spring base sits at l_f = 0, the natural length l0 of the
@@ -209,8 +208,8 @@ class SwingCore:
         torque += p.gravity_compensation * r.m_a_kg * r.g_mps2 * float(com[0])
         limit = p.hip_torque_max_nm
         torque = min(max(torque, -limit), limit)
-        if plan.mode == GaitMode.START and phase == Phase.SS_I and getattr(s, f"contact_{swing}"):
-            torque = 0.0  # from standing the rear foot still carries load at lift-off: torque would slide it
+        if phase == Phase.SS_I and getattr(s, f"contact_{swing}"):
+            torque = 0.0  # the lifting foot still carries load (from standing, a long step): torque slides it
         leg = target.length_m - r.l0_m
         cmd = Commands(position={f"{swing}_leg": leg}, velocity={f"{swing}_leg": target.length_rate_mps},
                        effort={f"{swing}_hip": torque, f"{stance}_hip": -p.stance_hip_compensation * torque})
@@ -280,9 +279,9 @@ def plan_from(planner: StepPlanner, s: ModelState, speed: float, stride_m: float
     """The step plan from the state relative to the (new) stance foot, on the planner's terrain."""
     t = planner.terrain
     rear = np.array([s.rear_foot_x - s.stance_foot_x, t.height(s.rear_foot_x) - t.height(s.stance_foot_x)])
-    step = planner.terrain_step(s.stance_foot_x, s.rear_foot_x, stride_m)
     if mode == GaitMode.STAND:
         return planner.plan(s.p_p, rear, speed, stride_m).stand()
+    step = planner.terrain_step(s.stance_foot_x, s.rear_foot_x, stride_m)
     return planner.plan(s.p_p, rear, speed, stride_m, mode, step)
 
 

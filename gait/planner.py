@@ -143,8 +143,8 @@ class GaitMode(IntEnum):
     WALK = 0  # a step of the gait
     LAST_STEP = 1  # the stop step: its stride from foot-placement estimation (gait.fpe); it ends standing
     STAND = 2  # standing in double support: no lift-off, no kick, both spring bases at l_f = 0, hips limp
-    START = 3  # the first step from standing: the rear leg kicks in this double support, lift-off at
-    #            the plan's ``liftoff_lean_rad``
+    START = 3  # the first step from standing: in its double support the rear leg turns the hip forward
+    #            over the front foot (gait.controller.KickCore), lift-off at the plan's ``liftoff_lean_rad``
 
 
 @dataclass(frozen=True)

@@ -59,7 +59,9 @@ class Terrain:
 
     def treads(self) -> list[tuple[float, float, float]]:
         """``(x_from, x_to, height)`` of every raised tread (the last runs to ``x_from + 100`` m)."""
-        ends = [*self.edges_m[1:], (self.edges_m[-1] + 100.0) if self.edges_m else 0.0]
+        if not self.edges_m:
+            return []
+        ends = [*self.edges_m[1:], self.edges_m[-1] + 100.0]
         return [(a, b, h) for a, b, h in zip(self.edges_m, ends, self.heights_m, strict=True) if h]
 
     @classmethod

@@ -81,7 +81,10 @@ class TrialSchedule:
     each is handed out once (the batch runner and the graph trial's monitor both take them from here)."""
 
     def __init__(self, pushes: Sequence[Push] = (), speed_schedule: Sequence[tuple[float, float]] = (),
-                 stride_schedule: Sequence[tuple[float, float]] = ()):
+                 stride_schedule: Sequence[tuple[float, float]] = (), *, start: str = "push",
+                 start_at_s: float = START_STANDING_AT_S, stop_at_s: float | None = None):
+        self._requests = sorted(([(start_at_s, "start")] if start == "standing" else [])
+                                + ([(stop_at_s, "stop")] if stop_at_s is not None else []))
         self._speeds = sorted(speed_schedule)
         self._strides = sorted(stride_schedule)
         self._timed = sorted((p for p in pushes if p.t_s is not None), key=lambda p: p.t_s)
@@ -92,6 +95,13 @@ class TrialSchedule:
         due = []
         while self._speeds and self._speeds[0][0] <= t_s:
             due.append(self._speeds.pop(0)[1])
+        return due
+
+    def requests_due(self, t_s: float) -> list[str]:
+        """The energy planner's ``start`` / ``stop`` requests whose time has come, in order."""
+        due = []
+        while self._requests and self._requests[0][0] <= t_s:
+            due.append(self._requests.pop(0)[1])
         return due
 
     def strides_due(self, t_s: float) -> list[float]:
@@ -222,8 +232,8 @@ def run_trial(robot: RobotParams, gait: GaitParams, swing: SwingParams | None = 
     result = TrialResult(gait.target_speed_mps, duration_s, log.steps, pushes=list(pushes),
                          floor_friction=floor_friction, start=start, stop_at_s=stop_at_s,
                          terrain=gait.terrain)
-    schedule = TrialSchedule(pushes, speed_schedule, stride_schedule)
-    requests = sorted([(start_at_s, "start")] * standing + [(stop_at_s, "stop")] * (stop_at_s is not None))
+    schedule = TrialSchedule(pushes, speed_schedule, stride_schedule, start=start, start_at_s=start_at_s,
+                             stop_at_s=stop_at_s)
     stops = StopWatch()
     if not standing:
         sim.push(START_PUSH_N, START_PUSH_S)
@@ -240,8 +250,7 @@ def run_trial(robot: RobotParams, gait: GaitParams, swing: SwingParams | None = 
             ctl.target_speed = v
         for p in schedule.pushes_due(t):
             sim.push(p.force_n, p.duration_s)
-        while requests and requests[0][0] <= t:
-            kind = requests.pop(0)[1]
+        for kind in schedule.requests_due(t):
             getattr(ctl, kind)()
             if kind == "stop":
                 stops.request(t)

@@ -153,3 +153,11 @@ def test_the_last_steps_touchdown_holds_before_the_standing_plan_comes():
     assert tr.update(0.3, 0.2, True) == (Phase.DS, Event.TOUCHDOWN)
     assert tr.update(0.4, -0.1, True) == (Phase.DS, Event.NONE)  # rocking forward: no lift-off
     assert tr.update(1.5, -0.1, True) == (Phase.DS, Event.NONE)  # nor by timeout
+
+
+def test_the_schedule_hands_out_the_start_and_the_stop_once_in_order():
+    from sim_bridge.batch import TrialSchedule
+
+    s = TrialSchedule(start="standing", start_at_s=0.5, stop_at_s=3.0)
+    assert s.requests_due(0.4) == [] and s.requests_due(0.5) == ["start"] and s.requests_due(10.0) == ["stop"]
+    assert s.requests_due(11.0) == [] and TrialSchedule(stop_at_s=1.0).requests_due(2.0) == ["stop"]

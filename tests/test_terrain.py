@@ -102,3 +102,8 @@ def test_the_robot_walks_up_and_down_five_steps(height):
     assert max(heights) == pytest.approx(5 * height) and heights[-1] == 0.0, heights
     speeds = [s.midstance_speed for s in result.steps[2:] if math.isfinite(s.midstance_speed)]
     assert all(0.2 < v < 0.45 for v in speeds), speeds
+
+
+def test_the_flat_floor_has_no_treads():
+    flat = Terrain()
+    assert flat.treads() == [] and flat.height(3.0) == 0.0 and flat.edge_distance(1.0) == math.inf

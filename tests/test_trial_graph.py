@@ -98,10 +98,11 @@ def test_a_step_length_command_is_followed_through_the_graph(repo_root):
     assert len(after) >= 2 and all(abs(s["step_length"] - 0.35) < 0.015 for s in after), report["steps"]
 
 
-def test_start_from_standing_and_stop_through_the_graph(repo_root):
-    """Issue 7 item 2 through the graph: ~/start from the standing pose, walking at 0.3 m/s, then ~/stop:
-    the last step's stride from FPE, standing within 3 touchdowns and at rest (< 0.02 m/s)."""
-    report = trial(repo_root, 8.5, "--no-record", "--start", "standing", "--stop-at", "4.5")
+def test_start_from_standing_and_stop_through_the_graph(repo_root, tmp_path):
+    """Issue 7 items 2 and 6 through the graph: ~/start from the standing pose, walking at 0.3 m/s, then
+    ~/stop: the last step's stride from FPE, standing within 3 touchdowns and at rest (< 0.02 m/s); the
+    report finds the same stop in the bag."""
+    report = trial(repo_root, 8.5, "--out", str(tmp_path / "t"), "--start", "standing", "--stop-at", "4.5")
     assert report["fell"] is False, report["_log_tail"]
     assert report["start"] == "standing" and report["stop_at"] == 4.5
     walking = [s["midstance_speed"] for s in report["steps"] if s["t"] < 4.5 and s["midstance_speed"]]
@@ -110,6 +111,12 @@ def test_start_from_standing_and_stop_through_the_graph(repo_root):
     assert report["stopped"] is True and stop["touchdowns"] <= 3, stop
     assert stop["stride_m"] and abs(report["steps"][-1]["step_length"] - stop["stride_m"]) < 0.02
     assert abs(report["final_speed"]) < 0.02, report["final_speed"]
+    summary = json.loads((tmp_path / "t" / "report" / "summary.json").read_text())
+    assert summary["stop"]["standing"] is True and summary["stop"]["touchdowns"] == stop["touchdowns"]
+    assert summary["stop"]["stride_m"] == stop["stride_m"]
+    assert summary["start"]["steps_to_target"] is not None and summary["start"]["steps_to_target"] < 8
+    assert [m["mode"] for m in summary["gait_modes"]][:1] == ["stand"]  # standing until ~/start
+    assert {"stop.png", "touchdown_losses.png"} <= {p.name for p in (tmp_path / "t" / "report").iterdir()}
 
 
 def test_a_step_up_and_down_through_the_graph(repo_root):

@@ -10,13 +10,18 @@ Writes into ``--out`` (default ``<bag>_report``):
   phase (Fig 5);
 * ``trajectories.png`` -- pendulum and swing-mass paths over the stance foot (Fig 8d);
 * ``phases.png`` -- the phase timeline; ``kick.png`` -- kick rate and forced displacement;
+* ``touchdown_losses.png`` -- the kinetic energy each touchdown took (seed 2 A.20);
+* ``stop.png`` -- with ``--stop-at``: the torso speed around the stop, the last step and standing marked
+  (seed 2 FPE); ``terrain.png`` -- on stairs: the ground and where the feet landed;
 * ``latency.png`` -- sensor -> command latency at the recorder: the receive time of each command minus
   that of the ``/joint_states`` sample it answers;
 * ``summary.md`` and ``summary.json`` -- the steps (the same records as ``walker trial --json``),
   mean/SD midstance speed per target segment, energy variation per phase, falls, contact events
-  (slip, early lift-off, fall: gait.contact), pushes, latency p50/p99, gaps in the sample streams, and
-  the topics that were missing. Bags of the older ``walker_state/1`` and ``walker_phase/1`` schemas are
-  read too (no force estimates, no contact events).
+  (slip, early lift-off, fall: gait.contact), pushes, latency p50/p99, gaps in the sample streams, the
+  touchdown losses, the gait modes planned (stop, standing, start, steps on stairs), the stop's and the
+  start's figures, and the topics that were missing. Bags of the older ``walker_state/1``,
+  ``walker_phase/1`` and ``walker_plan/1`` schemas are read too (no force estimates, no contact
+  events, no gait modes).
 
 A bag without some topic still reports what it can and lists what is missing.
 """
@@ -30,9 +35,13 @@ from pathlib import Path
 
 import numpy as np
 
-from gait.phase import Phase
+from gait.params import RobotParams, from_mapping
+from gait.phase import Event, Phase
+from gait.planner import GaitMode
 from gait.steps import mean_sd, steady_speeds
-from msgs_py.records import CodecError, EnergyStatus, WalkerPhase, WalkerState, decode
+from gait.terrain import Terrain
+from msgs_py.records import CodecError, EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, decode
+from sim_bridge.batch import StopWatch
 from trials.bag import read_bag
 from trials.matcher import StepMatcher
 
@@ -54,6 +63,8 @@ def _decode_all(messages):
                 out["state"].append((m.timestamp_ns, decode(WalkerState, m.msg, m.topic, older=True)))
             elif m.topic == "/walker/energy":
                 out["energy"].append((m.timestamp_ns, decode(EnergyStatus, m.msg, m.topic)))
+            elif m.topic == "/walker/plan":
+                out["plan"].append((m.timestamp_ns, decode(WalkerPlan, m.msg, m.topic, older=True)))
             elif m.topic in ("/odom", "/joint_states", "/joint_commands", "/diagnostics", "/cmd_vel"):
                 out[m.topic].append((m.timestamp_ns, m.msg))
         except CodecError:
@@ -67,8 +78,9 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
     rec, bad = _decode_all(messages)
     trial = info.get("trial") or {}
     target = trial.get("target_speed", math.nan)
+    terrain = Terrain.parse(trial.get("terrain") or "flat")
     matcher = StepMatcher(target if target is not None else math.nan, keep=None,
-                          until_s=trial.get("duration_s"))  # the trial's own span, as its monitor took
+                          until_s=trial.get("duration_s"), terrain=terrain)  # the span its monitor took
     schedule = sorted((float(t), float(v)) for t, v in trial.get("speed_schedule", []))
     for _, s in rec["state"]:
         matcher.state(s)
@@ -151,6 +163,7 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
         latency["bridge_latency_p99_periods"] = bridge.get("latency p99 periods")
         latency["bridge_lockstep_timeouts"] = bridge.get("lockstep timeouts")
     present = set(info["topics"])
+    robot = from_mapping(RobotParams, (trial.get("params") or {}).get("robot"), "the bag's trial info")
     summary = {
         "bag": str(bag), "recovered_from_truncated_bag": info["recovered"], "trial": trial,
         "topics": sorted(present),
@@ -160,9 +173,85 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
         "contact_events": matcher.contact_events, "pushes": trial.get("pushes", []),
         "step_length_schedule": trial.get("step_length_schedule", []),
         "latency": latency, "gaps": gaps, "unmatched_phase_samples": matcher.unmatched,
+        "terrain": trial.get("terrain") or "flat",
+        "gait_modes": _gait_modes(rec), "stop": _stop(rec, trial), "start": _start(steps, trial),
+        "touchdown_losses": _touchdown_losses(rec, robot),
         "steps": [s.as_dict() for s in steps],
     }
     return summary, rec
+
+
+def _gait_modes(rec: dict) -> list[dict]:
+    """Every plan that was not a walking step (seed 2: the stop's last step, standing, the start), and the
+    walking plans of a changed stride or on stairs: ``{"t", "mode", "stride_m", "rise_m"}``."""
+    out = []
+    for _, p in rec["plan"]:
+        if p.mode != GaitMode.WALK or p.rise_m:
+            out.append({"t": round(p.stamp_s, 4), "mode": GaitMode(p.mode).name.lower(),
+                        "stride_m": round(p.stride_m, 4), "rise_m": round(p.rise_m, 4)})
+    return out
+
+
+def _stop(rec: dict, trial: dict) -> dict:
+    """A stop's figures (sim_bridge.batch.StopWatch, as the trial's monitor keeps them), from the plans,
+    the phase events and the torso speed in the bag; ``{}`` without a stop request."""
+    if trial.get("stop_at") is None:
+        return {}
+    watch = StopWatch()
+    watch.request(float(trial["stop_at"]))
+    odom = [(o.header.stamp.sec + o.header.stamp.nanosec * 1e-9, "odom", o) for _, o in rec["/odom"]]
+    events = sorted([(p.stamp_s, "phase", p) for _, p in rec["phase"]]
+                    + [(p.stamp_s, "plan", p) for _, p in rec["plan"]] + odom, key=lambda e: e[0])
+    plan, vx = None, math.nan
+    for t, kind, m in events:
+        if kind == "plan":
+            plan = m
+        elif kind == "odom":
+            vx = float(m.twist.twist.linear.x)
+        elif t >= watch.request_s:
+            watch.sample(t, plan, Event(m.event), vx)
+    out = watch.summary()
+    out["final_speed"] = None if math.isnan(vx) else round(vx, 5)
+    out["standing"] = plan is not None and plan.mode == GaitMode.STAND
+    return out
+
+
+def _start(steps, trial: dict) -> dict:
+    """From standing: each step's midstance speed until the first within 0.03 m/s of the target."""
+    if trial.get("start") != "standing":
+        return {}
+    target = trial.get("target_speed")
+    speeds = [s.midstance_speed for s in steps if math.isfinite(s.midstance_speed)]
+    near = next((i for i, v in enumerate(speeds) if target is not None and abs(v - target) <= 0.03), None)
+    return {"first_speeds": [round(v, 4) for v in speeds[:8]], "steps_to_target": near}
+
+
+def _touchdown_losses(rec: dict, robot: RobotParams, window_s: float = 0.01) -> list[dict]:
+    """Kinetic energy of the model's two masses (``1/2 m_p |dp_p|^2 + 1/2 m_a |dp_a|^2``, /walker/state)
+    just before each touchdown and ``window_s`` after it: what the landing took (seed 2 A.20 predicts
+    it from the impact; bench/bench_impact_map.py compares the two on the MuJoCo robot)."""
+    states = sorted(((s.stamp_s, s) for _, s in rec["state"]), key=lambda x: x[0])
+    if not states:
+        return []
+    times = [t for t, _ in states]
+
+    def kinetic(s) -> float:
+        return 0.5 * robot.m_p_kg * (s.dx_p_mps**2 + s.dz_p_mps**2) + 0.5 * robot.m_a_kg * (
+            s.dx_a_mps**2 + s.dz_a_mps**2)
+
+    import bisect
+
+    out = []
+    for _, ph in rec["phase"]:
+        if ph.event != Event.TOUCHDOWN:
+            continue
+        i = bisect.bisect_left(times, ph.stamp_s)
+        j = bisect.bisect_left(times, ph.stamp_s + window_s)
+        if i > 0 and j < len(states):
+            before, after = kinetic(states[i - 1][1]), kinetic(states[j][1])
+            out.append({"t": round(ph.stamp_s, 4), "step": ph.step_index, "before_j": round(before, 4),
+                        "after_j": round(after, 4), "lost_j": round(before - after, 4)})
+    return out
 
 
 def _command_ages_ms(rec: dict) -> list[float]:
@@ -210,6 +299,24 @@ def _markdown(s: dict) -> str:
         lines += ["", f"contact events (seed 2 A.9/A.10): {len(s['contact_events'])} ("
                   + ", ".join(f"{k}: {n}" for k, n in sorted(kinds.items()))
                   + f"); first: {first['kind']} {first['leg']} at {first['t']:.3f} s"]
+    if s["touchdown_losses"]:
+        lost = [x["lost_j"] for x in s["touchdown_losses"]]
+        mean, sd = mean_sd(lost)
+        lines += ["", f"touchdown (seed 2 A.20): the model's kinetic energy drops by {num(mean)} J on "
+                  f"average over the 10 ms after touchdown (SD {num(sd)}, {len(lost)} touchdowns)"]
+    if s["stop"]:
+        st = s["stop"]
+        lines += ["", f"stop (seed 2 FPE) requested at {st['requested_at']} s: last step planned "
+                  f"{num(st['stride_m'], '{:.3f}')} m, {st['touchdowns']} touchdown(s) to standing "
+                  f"(standing {st['standing']}, after {st['standing_after_s']} s), at rest (< 0.02 m/s) "
+                  f"after {st['at_rest_after_s']} s, final torso speed {num(st['final_speed'])} m/s"]
+    if s["start"]:
+        lines += ["", f"start from standing: midstance speeds {s['start']['first_speeds']}, first within "
+                  f"0.03 m/s of the target at step {s['start']['steps_to_target']}"]
+    if s["terrain"] != "flat":
+        on = [x for x in s["gait_modes"] if x["rise_m"]]
+        lines += ["", f"terrain {s['terrain']}: {sum(x['rise_m'] > 0 for x in on)} steps up, "
+                  f"{sum(x['rise_m'] < 0 for x in on)} down (`terrain.png`)"]
     if s["missing_topics"]:
         lines += ["", "Missing topics (what could not be reported):"]
         lines += [f"- `{t}`: {why}" for t, why in s["missing_topics"].items()]
@@ -287,6 +394,39 @@ def _plots(summary: dict, rec: dict, out: Path) -> list[Path]:
                 [p.phase for _, p in rec["phase"]], drawstyle="steps-post", lw=0.8)
         ax.set(xlabel="t [s]", yticks=range(4), yticklabels=[p.name for p in Phase], title="Phases")
         save(fig, "phases.png")
+    if summary["touchdown_losses"]:
+        losses = summary["touchdown_losses"]
+        fig, ax = plt.subplots(figsize=(7, 3.0))
+        ax.plot([x["step"] for x in losses], [x["lost_j"] for x in losses], "o-")
+        ax.set(xlabel="step", ylabel="kinetic energy lost [J]",
+               title="Touchdown: kinetic energy lost in the 10 ms after (seed 2 A.20)")
+        save(fig, "touchdown_losses.png")
+    if summary["terrain"] != "flat" and summary["steps"]:
+        terrain = Terrain.parse(summary["terrain"])
+        xs = np.linspace(0.0, max(s["stance_foot_x"] for s in summary["steps"]) + 0.5, 800)
+        fig, ax = plt.subplots(figsize=(8, 2.6))
+        ax.plot(xs, [terrain.height(x) for x in xs], "k-", drawstyle="steps-post", label="ground")
+        ax.plot([s["stance_foot_x"] for s in summary["steps"]],
+                [s["terrain_height"] for s in summary["steps"]], "o", label="footholds")
+        ax.set(xlabel="x [m]", ylabel="z [m]", title=f"Stairs ({summary['terrain']}): where the feet landed")
+        ax.legend()
+        save(fig, "terrain.png")
+    if summary["stop"] and rec["/odom"]:
+        t = np.array([o.header.stamp.sec + o.header.stamp.nanosec * 1e-9 for _, o in rec["/odom"]])
+        v = np.array([o.twist.twist.linear.x for _, o in rec["/odom"]])
+        at = summary["stop"]["requested_at"]
+        keep = t >= at - 2.0
+        fig, ax = plt.subplots(figsize=(7, 3.0))
+        ax.plot(t[keep], v[keep], lw=0.8)
+        ax.axvline(at, color="k", ls="--", label="stop requested")
+        for x in summary["gait_modes"]:
+            if x["mode"] in ("last_step", "stand") and x["t"] >= at:
+                ax.axvline(x["t"], color="r" if x["mode"] == "stand" else "g", ls=":", label=x["mode"])
+        ax.axhspan(-0.02, 0.02, color="0.9")
+        ax.set(xlabel="t [s]", ylabel="torso speed [m/s]",
+               title="Stop by foot-placement estimation (seed 2 B.10)")
+        ax.legend(fontsize=7)
+        save(fig, "stop.png")
     age = _command_ages_ms(rec)
     if age:
         fig, ax = plt.subplots(figsize=(5, 3))

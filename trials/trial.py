@@ -222,8 +222,6 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
     param_cli = node.create_client(SetParameters, f"/{bridge}/set_parameters")
     arm_cli = node.create_client(Trigger, f"/{bridge}/arm")
     gait_cli = {kind: node.create_client(Trigger, f"/energy_planner/{kind}") for kind in ("start", "stop")}
-    requests = sorted([(cfg.start_at_s, "start")] * standing
-                      + [(cfg.stop_at_s, "stop")] * (cfg.stop_at_s is not None))
 
     def gait_request(kind: str) -> None:
         fut = gait_cli[kind].call_async(Trigger.Request())
@@ -244,7 +242,8 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
         executor.spin_until_future_complete(fut, timeout_sec=5.0)
         log(f"t = {clock['t']:.3f} s: push {p.force_n:+.1f} N for {p.duration_s} s")
 
-    schedule = TrialSchedule(cfg.pushes, cfg.speed_schedule, cfg.stride_schedule)
+    schedule = TrialSchedule(cfg.pushes, cfg.speed_schedule, cfg.stride_schedule, start=cfg.start,
+                             start_at_s=cfg.start_at_s, stop_at_s=cfg.stop_at_s)
     t0 = time.perf_counter()
     recorder = None
     try:
@@ -306,8 +305,8 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
                 msg.linear.x = float(v)
                 cmd_vel.publish(msg)
                 log(f"t = {t:.3f} s: /cmd_vel {v} m/s")
-            while requests and requests[0][0] <= t:
-                gait_request(requests.pop(0)[1])
+            for kind in schedule.requests_due(t):
+                gait_request(kind)
             for stride in schedule.strides_due(t):
                 step_length.publish(Float64(data=float(stride)))
                 log(f"t = {t:.3f} s: {STEP_LENGTH} {stride} m")
