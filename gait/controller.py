@@ -146,19 +146,20 @@ class KickCore:
         """One sample ``dt_s`` after the last (0: a repeated sample). In DS the rear leg kicks (from step
         ``kick_from_step`` on: the double support of the start belongs to the start push -- unless the
         plan is a start from standing); in SS the stance leg holds. Standing (a STAND plan) both spring
-        bases hold ``l_f = 0``."""
+        bases hold ``l_f = 0`` (on stairs: the front leg short by the last step's rise, or the rear leg by
+        its drop, as they landed)."""
         energy = self.energy(s, plan)
         e_err = plan.target_energy_j - energy
-        if plan.mode == GaitMode.STAND:
-            legs = ("left_leg", "right_leg")
-            return KickOutput(Commands(position=dict.fromkeys(legs, 0.0), velocity=dict.fromkeys(legs, 0.0)),
-                              energy, 0.0, 0.0, 0.0)
+        stance, rear = _sides(s.stance_left)
+        if plan.mode == GaitMode.STAND:  # on stairs the legs keep the lengths they stand at (seed 2 §4)
+            legs = {f"{stance}_leg": -max(plan.rise_m, 0.0), f"{rear}_leg": -max(-plan.rise_m, 0.0)}
+            hold = Commands(position=legs, velocity=dict.fromkeys(legs, 0.0))
+            return KickOutput(hold, energy, 0.0, 0.0, 0.0)
         if plan.mode == GaitMode.START:
             return self._start(s, energy, e_err, phase == Phase.DS)
         in_ds = phase == Phase.DS and step_index >= self.kick_from_step
         # a repeated sample (dt 0: the sim bridge waiting for the graph) gets the hold, the law is not run
         rate = float(self.law.step(np.array([e_err]), dt_s, np.array([in_ds]))[0]) if dt_s > 0 else 0.0
-        stance, rear = _sides(s.stance_left)
         # The stance (in DS: the front) leg's spring base sits at l_f = 0, the natural length l0 of the
         # model's spring (on stairs: the plan's transition); in DS the rear leg's base moves at the kick rate.
         self.ss_time_s = 0.0 if phase == Phase.DS else self.ss_time_s + max(dt_s, 0.0)
@@ -280,8 +281,11 @@ def plan_from(planner: StepPlanner, s: ModelState, speed: float, stride_m: float
     t = planner.terrain
     rear = np.array([s.rear_foot_x - s.stance_foot_x, t.height(s.rear_foot_x) - t.height(s.stance_foot_x)])
     if mode == GaitMode.STAND:
-        return planner.plan(s.p_p, rear, speed, stride_m).stand()
-    step = planner.terrain_step(s.stance_foot_x, s.rear_foot_x, stride_m)
+        return planner.plan(s.p_p, rear, speed, stride_m).stand(-float(rear[1]))
+    last = mode == GaitMode.LAST_STEP
+    if last:  # a stop's last step: the FPE stride, on stairs moved off an edge (longer only)
+        stride_m = planner.stop_stride(speed).stride_m
+    step = planner.terrain_step(s.stance_foot_x, s.rear_foot_x, stride_m, longer_only=last)
     return planner.plan(s.p_p, rear, speed, stride_m, mode, step)
 
 

@@ -167,9 +167,11 @@ class StepPlan:
     stance_lf_start_m: float = 0.0  # the stance leg's l_f at the plan ...
     stance_lf_end_m: float = 0.0  # ... and from midstance on (stairs: the transition of seed 2 §4)
 
-    def stand(self) -> StepPlan:
-        """This plan made the standing one (the constraint kept, unused: nothing swings)."""
-        return dataclasses.replace(self, mode=GaitMode.STAND, target_speed_mps=0.0)
+    def stand(self, last_rise_m: float = 0.0) -> StepPlan:
+        """This plan made the standing one (the constraint kept, unused: nothing swings). Standing,
+        ``rise_m`` is the last step's: the ground under the front foot over that under the rear foot."""
+        return dataclasses.replace(self, mode=GaitMode.STAND, target_speed_mps=0.0, rise_m=last_rise_m,
+                                   stance_lf_start_m=0.0, stance_lf_end_m=0.0)
 
 
 class StepPlanner:
@@ -181,18 +183,21 @@ class StepPlanner:
         self.stop_estimator = StopEstimator(robot)
         self.terrain = Terrain.parse(gait.terrain)
 
-    def terrain_step(self, stance_x_m: float, rear_x_m: float, stride_m: float | None) -> TerrainStep:
+    def terrain_step(self, stance_x_m: float, rear_x_m: float, stride_m: float | None,
+                     longer_only: bool = False) -> TerrainStep:
         """The stride nearest the commanded one (``None``: ``la_iv_m``) whose landing point is at least
         ``foothold_margin_m`` from a step edge (``riser_margin_m`` before a riser), and the rises of the
         last and the coming step (seed 2 §4): going up the landing leg is shortened by the rise, and the
         stance leg extends back to full length during the next step; going down the stance leg shortens
-        by the drop during this one."""
+        by the drop during this one. ``longer_only``: only as long or longer (a stop's last step: longer
+        stops short of upright, shorter would carry the robot over its foot)."""
         t, g = self.terrain, self.gait
         if t.flat:
             return TerrainStep(stride_m)
         nominal = g.la_iv_m if stride_m is None else stride_m
         lo, hi = 2.0 * g.la_ii_m, 0.9 * self.robot.l0_m
-        candidates = sorted((nominal + 0.005 * k for k in range(-20, 21)), key=lambda s: abs(s - nominal))
+        candidates = sorted((nominal + 0.005 * k for k in range(0 if longer_only else -20, 21)),
+                            key=lambda s: abs(s - nominal))
         stride = next((s for s in candidates if lo <= s <= hi
                        and t.foothold_ok(stance_x_m + s, g.foothold_margin_m, g.riser_margin_m)), nominal)
         h = t.height(stance_x_m)
@@ -248,15 +253,16 @@ class StepPlanner:
         where the rear leg's CoM is then, its foot still on the ground at ``rear_foot_rel``. A ``START``
         plan lifts off ``start_liftoff_lean_rad`` behind the stance foot (standing leans further back than
         a walking double support: the kick must bring the hip forward first); a ``LAST_STEP`` plan takes
-        the stop stride (:meth:`stop_stride`) instead of ``stride_m``. ``terrain`` (:meth:`terrain_step`):
+        the stop stride (:meth:`stop_stride`) instead of ``stride_m`` (unless ``terrain`` gives one: then
+        it was planned from the stop stride). ``terrain`` (:meth:`terrain_step`):
         the stride, the rise and the stance leg's transition of a step on stairs; the kick's target then
         leaves out the work the stance leg does, ``M g (l_f end - l_f start)`` (seed 2 §4, Fig 4: single
         support is not conservative while the leg moves)."""
         g = self.gait
+        if mode == GaitMode.LAST_STEP and terrain is None:
+            stride_m = self.stop_stride(speed).stride_m
         step = terrain or TerrainStep(stride_m)
         stride_m = step.stride_m
-        if mode == GaitMode.LAST_STEP:
-            stride_m = self.stop_stride(speed).stride_m
         if step.rise_m or step.stance_lf_end_m:
             sg = self.stride_gait(stride_m)
             ev = stair_events(self.robot, sg.la_ii_m, sg.ha_ii_m, sg.ha_iii_m, sg.la_iv_m,

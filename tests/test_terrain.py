@@ -107,3 +107,15 @@ def test_the_robot_walks_up_and_down_five_steps(height):
 def test_the_flat_floor_has_no_treads():
     flat = Terrain()
     assert flat.treads() == [] and flat.height(3.0) == 0.0 and flat.edge_distance(1.0) == math.inf
+
+
+def test_a_stop_on_the_stairs_stands_with_the_feet_on_two_treads():
+    """A stop while climbing: the last step lands on the higher tread with its leg short by the rise, and
+    standing keeps it so (extending it would push the robot back down the stairs)."""
+    from sim_bridge.batch import run_trial
+
+    gait = GaitParams(**{**GAIT.__dict__, "terrain": "stairs:0.03:5"})
+    result = run_trial(ROBOT, gait, duration_s=8.0, stop_at_s=4.0)
+    assert not result.fell, result.fall_reason
+    assert result.stopped and abs(result.final_speed) < 0.02
+    assert result.steps[-1].terrain_height > result.steps[-2].terrain_height  # the feet on two treads
