@@ -185,15 +185,22 @@ class SwingCore:
 
     def __init__(self, robot: RobotParams, swing: SwingParams):
         self.robot, self.p = robot, swing
+        self._phase = Phase.DS
+        self._held = False  # the lifting foot bore liftoff_load_n at lift-off and is still down
 
     def limp(self) -> Commands:
         return Commands(effort={"left_hip": 0.0, "right_hip": 0.0})
 
     def update(self, s: ModelState, plan: StepPlan, phase: Phase) -> SwingOutput:
-        if phase == Phase.DS:
-            return SwingOutput(self.limp(), 0.0, False)
         r, p = self.robot, self.p
         stance, swing = _sides(s.stance_left)
+        lifting = phase == Phase.SS_I and self._phase == Phase.DS
+        self._phase = phase
+        if lifting:
+            self._held = float(s.rear_grf[1]) >= p.liftoff_load_n
+        self._held = self._held and phase == Phase.SS_I and getattr(s, f"contact_{swing}")
+        if phase == Phase.DS:
+            return SwingOutput(self.limp(), 0.0, False)
         C, B = plan.C[int(phase) - 1], plan.B[int(phase) - 1]
         target = swing_target(r, C, B, s.p_p, s.dp_p, side=swing)
         # the swing hip now, from the measured masses (the IK of the present pose)
@@ -209,8 +216,8 @@ class SwingCore:
         torque += p.gravity_compensation * r.m_a_kg * r.g_mps2 * float(com[0])
         limit = p.hip_torque_max_nm
         torque = min(max(torque, -limit), limit)
-        if phase == Phase.SS_I and getattr(s, f"contact_{swing}"):
-            torque = 0.0  # the lifting foot still carries load (from standing, a long step): torque slides it
+        if self._held:
+            torque = 0.0  # the lifting foot still bears load (the first step from standing): torque slides it
         leg = target.length_m - r.l0_m
         cmd = Commands(position={f"{swing}_leg": leg}, velocity={f"{swing}_leg": target.length_rate_mps},
                        effort={f"{swing}_hip": torque, f"{stance}_hip": -p.stance_hip_compensation * torque})

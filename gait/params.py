@@ -196,6 +196,9 @@ class SwingParams:
     stance_hip_compensation: float = spec(1.0, "1", "stance hip torque = -this * swing hip torque, so the "
                                           "torso (and the boom) takes no net hip reaction", lo=0.0, hi=1.0)
     hip_torque_max_nm: float = spec(18.0, "N*m", "limit on every hip torque command", lo=0.0, lo_open=True)
+    liftoff_load_n: float = spec(20.0, "N", "a foot still carrying this much at lift-off (the first step "
+                                 "from standing) swings only once it is off the ground: torque would slide "
+                                 "it", lo=0.0)
 
 
 @dataclass(frozen=True)

@@ -82,10 +82,13 @@ def _as_older(msg, schema: str, n: int):
 
 
 @pytest.mark.parametrize("cls, older, n", [(WalkerState, "walker_state/1", 17),
-                                            (WalkerPhase, "walker_phase/1", 6)])
+                                            (WalkerPhase, "walker_phase/1", 6),
+                                            (WalkerPlan, "walker_plan/1", 26)])
 def test_a_bag_of_the_older_schema_still_reads(cls, older, n):
     """Fields are only appended: a /1 record is the /2 one's first fields; the new ones take defaults."""
-    full = cls(stamp_sec=4, stamp_nanosec=9, step_index=3) if cls is WalkerPhase else cls(4, 9, x_p_m=0.1)
+    full = {WalkerPhase: lambda: cls(stamp_sec=4, stamp_nanosec=9, step_index=3),
+            WalkerPlan: lambda: cls(stamp_sec=4, stamp_nanosec=9, step_index=3, b3_z=0.02)}.get(
+        cls, lambda: cls(4, 9, x_p_m=0.1))()
     msg = _as_older(encode(full), older, n)
     with pytest.raises(CodecError, match=rf"expected schema '{cls.SCHEMA}', got '{older}'"):
         decode(cls, msg, "/t")  # a live graph speaks one schema
