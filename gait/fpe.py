@@ -6,7 +6,7 @@ rest there. In the plane its unknowns (B.12) reduce to the lean and rate before 
 leg's angle, i.e. the stride ``l``:
 
 * B.1: the energy of single support is conserved -- the state just before touchdown follows from the
-  state now (here: the plan's midstance target, or a measured state) and the stride;
+  energy (the planner gives that of its midstance target) and the stride;
 * B.2: the swing foot is on the ground at touchdown: hip and the two feet form the triangle of the
   stride;
 * A.20 (gait.impact.solve_impact): the touchdown impulse;
@@ -16,8 +16,10 @@ Our legs carry series springs with a strong damper (k0, c0), so the touchdown is
 inelastic impact of a rigid leg: the landing spring takes the velocity along the new leg over the next
 ~0.1 s, and the rear leg unloads. Seed 2 itself evaluates FPE "after the transient" when the support leg
 changes length (§6); we do the same: the double support after touchdown is integrated for a point mass
-on the two spring-damper legs (unilateral: a spring only pushes), from the impact of the swing foot's
-unsprung mass (A.20) to the moment the rear leg unloads, and B.10 is applied to the energy then:
+on the two spring-damper legs (unilateral: a spring only pushes; both spring bases at ``l_f = 0``, as
+the robot stands from that touchdown on), from the impact -- with the spring carrying no impulse, A.20
+stops only the landing foot link (gait.impact), whose kinetic energy is lost -- to the moment the rear
+leg unloads, and B.10 is applied to the energy then:
 
     TE+ = 1/2 M |v|^2 + M g z + 1/2 k0 c^2   vs   U_max = M g z_up + 1/2 k0 c_up^2
 
@@ -27,7 +29,8 @@ stride is where it equals ``energy_margin_j`` (> 0: the robot stops short of upr
 the rear foot, in double support -- standing).
 
 The rigid-leg (compass) case, ``v+ = v- - (e.v-) e`` along the new leg ``e``, is :func:`rigid_margin`; on
-our robot it overestimates the loss (see bench/bench_fpe.py) and is kept as the reference of the paper.
+our robot it overestimates the touchdown loss some 100-fold (bench/bench_impact_map.py) and is kept as
+the paper's reference.
 """
 
 from __future__ import annotations
