@@ -21,11 +21,13 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field
 
-from .phase import Phase
+from .phase import Event, Phase
+from .planner import GaitMode
 
-__all__ = ["STEADY_SKIP", "Step", "StepLog", "mean_sd", "steady_speeds"]
+__all__ = ["REST_SPEED_MPS", "STEADY_SKIP", "Step", "StepLog", "StopWatch", "mean_sd", "steady_speeds"]
 
 STEADY_SKIP = 3  # steps after the start (or a target change) that are not steady
+REST_SPEED_MPS = 0.02  # torso speed below which a stopped robot is at rest (issue 7's acceptance)
 
 
 @dataclass
@@ -82,6 +84,48 @@ class StepLog:
     def complete(self) -> list[Step]:
         """Steps with a midstance speed (the last one may not have reached it)."""
         return [s for s in self.steps if math.isfinite(s.midstance_speed)]
+
+
+class StopWatch:
+    """What a stop did: the stride its last step planned, the touchdowns from the request to standing, and
+    how long after the request the torso last moved faster than ``REST_SPEED_MPS``. Fed by the batch
+    runner, the graph trial's monitor and ``walker report`` (a gait.planner.StepPlan or a msgs_py
+    WalkerPlan: both have ``mode`` and ``stride_m``)."""
+
+    def __init__(self) -> None:
+        self.request_s: float | None = None
+        self.stride_m = math.nan
+        self.touchdowns = 0
+        self.standing_s: float | None = None
+        self.moving_s: float | None = None  # the last sample faster than REST_SPEED_MPS
+
+    def request(self, t: float) -> None:
+        if self.request_s is None:
+            self.request_s = t
+
+    def sample(self, t: float, plan, event: Event, torso_vx: float) -> None:
+        if self.request_s is None:
+            return
+        if plan is not None and plan.mode == GaitMode.LAST_STEP:
+            self.stride_m = plan.stride_m
+        if plan is not None and plan.mode == GaitMode.STAND and self.standing_s is None:
+            # through the graph the plan (msgs_py WalkerPlan) may come in before the touchdown's phase
+            # message: it carries the stamp of the sample it was planned at
+            self.standing_s = getattr(plan, "stamp_s", t)
+        if event == Event.TOUCHDOWN and (self.standing_s is None or t <= self.standing_s):
+            self.touchdowns += 1
+        if abs(torso_vx) > REST_SPEED_MPS:
+            self.moving_s = t
+
+    def summary(self) -> dict:
+        """``{}`` without a stop request; times in s after the request."""
+        if self.request_s is None:
+            return {}
+        after = lambda t: None if t is None else round(t - self.request_s, 4)  # noqa: E731
+        stride = None if math.isnan(self.stride_m) else round(self.stride_m, 4)
+        return {"requested_at": round(self.request_s, 4), "stride_m": stride,
+                "touchdowns": self.touchdowns, "standing_after_s": after(self.standing_s),
+                "at_rest_after_s": after(self.moving_s) if self.standing_s is not None else None}
 
 
 def steady_speeds(steps: list[Step], skip: int = STEADY_SKIP) -> list[float]:

@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 
 from gait.controller import Commands, Tick, WalkerController
 from gait.params import ContactParams, GaitParams, RobotParams, SwingParams
-from gait.phase import Event, Phase
-from gait.planner import GaitMode, StepPlan
-from gait.steps import Step, StepLog
+from gait.phase import Phase
+from gait.planner import GaitMode
+from gait.steps import Step, StepLog, StopWatch
 from gait.terrain import Terrain
 
 from .falls import FallMonitor
@@ -34,7 +34,6 @@ __all__ = ["Push", "TrialResult", "TrialSchedule", "parse_push", "run_trial"]
 
 STARTS = ("push", "standing")
 START_STANDING_AT_S = 0.5  # s: standing still this long before the start request
-REST_SPEED_MPS = 0.02  # torso speed below which a stopped robot is at rest (issue 7's acceptance)
 START_PUSH_N = 60.0  # N on the torso, forward
 START_PUSH_S = 0.2  # s: the robot leaves the ready pose at ~0.6 m/s; the kick takes over from step 1
 PUSH_DURATION_S = 0.15  # default push duration (seed 1 Fig 8e)
@@ -157,47 +156,6 @@ class TrialResult:
                 "terrain": self.terrain,
                 "final_speed": None if math.isnan(self.final_speed) else round(self.final_speed, 5),
                 "stop": dict(self.stop), "steps": [s.as_dict() for s in self.steps]}
-
-
-class StopWatch:
-    """What a stop did: the stride its last step planned, the touchdowns from the request to standing, and
-    how long after the request the torso last moved faster than ``REST_SPEED_MPS`` (the graph trial's
-    monitor keeps one too)."""
-
-    def __init__(self) -> None:
-        self.request_s: float | None = None
-        self.stride_m = math.nan
-        self.touchdowns = 0
-        self.standing_s: float | None = None
-        self.moving_s: float | None = None  # the last sample faster than REST_SPEED_MPS
-
-    def request(self, t: float) -> None:
-        if self.request_s is None:
-            self.request_s = t
-
-    def sample(self, t: float, plan: StepPlan | None, event: Event, torso_vx: float) -> None:
-        if self.request_s is None:
-            return
-        if plan is not None and plan.mode == GaitMode.LAST_STEP:
-            self.stride_m = plan.stride_m
-        if plan is not None and plan.mode == GaitMode.STAND and self.standing_s is None:
-            # through the graph the plan (msgs_py WalkerPlan) may come in before the touchdown's phase
-            # message: it carries the stamp of the sample it was planned at
-            self.standing_s = getattr(plan, "stamp_s", t)
-        if event == Event.TOUCHDOWN and (self.standing_s is None or t <= self.standing_s):
-            self.touchdowns += 1
-        if abs(torso_vx) > REST_SPEED_MPS:
-            self.moving_s = t
-
-    def summary(self) -> dict:
-        """``{}`` without a stop request; times in s after the request."""
-        if self.request_s is None:
-            return {}
-        after = lambda t: None if t is None else round(t - self.request_s, 4)  # noqa: E731
-        stride = None if math.isnan(self.stride_m) else round(self.stride_m, 4)
-        return {"requested_at": round(self.request_s, 4), "stride_m": stride,
-                "touchdowns": self.touchdowns, "standing_after_s": after(self.standing_s),
-                "at_rest_after_s": after(self.moving_s) if self.standing_s is not None else None}
 
 
 def run_trial(robot: RobotParams, gait: GaitParams, swing: SwingParams | None = None, *,

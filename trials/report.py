@@ -28,6 +28,7 @@ A bag without some topic still reports what it can and lists what is missing.
 
 from __future__ import annotations
 
+import bisect
 import json
 import math
 from collections import defaultdict
@@ -38,10 +39,9 @@ import numpy as np
 from gait.params import RobotParams, from_mapping
 from gait.phase import Event, Phase
 from gait.planner import GaitMode
-from gait.steps import mean_sd, steady_speeds
+from gait.steps import StopWatch, mean_sd, steady_speeds
 from gait.terrain import Terrain
 from msgs_py.records import CodecError, EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, decode
-from sim_bridge.batch import StopWatch
 from trials.bag import read_bag
 from trials.matcher import StepMatcher
 
@@ -193,7 +193,7 @@ def _gait_modes(rec: dict) -> list[dict]:
 
 
 def _stop(rec: dict, trial: dict) -> dict:
-    """A stop's figures (sim_bridge.batch.StopWatch, as the trial's monitor keeps them), from the plans,
+    """A stop's figures (gait.steps.StopWatch, as the trial's monitor keeps them), from the plans,
     the phase events and the torso speed in the bag; ``{}`` without a stop request."""
     if trial.get("stop_at") is None:
         return {}
@@ -238,8 +238,6 @@ def _touchdown_losses(rec: dict, robot: RobotParams, window_s: float = 0.01) -> 
     def kinetic(s) -> float:
         return 0.5 * robot.m_p_kg * (s.dx_p_mps**2 + s.dz_p_mps**2) + 0.5 * robot.m_a_kg * (
             s.dx_a_mps**2 + s.dz_a_mps**2)
-
-    import bisect
 
     out = []
     for _, ph in rec["phase"]:

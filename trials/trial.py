@@ -29,8 +29,9 @@ from pathlib import Path
 
 from gait.phase import Event, Phase
 from gait.planner import GaitMode
+from gait.steps import StopWatch
 from gait.terrain import Terrain
-from sim_bridge.batch import START_STANDING_AT_S, Push, StopWatch, TrialResult, TrialSchedule
+from sim_bridge.batch import START_STANDING_AT_S, Push, TrialResult, TrialSchedule
 from trials.matcher import StepMatcher
 
 ROOT = Path(__file__).resolve().parents[1]
