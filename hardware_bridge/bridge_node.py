@@ -225,7 +225,7 @@ class HardwareBridge(WalkerNode):
         except CodecError as err:
             self.reject(JOINT_COMMANDS, err)
             return
-        stamp = cmd.stamp_sec * 1_000_000_000 + cmd.stamp_nanosec
+        stamp = cmd.stamp_ns
         if self.gate.receive(node, stamp):
             self.gate.hold(stamp, cmd)
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
 
-from .records import CodecError
+from .records import CodecError, stamp_ns
 
 __all__ = [
     "ACTUATED_JOINTS", "BOOM_JOINTS", "JOINT_NAMES", "SPRING_JOINTS", "JointCommand", "JointSample",
@@ -52,6 +52,10 @@ class JointCommand:
     velocity: dict[str, float] = field(default_factory=dict)
     effort: dict[str, float] = field(default_factory=dict)
     source: str = ""
+
+    @property
+    def stamp_ns(self) -> int:
+        return stamp_ns(self.stamp_sec, self.stamp_nanosec)
 
 
 def _stamp(sec: int, nanosec: int) -> Time:

@@ -36,7 +36,14 @@ __all__ = [
     "WalkerState",
     "decode",
     "encode",
+    "stamp_ns",
 ]
+
+
+def stamp_ns(sec: int, nanosec: int) -> int:
+    """A ``(sec, nanosec)`` stamp (a record's, or a message header's) as integer nanoseconds: exact, so it
+    keys a sample across topics."""
+    return int(sec) * 1_000_000_000 + int(nanosec)
 
 
 class CodecError(ValueError):
@@ -62,6 +69,10 @@ class _Record:
     @property
     def stamp_s(self) -> float:
         return self.stamp_sec + 1e-9 * self.stamp_nanosec
+
+    @property
+    def stamp_ns(self) -> int:
+        return stamp_ns(self.stamp_sec, self.stamp_nanosec)
 
 
 @dataclass(frozen=True)

@@ -198,7 +198,7 @@ class SimBridge(WalkerNode):
         except CodecError as err:
             self.reject(JOINT_COMMANDS, err)
             return
-        stamp = cmd.stamp_sec * 1_000_000_000 + cmd.stamp_nanosec
+        stamp = cmd.stamp_ns
         if not self.gate.receive(cmd.source, stamp):  # counts for the lockstep wait, also after a fall
             self.get_logger().warning(
                 f"dropped a command from {cmd.source or '?'} stamped {stamp * 1e-9:.4f} s, after the latest "

@@ -15,6 +15,7 @@ from collections import deque
 from gait.contact import ContactEvent, ContactKind
 from gait.phase import Phase
 from gait.steps import StepLog
+from msgs_py.records import stamp_ns
 
 __all__ = ["StepMatcher"]
 
@@ -37,10 +38,6 @@ class StepMatcher:
         self.energy_seen = False
         self.contact_events: list[dict] = []  # ContactEvent.as_dict() of each phase record that has one
 
-    @staticmethod
-    def _ns(sec: int, nanosec: int) -> int:
-        return sec * 1_000_000_000 + nanosec
-
     def _keep(self, kind: str, ns: int, record) -> None:
         store = self._recent[kind]
         store[ns] = record
@@ -49,20 +46,20 @@ class StepMatcher:
 
     def state(self, s) -> None:
         """A msgs_py WalkerState."""
-        self._keep("state", self._ns(s.stamp_sec, s.stamp_nanosec), s)
+        self._keep("state", s.stamp_ns, s)
 
     def energy(self, e) -> None:
         """A msgs_py EnergyStatus."""
         self.energy_seen = True
-        self._keep("energy", self._ns(e.stamp_sec, e.stamp_nanosec), e)
+        self._keep("energy", e.stamp_ns, e)
 
     def odom(self, sec: int, nanosec: int, vx: float) -> None:
         """The torso's ground-truth horizontal speed at that sample (nav_msgs/Odometry)."""
-        self._keep("odom", self._ns(sec, nanosec), vx)
+        self._keep("odom", stamp_ns(sec, nanosec), vx)
 
     def phase(self, ph) -> None:
         """A msgs_py WalkerPhase."""
-        ns = self._ns(ph.stamp_sec, ph.stamp_nanosec)
+        ns = ph.stamp_ns
         if self.until_ns is not None and ns >= self.until_ns:
             return  # past the trial's duration: the sim ran on while it was being stopped
         if ph.contact_event:

@@ -41,7 +41,7 @@ from gait.phase import Event, Phase
 from gait.planner import GaitMode
 from gait.steps import StopWatch, mean_sd, steady_speeds
 from gait.terrain import Terrain
-from msgs_py.records import CodecError, EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, decode
+from msgs_py.records import CodecError, EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, decode, stamp_ns
 from trials.bag import read_bag
 from trials.matcher import StepMatcher
 
@@ -131,7 +131,7 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
 
     # sample gaps: missing /joint_states samples (by stamp period), and states missing for samples
     gaps = {}
-    js = sorted({m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+    js = sorted({stamp_ns(m.header.stamp.sec, m.header.stamp.nanosec)
                  for _, m in rec["/joint_states"]})
     if len(js) > 2:
         d = np.diff(js)
@@ -140,7 +140,7 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
         missing = int(sum(round(x / period) - 1 for x in d if period and x > 1.5 * period))
         gaps["joint_states_period_s"] = period * 1e-9
         gaps["joint_states_missing"] = missing
-        states = {s.stamp_sec * 1_000_000_000 + s.stamp_nanosec for _, s in rec["state"]}
+        states = {s.stamp_ns for _, s in rec["state"]}
         if states:
             gaps["states_missing"] = len(set(js) - states)
     # latency: sensor -> command as seen by the recorder (receive times of the command and of the sample
@@ -257,10 +257,10 @@ def _command_ages_ms(rec: dict) -> list[float]:
     (same stamp), in ms: the sensor -> command latency at the recorder's clock."""
     sample_t = {}
     for t, m in rec["/joint_states"]:
-        sample_t.setdefault(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, t)
+        sample_t.setdefault(stamp_ns(m.header.stamp.sec, m.header.stamp.nanosec), t)
     ages = []
     for t, m in rec["/joint_commands"]:
-        t0 = sample_t.get(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)
+        t0 = sample_t.get(stamp_ns(m.header.stamp.sec, m.header.stamp.nanosec))
         if t0 is not None:
             ages.append((t - t0) * 1e-6)
     return ages
