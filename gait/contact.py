@@ -66,12 +66,13 @@ from enum import IntEnum
 
 import numpy as np
 
-from .kinematics import leg_com_distance, leg_direction
+from .kinematics import leg_com_distance, leg_com_distance_scalar, leg_direction
 from .params import ContactParams, RobotParams
 from .phase import Phase
+from .planar import Vec2
 
 __all__ = ["ContactEvent", "ContactKind", "ContactMonitor", "ContactReport", "LegContact", "by_leg",
-           "leg_force", "to_leg_frame", "to_world"]
+           "leg_force", "leg_force_scalar", "to_leg_frame", "to_world"]
 
 SIDES = ("left", "right")
 
@@ -126,6 +127,20 @@ def leg_force(robot: RobotParams, phi, length_m, spring_m, spring_rate_mps, hip_
     normal = (robot.m_a_kg * g * leg_com_distance(robot, length) * np.sin(phi)
               - np.asarray(hip_torque_nm, float)) / length
     return to_world(phi, axial, normal)
+
+
+def leg_force_scalar(robot: RobotParams, phi: float, length_m: float, spring_m: float,
+                     spring_rate_mps: float, hip_torque_nm: float, unsprung_mass_kg: float = 0.0) -> Vec2:
+    """:func:`leg_force` of one sample, on floats (seed 2 App. A.5; the per-sample path of gait.estimator,
+    the same operations, see gait.kinematics' scalar path): axial ``k0 d + c0 dd + m_f g cos phi``, normal
+    ``(m_a g r(l) sin phi - tau) / l``, world ``(fx, fz) = axial (-u(phi)) + normal n(phi)``."""
+    g = robot.g_mps2
+    sin_phi, cos_phi = math.sin(phi), math.cos(phi)
+    axial = robot.k0_npm * spring_m + robot.c0_nspm * spring_rate_mps + unsprung_mass_kg * g * cos_phi
+    r = leg_com_distance_scalar(robot, length_m)
+    normal = (robot.m_a_kg * g * r * sin_phi - hip_torque_nm) / length_m
+    n_phi = phi + 0.5 * math.pi  # _normal(phi) = u(phi + pi/2), as to_world turns it
+    return -axial * sin_phi + normal * math.sin(n_phi), -axial * -cos_phi + normal * -math.cos(n_phi)
 
 
 def by_leg(stance_left: bool, stance: Sequence[float], rear: Sequence[float]
@@ -207,15 +222,16 @@ class ContactMonitor:
         p = self.params
         phase = Phase(int(phase))
         stance = "left" if stance_left else "right"
-        support = set(SIDES) if phase == Phase.DS else {stance}
+        double = phase == Phase.DS  # the support feet: both in DS, else the stance foot
         legs = {}
         for side in SIDES:
-            fx, fz = (float(v) for v in forces[side])
+            fx, fz = forces[side]
+            fx, fz = float(fx), float(fz)
             if not (math.isfinite(fx) and math.isfinite(fz)):
                 raise ValueError(f"{side} foot force ({fx}, {fz}) N is not finite")
             loaded = fz >= p.unloaded_below_n
             in_cone = not loaded or abs(fx) < p.friction_mu * fz
-            legs[side] = LegContact(fx, fz, loaded, in_cone, side in support)
+            legs[side] = LegContact(fx, fz, loaded, in_cone, double or side == stance)
         raised = []
         if not self._fallen and hip_height_m < p.fall_height_m:
             self._fallen = True

@@ -26,12 +26,18 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .contact import ContactMonitor, ContactReport, by_leg
-from .energy import catch_up_velocity, conserved_energy
+from .energy import catch_up_velocity_scalar, conserved_energy_scalar
 from .estimator import ModelState, StateEstimator
 from .kick import KickGains, KickLaw
-from .kinematics import stance_leg_from_pendulum, swing_leg_ik, swing_leg_ik_velocity
+from .kinematics import (
+    stance_leg_from_pendulum,
+    stance_leg_length_scalar,
+    swing_leg_ik_scalar,
+    swing_leg_ik_velocity_scalar,
+)
 from .params import ContactParams, EstimatorParams, GaitParams, RobotParams, SwingParams
 from .phase import Event, Phase, PhaseTracker
+from .planar import hypot_scalar, mat2, xz
 from .planner import GaitMode, StepPlan, StepPlanner
 from .swing import swing_target
 
@@ -132,13 +138,14 @@ class KickCore:
 
         In double support the rear leg still stands: with ``liftoff_catch_up`` the pendulum velocity is
         the one left once the lifted leg has caught up with (10) (gait.energy.catch_up_velocity,
-        errata E14) -- the energy single support will conserve, not the literal one."""
+        errata E14) -- the energy single support will conserve, not the literal one. (On floats: the
+        scalar twins ``conserved_energy_scalar``, ``catch_up_velocity_scalar``.)"""
         r = self.robot
-        C, B = plan.C[0], plan.B[0]
-        dp = s.dp_p
+        C = mat2(plan.C[0])
+        p_p, dp = xz(s.p_p), xz(s.dp_p)
         if self.catch_up and s.double_support:
-            dp = catch_up_velocity(s.p_p, s.dp_p, s.p_a, s.dp_a, C, r.m_p_kg, r.m_a_kg)
-        e = float(conserved_energy(s.p_p, dp, C, B, r.m_p_kg, r.m_a_kg, r.g_mps2))
+            dp = catch_up_velocity_scalar(p_p, dp, xz(s.p_a), xz(s.dp_a), C, r.m_p_kg, r.m_a_kg)
+        e = conserved_energy_scalar(p_p, dp, C, xz(plan.B[0]), r.m_p_kg, r.m_a_kg, r.g_mps2)
         return e + 0.5 * r.k0_npm * max(s.stance_spring, 0.0) ** 2
 
     def update(self, s: ModelState, plan: StepPlan, phase: Phase, dt_s: float, step_index: int = 1
@@ -159,7 +166,7 @@ class KickCore:
             return self._start(s, energy, e_err, phase == Phase.DS)
         in_ds = phase == Phase.DS and step_index >= self.kick_from_step
         # a repeated sample (dt 0: the sim bridge waiting for the graph) gets the hold, the law is not run
-        rate = float(self.law.step(np.array([e_err]), dt_s, np.array([in_ds]))[0]) if dt_s > 0 else 0.0
+        rate = self.law.step_scalar(e_err, dt_s, in_ds) if dt_s > 0 else 0.0
         # The stance (in DS: the front) leg's spring base sits at l_f = 0, the natural length l0 of the
         # model's spring (on stairs: the plan's transition); in DS the rear leg's base moves at the kick rate.
         self.ss_time_s = 0.0 if phase == Phase.DS else self.ss_time_s + max(dt_s, 0.0)
@@ -203,17 +210,17 @@ class SwingCore:
             return SwingOutput(self.limp(), 0.0, False)
         C, B = plan.C[int(phase) - 1], plan.B[int(phase) - 1]
         target = swing_target(r, C, B, s.p_p, s.dp_p, side=swing)
-        # the swing hip now, from the measured masses (the IK of the present pose)
-        _, l_stance = stance_leg_from_pendulum(r, s.p_p)
-        scale = float(l_stance / np.hypot(*s.p_p))
-        hip_rel, d_hip_rel = s.p_p * scale, s.dp_p * scale
-        now = swing_leg_ik(r, hip_rel, s.p_a, clamp=True, side=swing)
-        d_hip_now, _ = swing_leg_ik_velocity(r, hip_rel, s.p_a, d_hip_rel, s.dp_a)
-        err = math.remainder(target.hip_rad - float(now.hip_rad), 2 * math.pi)
-        torque = p.hip_kp_nm_per_rad * err + p.hip_kd_nms_per_rad * (target.hip_rate_radps - float(d_hip_now))
+        # the swing hip now, from the measured masses (the IK of the present pose), on floats
+        (x_p, z_p), (dx_p, dz_p), p_a = xz(s.p_p), xz(s.dp_p), xz(s.p_a)
+        distance = hypot_scalar(x_p, z_p)
+        scale = stance_leg_length_scalar(r, distance) / distance
+        hip_rel, d_hip_rel = (x_p * scale, z_p * scale), (dx_p * scale, dz_p * scale)
+        hip_now, _, _ = swing_leg_ik_scalar(r, hip_rel, p_a, clamp=True, side=swing)
+        d_hip_now, _ = swing_leg_ik_velocity_scalar(r, hip_rel, p_a, d_hip_rel, xz(s.dp_a))
+        err = math.remainder(target.hip_rad - hip_now, 2 * math.pi)
+        torque = p.hip_kp_nm_per_rad * err + p.hip_kd_nms_per_rad * (target.hip_rate_radps - d_hip_now)
         # gravity on the swing leg about the hip: m_a g r sin(phi), phi = hip angle (pitch held at 0)
-        com = s.p_a - hip_rel
-        torque += p.gravity_compensation * r.m_a_kg * r.g_mps2 * float(com[0])
+        torque += p.gravity_compensation * r.m_a_kg * r.g_mps2 * (p_a[0] - hip_rel[0])
         limit = p.hip_torque_max_nm
         torque = min(max(torque, -limit), limit)
         if self._held:
@@ -221,7 +228,8 @@ class SwingCore:
         leg = target.length_m - r.l0_m
         cmd = Commands(position={f"{swing}_leg": leg}, velocity={f"{swing}_leg": target.length_rate_mps},
                        effort={f"{swing}_hip": torque, f"{stance}_hip": -p.stance_hip_compensation * torque})
-        return SwingOutput(cmd, float(np.hypot(*(s.p_a - target.p_a))), target.clamped)
+        x_t, z_t = target.p_a.tolist()
+        return SwingOutput(cmd, hypot_scalar(p_a[0] - x_t, p_a[1] - z_t), target.clamped)
 
 
 # --------------------------------------------------------------------------------------------- plan

@@ -19,13 +19,17 @@ separates the two conditions.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from .planar import cross, det2, lean_angle, perp
+from .planar import Mat2, Vec2, arctan2_scalar, cross, det2, lean_angle, perp
 
 __all__ = [
     "catch_up_velocity",
+    "catch_up_velocity_scalar",
     "conserved_energy",
+    "conserved_energy_scalar",
     "mechanical_energy",
     "midstance_leg_length",
     "spring_energy",
@@ -105,3 +109,43 @@ def catch_up_velocity(p: np.ndarray, dp: np.ndarray, p_a: np.ndarray, dp_a: np.n
     c_t = np.einsum("...ij,...j->...i", C, t)
     delta = m_a * cross(p_a, dp_a - c_dp) / (m_p * radius + m_a * cross(p_a, c_t))
     return dp + delta[..., None] * t
+
+
+# --------------------------------------------------------------------------------------------- scalar path
+# One sample on plain floats for the per-sample kick (gait.controller.KickCore): the functions above,
+# operation for operation (planar vectors as (x, z) tuples, C as ((C00, C01), (C10, C11))), so the results
+# agree to rounding (tests/test_scalar_kinematics.py); see gait.kinematics' scalar path.
+
+
+def conserved_energy_scalar(p: Vec2, dp: Vec2, C: Mat2, B: Vec2, m_p: float, m_a: float, g: float) -> float:
+    """:func:`conserved_energy` of one sample: seed-1 energy (12a-12c), *without* the spring term (A5).
+
+    ``1/2 (m_p + m_a |C|) |dp|^2 + m_p g z + m_a g (-C01 x + C00 z) + m_a (B x g) theta``, ``g = (0, g)``.
+    """
+    (x, z), (dx, dz) = p, dp
+    (c00, c01), (c10, c11) = C
+    det_c = c00 * c11 - c01 * c10
+    kinetic = 0.5 * (m_p + m_a * det_c) * (dx * dx + dz * dz)
+    adj_g_dot_p = g * (-c01 * x + c00 * z)  # (|C| C^-1 g) . p
+    potential = m_p * g * z + m_a * adj_g_dot_p
+    b_cross_g = B[1] * 0.0 - B[0] * g  # cross(B, (0, g))
+    # (12c): 0 for B_a = 0 and B_a = (0, b_z), the planner's two conditions -- no lean needed then
+    lean = arctan2_scalar(x, z) if b_cross_g else 0.0
+    return kinetic + potential + m_a * b_cross_g * lean
+
+
+def catch_up_velocity_scalar(p: Vec2, dp: Vec2, p_a: Vec2, dp_a: Vec2, C: Mat2, m_p: float, m_a: float
+                             ) -> Vec2:
+    """:func:`catch_up_velocity` of one sample (errata E14): ``dp+ = dp + delta t`` with
+
+        delta = m_a p_a x (dp_a - C dp) / (m_p |p| + m_a p_a x C t)
+    """
+    (x, z), (dx, dz), (xa, za) = p, dp, p_a
+    (c00, c01), (c10, c11) = C
+    radius = math.sqrt(x * x + z * z)
+    tx, tz = z / radius, -x / radius  # perp(p) / |p|
+    c_dp_x, c_dp_z = c00 * dx + c01 * dz, c10 * dx + c11 * dz
+    c_t_x, c_t_z = c00 * tx + c01 * tz, c10 * tx + c11 * tz
+    ex, ez = dp_a[0] - c_dp_x, dp_a[1] - c_dp_z
+    delta = m_a * (za * ex - xa * ez) / (m_p * radius + m_a * (za * c_t_x - xa * c_t_z))
+    return dx + delta * tx, dz + delta * tz

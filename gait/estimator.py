@@ -6,28 +6,34 @@ The stance leg is the one on the ground; with both down (double support) it is t
 that will carry single support next, whose foot is the frame of phase I's plan. With none down (noise, a
 hop) the last stance leg is kept and ``airborne`` says so.
 
-Positions and velocities come from :mod:`gait.kinematics` (``forward``, ``forward_velocity``), with the
-stance foot taken as fixed.
+Positions and velocities come from :mod:`gait.kinematics` (``forward``, ``forward_velocity``, through
+their per-sample twins ``forward_scalar``, ``forward_velocity_scalar``), with the stance foot taken as
+fixed.
 
 Each foot's ground reaction force (world x forward, z up) comes from its spring and hip torque
-(:func:`gait.contact.leg_force`, seed 2 App. A.5); a foot the hysteresis counts in the air reports
-``(0, 0)``: the leg model holds for a standing foot only.
+(:func:`gait.contact.leg_force`, seed 2 App. A.5, through ``leg_force_scalar``); a foot the hysteresis
+counts in the air reports ``(0, 0)`` (one read-only array shared by every state): the leg model holds for
+a standing foot only.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
-from .contact import leg_force
-from .kinematics import forward, forward_velocity, leg_length
+from .contact import leg_force_scalar
+from .kinematics import forward_scalar, forward_velocity_scalar
 from .params import EstimatorParams, RobotParams
 
 __all__ = ["ModelState", "StateEstimator"]
 
 SIDES = ("left", "right")
+_NO_FORCE = np.zeros(2)  # the force a foot in the air reports; read-only, shared by every state
+_NO_FORCE.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -75,45 +81,74 @@ class StateEstimator:
         """One sample. ``position``/``velocity``/``effort`` by joint name (msgs_py.joints.JOINT_NAMES);
         missing ``boom_pitch`` counts as 0 (pitch held by the boom), a missing velocity or hip effort
         (N*m) as 0 -- without the hip torque the force estimate is the axial part and the leg's weight.
-        Raises ValueError naming a missing joint position."""
-        effort = effort or {}
-        def pos(name: str) -> float:
-            if name == "boom_pitch":
-                return float(position.get(name, 0.0))
-            if name not in position:
-                raise ValueError(f"joint {name!r}: no position in the sample")
-            return float(position[name])
+        Raises ValueError naming a missing joint position (the hysteresis and the stance leg take what
+        the sample had up to it: the springs, then legs, hips, boom_z).
 
-        def vel(name: str) -> float:
-            return float(velocity.get(name, 0.0))
+        The per-sample path of gait.kinematics and gait.contact (``forward_scalar``,
+        ``forward_velocity_scalar``, ``leg_force_scalar``): floats throughout, the arrays made at the end."""
+        robot, vel = self.robot, velocity.get
+        spring_l = _position(position, "left_spring")
+        self._touch("left", spring_l)
+        spring_r = _position(position, "right_spring")
+        self._touch("right", spring_r)
+        len_l = robot.l0_m + _position(position, "left_leg") - spring_l
+        len_r = robot.l0_m + _position(position, "right_leg") - spring_r
+        pitch = float(position.get("boom_pitch", 0.0))
+        boom_x = _position(position, "boom_x")
+        hip_l, hip_r = _position(position, "left_hip"), _position(position, "right_hip")
+        down_l, down_r = self.contact["left"], self.contact["right"]
+        if down_l != down_r:
+            self.stance = "left" if down_l else "right"
+        elif down_l:  # double support: the front foot stands
+            front_l = boom_x + len_l * math.sin(pitch + hip_l)
+            front_r = boom_x + len_r * math.sin(pitch + hip_r)
+            self.stance = "right" if front_r > front_l else "left"
+        boom_z = _position(position, "boom_z")
+        stance_left = self.stance == "left"
+        left, right = (hip_l, len_l, spring_l, down_l, _LEFT), (hip_r, len_r, spring_r, down_r, _RIGHT)
+        (q_s, l_s, d_s, down_s, names_s), (q_w, l_w, d_w, down_w, names_w) = (
+            (left, right) if stance_left else (right, left))
+        pose = forward_scalar(robot, boom_x, boom_z, pitch, q_s, l_s, q_w, l_w)
+        dd_s, dd_w = float(vel(names_s.spring, 0.0)), float(vel(names_w.spring, 0.0))
+        dp_p, dp_a = forward_velocity_scalar(
+            robot, pitch, q_s, l_s, q_w, l_w, float(vel("boom_x", 0.0)), float(vel("boom_z", 0.0)),
+            float(vel("boom_pitch", 0.0)), float(vel(names_s.hip, 0.0)), float(vel(names_s.leg, 0.0)) - dd_s,
+            float(vel(names_w.hip, 0.0)), float(vel(names_w.leg, 0.0)) - dd_w)
+        tau = (effort or {}).get
+        grf_s = self._force(pitch + q_s, l_s, d_s, dd_s, tau(names_s.hip, 0.0)) if down_s else _NO_FORCE
+        grf_w = self._force(pitch + q_w, l_w, d_w, dd_w, tau(names_w.hip, 0.0)) if down_w else _NO_FORCE
+        return ModelState(stance_left=stance_left, contact_left=down_l, contact_right=down_r,
+                          airborne=not (down_l or down_r), p_p=np.array(pose.p_p), dp_p=np.array(dp_p),
+                          p_a=np.array(pose.p_a), dp_a=np.array(dp_a), stance_foot_x=pose.stance_foot[0],
+                          rear_foot_x=pose.swing_foot[0], stance_spring=d_s, rear_spring=d_w,
+                          stance_grf=grf_s, rear_grf=grf_w, hip_z=boom_z)
 
-        for side in SIDES:
-            spring = pos(f"{side}_spring")
-            if spring >= self.on:
-                self.contact[side] = True
-            elif spring < self.off:
-                self.contact[side] = False
-        lengths = {s: leg_length(self.robot, pos(f"{s}_leg"), pos(f"{s}_spring")) for s in SIDES}
-        pitch = pos("boom_pitch")
-        foot_x = {s: pos("boom_x") + float(lengths[s]) * np.sin(pitch + pos(f"{s}_hip")) for s in SIDES}
-        down = [s for s in SIDES if self.contact[s]]
-        if len(down) == 1:
-            self.stance = down[0]
-        elif len(down) == 2:
-            self.stance = max(SIDES, key=lambda s: foot_x[s])
-        st, sw = self.stance, "right" if self.stance == "left" else "left"
-        pose = forward(self.robot, pos("boom_x"), pos("boom_z"), pitch, pos(f"{st}_hip"), lengths[st],
-                       pos(f"{sw}_hip"), lengths[sw])
-        d_len = {s: vel(f"{s}_leg") - vel(f"{s}_spring") for s in SIDES}
-        dp_p, dp_a = forward_velocity(self.robot, pitch, pos(f"{st}_hip"), lengths[st], pos(f"{sw}_hip"),
-                                      lengths[sw], vel("boom_x"), vel("boom_z"), vel("boom_pitch"),
-                                      vel(f"{st}_hip"), d_len[st], vel(f"{sw}_hip"), d_len[sw])
-        grf = {s: leg_force(self.robot, pitch + pos(f"{s}_hip"), lengths[s], pos(f"{s}_spring"),
-                            vel(f"{s}_spring"), float(effort.get(f"{s}_hip", 0.0)), self.unsprung_mass_kg)
-               if self.contact[s] else np.zeros(2) for s in SIDES}
-        return ModelState(stance_left=st == "left", contact_left=self.contact["left"],
-                          contact_right=self.contact["right"], airborne=not down, p_p=pose.p_p, dp_p=dp_p,
-                          p_a=pose.p_a, dp_a=dp_a, stance_foot_x=float(pose.stance_foot[0]),
-                          rear_foot_x=float(pose.swing_foot[0]), stance_spring=pos(f"{st}_spring"),
-                          rear_spring=pos(f"{sw}_spring"), stance_grf=grf[st], rear_grf=grf[sw],
-                          hip_z=pos("boom_z"))
+    def _touch(self, side: str, spring: float) -> None:
+        """The contact hysteresis of one foot: on at ``contact_on_m``, off below ``contact_off_m``."""
+        if spring >= self.on:
+            self.contact[side] = True
+        elif spring < self.off:
+            self.contact[side] = False
+
+    def _force(self, phi: float, length: float, spring: float, spring_rate: float, hip_torque: float
+               ) -> np.ndarray:
+        """A standing foot's ground reaction force (gait.contact.leg_force), a fresh (2,) array."""
+        return np.array(leg_force_scalar(self.robot, phi, length, spring, spring_rate, float(hip_torque),
+                                         self.unsprung_mass_kg))
+
+
+class _LegJoints(NamedTuple):
+    hip: str
+    leg: str
+    spring: str
+
+
+_LEFT, _RIGHT = (_LegJoints(f"{side}_hip", f"{side}_leg", f"{side}_spring") for side in SIDES)
+
+
+def _position(position: Mapping[str, float], name: str) -> float:
+    """A joint's position; ValueError naming a missing joint."""
+    try:
+        return float(position[name])
+    except KeyError:
+        raise ValueError(f"joint {name!r}: no position in the sample") from None

@@ -15,6 +15,7 @@ of 1e-4 s, i.e. 0.5 (m/s)/J -- beside the MuJoCo 0.6 (docs/errata.md E7).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,3 +73,34 @@ class KickLaw:
         self.lf = new_lf
         self.rate = rate
         return rate
+
+    def step_scalar(self, e_err: float, dt: float, active: bool, i: int = 0) -> float:
+        """:meth:`step` for walker ``i`` alone, on floats (the per-sample kick of gait.controller.KickCore):
+        (15) with the same limits and anti-windup, the same operations, so the same state and rate; the
+        other walkers are left alone."""
+        g = self.gains
+        lf = float(self.lf[i])
+        raw = g.kp * e_err
+        if g.kd:
+            prev = float(self.prev_err[i])
+            raw = raw + g.kd * (0.0 if math.isnan(prev) else (e_err - prev) / dt)
+            if active:
+                self.prev_err[i] = e_err
+        if g.ki:
+            integral = float(self.integral[i])
+            raw = raw + g.ki * (integral + e_err * dt)
+            pushing_up = raw > 0 and (raw > g.rate_max_mps or lf >= g.lf_max_m)
+            pushing_down = raw < 0 and (raw < -g.rate_max_mps or lf <= g.lf_min_m)
+            if active and not (pushing_up and e_err > 0) and not (pushing_down and e_err < 0):
+                self.integral[i] = integral + e_err * dt
+        rate = _clip(raw, -g.rate_max_mps, g.rate_max_mps) if active else 0.0
+        new_lf = _clip(lf + rate * dt, g.lf_min_m, g.lf_max_m)
+        rate = (new_lf - lf) / dt if active else 0.0  # the rate actually applied
+        self.lf[i] = new_lf
+        self.rate[i] = rate
+        return rate
+
+
+def _clip(x: float, lo: float, hi: float) -> float:
+    """``np.clip`` of one float (NaN stays NaN)."""
+    return min(max(x, lo), hi)

@@ -27,30 +27,56 @@ Mass model
 
 All functions accept scalars or numpy arrays with any broadcastable leading shape; planar vectors have a last
 axis of size 2. The module imports only numpy, the standard library and :mod:`gait.params`.
+
+Scalar path
+-----------
+The per-sample code (gait.estimator, gait.controller, gait.swing) runs at 0.5-1 kHz on one sample, where
+numpy's per-call overhead is most of the cost. ``forward_scalar``, ``forward_velocity_scalar``,
+``leg_com_distance_scalar``, ``pendulum_distance_scalar``, ``stance_leg_from_pendulum_scalar`` (and its
+length alone, ``stance_leg_length_scalar``), ``swing_leg_ik_scalar`` and ``swing_leg_ik_velocity_scalar``
+are the same equations on plain floats, planar vectors as ``(x, z)`` tuples (gait.planar.Vec2), in the
+same order of operations as their vectorised twins: ``+ - * /`` and ``sqrt`` are the same IEEE
+operations, ``atan2`` and ``hypot`` are numpy's (gait.planar.arctan2_scalar, hypot_scalar), and ``sin``,
+``cos`` are ``math``'s, which agree bit for bit with numpy 2.4.6's float64 ones where we checked (x86-64
+with AVX-512, glibc); a numpy build that dispatches them to other SIMD code may differ in the last bit.
+tests/test_scalar_kinematics.py checks every pair over the joints' ranges to 1e-12. Degenerate input
+differs in kind: where numpy returns inf or NaN with a RuntimeWarning (a zero-length vector, an infinite
+angle) the scalar path raises.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from gait.params import RobotParams
-from gait.planar import cross
+from gait.planar import Vec2, arctan2_scalar, cross, hypot_scalar
 
 __all__ = [
     "KinematicsError",
     "PlanarPose",
+    "PlanarPoseScalar",
     "SwingIK",
     "forward",
+    "forward_scalar",
     "forward_velocity",
+    "forward_velocity_scalar",
     "leg_com_distance",
+    "leg_com_distance_scalar",
     "leg_direction",
     "leg_length",
     "pendulum_distance",
+    "pendulum_distance_scalar",
     "stance_leg_from_pendulum",
+    "stance_leg_from_pendulum_scalar",
+    "stance_leg_length_scalar",
     "swing_leg_ik",
+    "swing_leg_ik_scalar",
     "swing_leg_ik_velocity",
+    "swing_leg_ik_velocity_scalar",
 ]
 
 _LENGTH_TOL_M = 1e-9  # slack on the leg-length range and on the fixed CoM distance (rounding, not physics)
@@ -286,4 +312,152 @@ def swing_leg_ik_velocity(robot: RobotParams, hip_rel, p_a, d_hip_rel, d_p_a, pi
     k = _com_slope(robot)
     d_len = _dot(d, dd) / (np.sqrt(dist2) * k) if k != 0.0 else np.zeros_like(dist2)
     d_hip, d_len = np.broadcast_arrays(d_hip, d_len)
+    return d_hip, d_len
+
+
+# --------------------------------------------------------------------------------------------- scalar path
+# One sample on plain floats, for the per-sample code (see the module docstring). Each function is its
+# vectorised twin above, operation for operation; tests/test_scalar_kinematics.py holds them together.
+class PlanarPoseScalar(NamedTuple):
+    """:class:`PlanarPose` of one sample: the same positions as ``(x, z)`` tuples."""
+
+    hip: Vec2
+    stance_foot: Vec2
+    swing_foot: Vec2
+    p_p: Vec2
+    p_a: Vec2
+    swing_foot_rel: Vec2
+
+
+def leg_com_distance_scalar(robot: RobotParams, length: float) -> float:
+    """:func:`leg_com_distance` of one length: ``r(l) = leg_com_at_l0_m + leg_com_length_ratio (l - l0_m)``,
+    or ``l`` at the foot."""
+    if robot.swing_mass_at_foot:
+        return length
+    return robot.leg_com_at_l0_m + robot.leg_com_length_ratio * (length - robot.l0_m)
+
+
+def pendulum_distance_scalar(robot: RobotParams, length: float) -> float:
+    """:func:`pendulum_distance` of one length: ``lam(l) = (m_t l + m_a (l - r(l))) / m_p`` (``l`` at the
+    foot)."""
+    a, b = _lam_coeffs(robot)
+    return a * length + b
+
+
+def forward_scalar(robot: RobotParams, boom_x: float, boom_z: float, pitch: float, hip_stance: float,
+                   len_stance: float, hip_swing: float, len_swing: float) -> PlanarPoseScalar:
+    """:func:`forward` of one sample, on floats. ``len_*`` are leg LENGTHS hip -> foot.
+
+    ``h = (boom_x, boom_z)``, ``u_s = u(pitch + hip_stance)``, ``u_w = u(pitch + hip_swing)``:
+    stance foot ``h + l_s u_s``; swing foot ``h + l_w u_w``; relative to the stance foot the hip is
+    ``-l_s u_s``, ``p_p = -lam(l_s) u_s``, ``p_a = -l_s u_s + r(l_w) u_w``, swing foot ``-l_s u_s + l_w u_w``.
+    """
+    phi_s, phi_w = pitch + hip_stance, pitch + hip_swing
+    us_x, us_z = math.sin(phi_s), -math.cos(phi_s)
+    uw_x, uw_z = math.sin(phi_w), -math.cos(phi_w)
+    rel_x, rel_z = -len_stance * us_x, -len_stance * us_z  # the hip relative to the stance foot
+    swing_x, swing_z = rel_x + len_swing * uw_x, rel_z + len_swing * uw_z
+    foot_x, foot_z = boom_x - rel_x, boom_z - rel_z
+    lam = pendulum_distance_scalar(robot, len_stance)
+    r_w = leg_com_distance_scalar(robot, len_swing)
+    return PlanarPoseScalar(
+        hip=(boom_x, boom_z),
+        stance_foot=(foot_x, foot_z),
+        swing_foot=(foot_x + swing_x, foot_z + swing_z),
+        p_p=(-lam * us_x, -lam * us_z),
+        p_a=(rel_x + r_w * uw_x, rel_z + r_w * uw_z),
+        swing_foot_rel=(swing_x, swing_z),
+    )
+
+
+def _d_com_scalar(robot: RobotParams, k: float, phi: float, dphi: float, length: float, d_length: float
+                  ) -> Vec2:
+    """``d/dt (r(l) u(phi)) = r' dl u + r dphi n`` (``k = r'``), of one sample."""
+    axial, normal = k * d_length, leg_com_distance_scalar(robot, length) * dphi
+    s, c = math.sin(phi), math.cos(phi)
+    return axial * s + normal * c, axial * -c + normal * s
+
+
+def forward_velocity_scalar(robot: RobotParams, pitch: float, hip_stance: float, len_stance: float,
+                            hip_swing: float, len_swing: float, d_boom_x: float, d_boom_z: float,
+                            d_pitch: float, d_hip_stance: float, d_len_stance: float, d_hip_swing: float,
+                            d_len_swing: float) -> tuple[Vec2, Vec2]:
+    """:func:`forward_velocity` of one sample, on floats: ``(dp_p, dp_a)``, the stance foot being fixed.
+
+    ``dp_p = v_h + (m_a / m_p) (r'(l_s) dl_s u_s + r(l_s) dphi_s n_s)`` (``v_h`` with the mass at the foot),
+    ``dp_a = v_h + r'(l_w) dl_w u_w + r(l_w) dphi_w n_w``, ``v_h = (d_boom_x, d_boom_z)``.
+    """
+    k = _com_slope(robot)
+    if robot.swing_mass_at_foot:
+        dp_p = (d_boom_x, d_boom_z)
+    else:
+        ratio = robot.m_a_kg / robot.m_p_kg
+        cx, cz = _d_com_scalar(robot, k, pitch + hip_stance, d_pitch + d_hip_stance, len_stance, d_len_stance)
+        dp_p = (d_boom_x + ratio * cx, d_boom_z + ratio * cz)
+    cx, cz = _d_com_scalar(robot, k, pitch + hip_swing, d_pitch + d_hip_swing, len_swing, d_len_swing)
+    return dp_p, (d_boom_x + cx, d_boom_z + cz)
+
+
+def stance_leg_from_pendulum_scalar(robot: RobotParams, p_p: Vec2) -> tuple[float, float]:
+    """:func:`stance_leg_from_pendulum` of one sample: ``(phi, l)`` with ``phi = atan2(-x_p, z_p)``,
+    ``l = (|p_p| - b) / a`` (``lam = a l + b``); the length is not range-checked."""
+    x, z = p_p
+    return arctan2_scalar(-x, z), stance_leg_length_scalar(robot, hypot_scalar(x, z))
+
+
+def stance_leg_length_scalar(robot: RobotParams, distance: float) -> float:
+    """The length alone of :func:`stance_leg_from_pendulum_scalar`, from ``distance = |p_p|``:
+    ``l = (|p_p| - b) / a``, the inverse of :func:`pendulum_distance_scalar`."""
+    a, b = _lam_coeffs(robot)
+    return (distance - b) / a
+
+
+def swing_leg_ik_scalar(robot: RobotParams, hip_rel: Vec2, p_a: Vec2, pitch: float = 0.0, *,
+                        clamp: bool = False, side: str = "swing") -> tuple[float, float, bool]:
+    """:func:`swing_leg_ik` of one sample: ``(hip_rad, length_m, clamped)``.
+
+    ``d = p_a - hip_rel = r(l) u(phi)``: ``phi = atan2(d_x, -d_z)``, ``hip = wrap(phi - pitch)``,
+    ``l = l0 + (|d| - r(l0)) / leg_com_length_ratio`` (``l = |d|`` with the mass at the foot); out of reach
+    it raises :class:`KinematicsError` naming ``{side}_leg`` as :func:`swing_leg_ik` does, or clamps.
+    """
+    dx, dz = p_a[0] - hip_rel[0], p_a[1] - hip_rel[1]
+    dist = hypot_scalar(dx, dz)
+    angle = arctan2_scalar(dx, -dz) - pitch
+    hip = arctan2_scalar(math.sin(angle), math.cos(angle))  # _wrap
+    lo, hi = robot.leg_min_m, robot.leg_max_m
+    k = _com_slope(robot)
+    joint = f"{side}_leg"
+    if k == 0.0:
+        r0 = robot.leg_com_at_l0_m
+        bad = abs(dist - r0) > _LENGTH_TOL_M
+        if bad and not clamp:
+            raise KinematicsError(
+                f"{joint}: the swing-leg CoM must sit at the fixed hip distance leg_com_at_l0_m = {r0:.6g} m "
+                f"(leg_com_length_ratio = 0), but the target needs {dist:.6g} m")
+        return hip, robot.l0_m, bad
+    length = robot.l0_m + (dist - leg_com_distance_scalar(robot, robot.l0_m)) / k
+    bad = length < lo - _LENGTH_TOL_M or length > hi + _LENGTH_TOL_M
+    if bad:
+        if not clamp:
+            raise KinematicsError(
+                f"{joint}: required leg length {length:.6g} m (hip to foot) is outside the allowed "
+                f"[{lo:.6g}, {hi:.6g}] m (leg_min_m, leg_max_m)")
+        length = min(max(length, lo), hi)
+    return hip, length, bad
+
+
+def swing_leg_ik_velocity_scalar(robot: RobotParams, hip_rel: Vec2, p_a: Vec2, d_hip_rel: Vec2, d_p_a: Vec2,
+                                 pitch: float = 0.0, d_pitch: float = 0.0) -> tuple[float, float]:
+    """:func:`swing_leg_ik_velocity` of one sample: ``(d_hip_rad, d_length_mps)``.
+
+    ``d = p_a - hip_rel``, ``dd = d_p_a - d_hip_rel``: ``dphi = cross(d, dd) / |d|^2``,
+    ``d_hip = dphi - d_pitch``, ``dl = dot(d, dd) / (|d| r')`` (0 when ``leg_com_length_ratio == 0``).
+    """
+    del pitch
+    dx, dz = p_a[0] - hip_rel[0], p_a[1] - hip_rel[1]
+    ddx, ddz = d_p_a[0] - d_hip_rel[0], d_p_a[1] - d_hip_rel[1]
+    dist2 = dx * dx + dz * dz
+    d_hip = -(dz * ddx - dx * ddz) / dist2 - d_pitch  # CCW rate = -(y-component cross)
+    k = _com_slope(robot)
+    d_len = (dx * ddx + dz * ddz) / (math.sqrt(dist2) * k) if k != 0.0 else 0.0
     return d_hip, d_len

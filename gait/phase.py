@@ -24,7 +24,7 @@ from enum import IntEnum
 
 import numpy as np
 
-__all__ = ["Event", "Phase", "PhaseTracker", "advance"]
+__all__ = ["Event", "Phase", "PhaseTracker", "advance", "advance_scalar"]
 
 
 class Phase(IntEnum):
@@ -67,9 +67,30 @@ def advance(phase: np.ndarray, theta: np.ndarray, theta_iii: np.ndarray, ds_time
     return new, event
 
 
+def advance_scalar(phase: Phase, theta: float, theta_iii: float, ds_time: float, swing_down: bool,
+                   ds_timeout_s: float = 0.5, liftoff_fraction: float = 1.0,
+                   liftoff_lean: float | None = None) -> tuple[Phase, Event]:
+    """:func:`advance` of one walker, on plain values (the per-sample :class:`PhaseTracker`): the same
+    transitions of seed 1 Table II (at most one applies), the same comparisons."""
+    lean = liftoff_fraction * theta_iii if liftoff_lean is None else liftoff_lean
+    if phase == Phase.DS:
+        if theta >= -lean or ds_time >= ds_timeout_s:
+            return Phase.SS_I, Event.LIFT_OFF
+    elif phase == Phase.SS_I:
+        if theta >= 0.0:
+            return Phase.SS_II, Event.MIDSTANCE
+    elif phase == Phase.SS_II or phase == Phase.SS_III:
+        if swing_down:
+            return Phase.DS, Event.TOUCHDOWN
+        if phase == Phase.SS_II and theta >= theta_iii:
+            return Phase.SS_III, Event.MOTION_FIX
+    return phase, Event.NONE
+
+
 class PhaseTracker:
-    """One walker's phase from a stream of samples (the phase_detector node): :func:`advance` plus the
-    time bookkeeping. Starts in double support (standing on both feet).
+    """One walker's phase from a stream of samples (the phase_detector node): :func:`advance` (its
+    one-walker twin :func:`advance_scalar`) plus the time bookkeeping. Starts in double support (standing
+    on both feet).
 
     From a plan (:meth:`follow`): ``theta_iii``, the lift-off lean, and ``hold`` -- standing (a STAND
     plan, gait.planner.GaitMode): double support does not end, neither by lean nor by timeout. The
@@ -106,13 +127,10 @@ class PhaseTracker:
         if self.phase != Phase.DS and not swing_down:
             self._swing_lifted = True
         swing_down = swing_down and self._swing_lifted  # a touchdown is a foot that lifted coming down
-        lean = None if self.liftoff_lean is None else np.array([self.liftoff_lean])
-        new, event = advance(np.array([int(self.phase)]), np.array([theta]), np.array([self.theta_iii]),
-                             np.array([ds_time]), np.array([swing_down]), self.ds_timeout_s,
-                             self.liftoff_fraction, lean)
-        event = Event(int(event[0]))
+        new, event = advance_scalar(self.phase, theta, self.theta_iii, ds_time, swing_down, self.ds_timeout_s,
+                                    self.liftoff_fraction, self.liftoff_lean)
         if event != Event.NONE:
-            self.phase = Phase(int(new[0]))
+            self.phase = new
             self._t_phase = t_s
             if event == Event.TOUCHDOWN:
                 self.step_index += 1

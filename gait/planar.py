@@ -5,14 +5,46 @@ Convention (seed 1 eq B1): the pendulum angle ``theta`` is the lean from vertica
 ``cross(a, b) = a_z b_x - a_x b_z``, so that for a point at constant radius ``l``,
 ``l**2 * dtheta/dt = cross(p, dp/dt)`` holds exactly as (B1) writes it.
 
-Arrays have arbitrary leading batch dimensions; the last axis holds (x, z).
+Arrays have arbitrary leading batch dimensions; the last axis holds (x, z). The per-sample (scalar) path
+of the seed-1 modules takes one vector as a :data:`Vec2` tuple and one matrix as a :data:`Mat2`
+(:func:`xz`, :func:`mat2` make them from arrays), and its ``atan2`` and ``hypot`` are numpy's
+(:func:`arctan2_scalar`, :func:`hypot_scalar`): ``math.atan2`` and ``math.hypot`` differ from numpy's in
+the last bit for a few percent of arguments, and a walking trial's closed loop (controller and MuJoCo)
+grows one last bit into differences of 1e-5 within seconds, where the scalar path is to reproduce the
+vectorised one's trials exactly.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["cross", "lean_angle", "perp", "rotation", "det2", "inv2", "solve2"]
+__all__ = ["Mat2", "Vec2", "arctan2_scalar", "cross", "det2", "hypot_scalar", "inv2", "lean_angle", "mat2",
+           "perp", "rotation", "solve2", "xz"]
+
+Vec2 = tuple[float, float]  # one planar vector (x, z), plain floats
+Mat2 = tuple[Vec2, Vec2]  # one 2x2 matrix by rows, ((m00, m01), (m10, m11))
+
+
+def xz(v) -> Vec2:
+    """One planar vector (a (2,) array or any pair of numbers) as a :data:`Vec2` of floats."""
+    x, z = np.asarray(v, dtype=float).tolist()
+    return x, z
+
+
+def mat2(m) -> Mat2:
+    """One 2x2 matrix (array or nested pairs) as a :data:`Mat2` of floats."""
+    (m00, m01), (m10, m11) = np.asarray(m, dtype=float).tolist()
+    return (m00, m01), (m10, m11)
+
+
+def arctan2_scalar(y: float, x: float) -> float:
+    """``np.arctan2`` of one pair, as a float: bit for bit the vectorised path's (the module docstring)."""
+    return float(np.arctan2(y, x))
+
+
+def hypot_scalar(x: float, z: float) -> float:
+    """``np.hypot`` of one pair, as a float: bit for bit the vectorised path's (the module docstring)."""
+    return float(np.hypot(x, z))
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

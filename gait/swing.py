@@ -13,8 +13,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kinematics import pendulum_distance, stance_leg_from_pendulum, swing_leg_ik, swing_leg_ik_velocity
+from .kinematics import (
+    pendulum_distance_scalar,
+    stance_leg_length_scalar,
+    swing_leg_ik_scalar,
+    swing_leg_ik_velocity_scalar,
+)
 from .params import RobotParams
+from .planar import hypot_scalar
 
 __all__ = ["SwingTarget", "swing_target"]
 
@@ -31,14 +37,19 @@ class SwingTarget:
 
 def swing_target(robot: RobotParams, C: np.ndarray, B: np.ndarray, p_p: np.ndarray, dp_p: np.ndarray,
                  pitch: float = 0.0, side: str = "swing") -> SwingTarget:
-    """Joint targets that put the swing mass on (10) for the pendulum state ``p_p``, ``dp_p``."""
+    """Joint targets that put the swing mass on (10) for the pendulum state ``p_p``, ``dp_p``.
+
+    One sample, on the scalar path of gait.kinematics (``stance_leg_length_scalar``,
+    ``pendulum_distance_scalar``, ``swing_leg_ik_scalar``, ``swing_leg_ik_velocity_scalar``). ``C p_p + B``
+    and ``C dp_p`` stay numpy's: its matrix product rounds as BLAS does (a fused multiply-add), which plain
+    floats would not repeat bit for bit."""
     p_p, dp_p = np.asarray(p_p, dtype=float), np.asarray(dp_p, dtype=float)
-    _, l_stance = stance_leg_from_pendulum(robot, p_p)
-    scale = float(l_stance / pendulum_distance(robot, l_stance))
-    hip_rel, d_hip_rel = p_p * scale, dp_p * scale
     p_a, dp_a = C @ p_p + B, C @ dp_p
-    ik = swing_leg_ik(robot, hip_rel, p_a, pitch, clamp=True, side=side)
-    d_hip, d_len = swing_leg_ik_velocity(robot, hip_rel, p_a, d_hip_rel, dp_a, pitch)
-    clamped = bool(np.any(ik.clamped))
-    return SwingTarget(float(ik.hip_rad), float(d_hip), float(ik.length_m), 0.0 if clamped else float(d_len),
-                       p_a, clamped)
+    (x_p, z_p), (dx_p, dz_p) = p_p.tolist(), dp_p.tolist()
+    l_stance = stance_leg_length_scalar(robot, hypot_scalar(x_p, z_p))
+    scale = l_stance / pendulum_distance_scalar(robot, l_stance)  # l / lam(l): the hip on the stance leg
+    hip_rel, d_hip_rel = (x_p * scale, z_p * scale), (dx_p * scale, dz_p * scale)
+    target, d_target = tuple(p_a.tolist()), tuple(dp_a.tolist())
+    hip, length, clamped = swing_leg_ik_scalar(robot, hip_rel, target, pitch, clamp=True, side=side)
+    d_hip, d_len = swing_leg_ik_velocity_scalar(robot, hip_rel, target, d_hip_rel, d_target, pitch)
+    return SwingTarget(hip, d_hip, length, 0.0 if clamped else d_len, p_a, clamped)

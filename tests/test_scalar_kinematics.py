@@ -1,0 +1,458 @@
+"""The per-sample (scalar) path against the vectorised one it duplicates, to 1e-12 over the joints' ranges.
+
+Every ``*_scalar`` twin (gait.kinematics, gait.contact, gait.energy, gait.planar),
+``gait.phase.advance_scalar`` and ``KickLaw.step_scalar`` against its numpy original; and the per-sample
+call sites that were moved onto the scalar path -- ``StateEstimator.update``, ``swing_target``,
+``SwingCore.update``, ``KickCore.update`` -- against reference copies of their numpy versions (the code
+before the move, kept here). The joints' ranges are the model's (sim_bridge/model/robot.xml): hips +-1.2
+rad, leg actuators -0.155..0.045 m, springs 0..0.08 m; leg lengths over [leg_min_m, leg_max_m] (wider for
+the clamping IK).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gait.contact import leg_force, leg_force_scalar
+from gait.controller import Commands, KickCore, SwingCore, SwingOutput, plan_from
+from gait.energy import catch_up_velocity, catch_up_velocity_scalar, conserved_energy, conserved_energy_scalar
+from gait.estimator import ModelState, StateEstimator
+from gait.kick import KickGains, KickLaw
+from gait.kinematics import (
+    KinematicsError,
+    forward,
+    forward_scalar,
+    forward_velocity,
+    forward_velocity_scalar,
+    leg_com_distance,
+    leg_com_distance_scalar,
+    leg_length,
+    pendulum_distance,
+    pendulum_distance_scalar,
+    stance_leg_from_pendulum,
+    stance_leg_from_pendulum_scalar,
+    swing_leg_ik,
+    swing_leg_ik_scalar,
+    swing_leg_ik_velocity,
+    swing_leg_ik_velocity_scalar,
+)
+from gait.params import GaitParams, RobotParams, SwingParams
+from gait.phase import Event, Phase, advance, advance_scalar
+from gait.planar import arctan2_scalar, cross, hypot_scalar, mat2, perp, xz
+from gait.planner import StepPlanner
+from gait.swing import SwingTarget, swing_target
+
+TABLE_V = RobotParams()
+ROBOTS = {
+    "table_v": TABLE_V,
+    "table_iv_mass_at_foot": RobotParams(swing_mass_at_foot=True, m_a_kg=1.0, m_p_kg=10.0, l0_m=0.5,
+                                         leg_min_m=0.3, leg_max_m=0.6, leg_com_at_l0_m=0.25),
+    "rigid_com": RobotParams(leg_com_length_ratio=0.0),
+    "ratio_1": RobotParams(leg_com_length_ratio=1.0),
+}
+SIDES = ("left", "right")
+HIP_RAD, LEG_M, SPRING_M = 1.2, (-0.155, 0.045), (0.0, 0.08)
+REL, ABS = 1e-12, 1e-12
+EXAMPLES = settings(max_examples=150, deadline=None)
+
+
+def _f(lo: float, hi: float) -> st.SearchStrategy[float]:
+    return st.floats(lo, hi, allow_nan=False, allow_infinity=False)
+
+
+def close(a, b) -> None:
+    """Scalars or arrays equal to 1e-12 (relative, or absolute near 0)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    assert a.shape == b.shape
+    np.testing.assert_allclose(a, b, rtol=REL, atol=ABS)
+
+
+@st.composite
+def joints(draw, robot: RobotParams, lengths: tuple[float, float] | None = None) -> dict[str, float]:
+    """Arguments of :func:`forward` in the joints' ranges (the boom anywhere near the track)."""
+    legs = _f(*(lengths or (robot.leg_min_m, robot.leg_max_m)))
+    hip = _f(-HIP_RAD, HIP_RAD)
+    return {"boom_x": draw(_f(-50.0, 50.0)), "boom_z": draw(_f(0.0, 1.0)), "pitch": draw(_f(-0.2, 0.2)),
+            "hip_stance": draw(hip), "len_stance": draw(legs), "hip_swing": draw(hip),
+            "len_swing": draw(legs)}
+
+
+def rates() -> st.SearchStrategy[dict[str, float]]:
+    r = _f(-5.0, 5.0)
+    return st.fixed_dictionaries({k: r for k in ("d_boom_x", "d_boom_z", "d_pitch", "d_hip_stance",
+                                                 "d_len_stance", "d_hip_swing", "d_len_swing")})
+
+
+def matrices() -> st.SearchStrategy[np.ndarray]:
+    return st.lists(_f(-3.0, 3.0), min_size=4, max_size=4).map(lambda v: np.array(v).reshape(2, 2))
+
+
+def vectors(lo: float = -2.0, hi: float = 2.0) -> st.SearchStrategy[np.ndarray]:
+    return st.tuples(_f(lo, hi), _f(lo, hi)).map(np.array)
+
+
+# ------------------------------------------------------------------------------------------- kinematics
+@pytest.mark.parametrize("name", ROBOTS)
+@EXAMPLES
+@given(data=st.data())
+def test_forward_and_velocity(name: str, data) -> None:
+    robot = ROBOTS[name]
+    q, dq = data.draw(joints(robot)), data.draw(rates())
+    pose, fast = forward(robot, **q), forward_scalar(robot, *q.values())
+    for field in dataclasses.fields(pose):
+        close(getattr(fast, field.name), getattr(pose, field.name))
+    args = {k: v for k, v in q.items() if not k.startswith("boom")}
+    dp_p, dp_a = forward_velocity(robot, **args, **dq)
+    fast_p, fast_a = forward_velocity_scalar(robot, **args, **dq)
+    close(fast_p, dp_p)
+    close(fast_a, dp_a)
+    length = q["len_swing"]
+    close(leg_com_distance_scalar(robot, length), leg_com_distance(robot, length))
+    close(pendulum_distance_scalar(robot, length), pendulum_distance(robot, length))
+    phi, l_st = stance_leg_from_pendulum(robot, pose.p_p)
+    close(stance_leg_from_pendulum_scalar(robot, xz(pose.p_p)), (phi, l_st))
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+@pytest.mark.parametrize("clamp", [True, False])
+@EXAMPLES
+@given(data=st.data())
+def test_swing_leg_ik_and_velocity(name: str, clamp: bool, data) -> None:
+    """Lengths drawn past the leg's reach: clamped alike, or the same KinematicsError."""
+    robot = ROBOTS[name]
+    q, dq = data.draw(joints(robot, lengths=(0.2, 0.7))), data.draw(rates())
+    pose = forward(robot, **q)
+    hip_rel, p_a = pose.hip - pose.stance_foot, pose.p_a
+    side = data.draw(st.sampled_from(("left", "right", "swing")))
+    try:
+        ik = swing_leg_ik(robot, hip_rel, p_a, q["pitch"], clamp=clamp, side=side)
+    except KinematicsError as err:
+        with pytest.raises(KinematicsError) as fast_err:
+            swing_leg_ik_scalar(robot, xz(hip_rel), xz(p_a), q["pitch"], clamp=clamp, side=side)
+        assert str(fast_err.value) == str(err)
+        return
+    hip, length, clamped = swing_leg_ik_scalar(robot, xz(hip_rel), xz(p_a), q["pitch"], clamp=clamp,
+                                               side=side)
+    close(hip, ik.hip_rad)
+    close(length, ik.length_m)
+    assert clamped == bool(ik.clamped)
+    d_hip_rel, d_p_a = data.draw(vectors()), data.draw(vectors())
+    d_hip, d_len = swing_leg_ik_velocity(robot, hip_rel, p_a, d_hip_rel, d_p_a, q["pitch"], dq["d_pitch"])
+    fast = swing_leg_ik_velocity_scalar(robot, xz(hip_rel), xz(p_a), xz(d_hip_rel), xz(d_p_a), q["pitch"],
+                                        dq["d_pitch"])
+    close(fast, (d_hip, d_len))
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+@EXAMPLES
+@given(phi=_f(-1.4, 1.4), leg=_f(*LEG_M), spring=_f(*SPRING_M), rate=_f(-2.0, 2.0), tau=_f(-18.0, 18.0),
+       m_f=_f(0.0, 0.7))
+def test_leg_force(name: str, phi: float, leg: float, spring: float, rate: float, tau: float, m_f: float
+                   ) -> None:
+    robot = ROBOTS[name]
+    length = float(leg_length(robot, leg, spring))
+    close(leg_force_scalar(robot, phi, length, spring, rate, tau, m_f),
+          leg_force(robot, phi, length, spring, rate, tau, m_f))
+
+
+@given(y=_f(-2.0, 2.0), x=_f(-2.0, 2.0))
+def test_planar_helpers_are_numpys(y: float, x: float) -> None:
+    assert arctan2_scalar(y, x) == np.arctan2(y, x) and hypot_scalar(x, y) == np.hypot(x, y)
+    assert xz(np.array([y, x])) == (y, x) and mat2([[y, x], [x, y]]) == ((y, x), (x, y))
+
+
+# ------------------------------------------------------------------------------------------------ energy
+@EXAMPLES
+@given(p=vectors(-0.3, 0.6).filter(lambda p: np.hypot(*p) > 0.1), dp=vectors(), p_a=vectors(-0.6, 0.6),
+       dp_a=vectors(), C=matrices(), B=vectors(-0.2, 0.2), bx_zero=st.booleans())
+def test_energy_and_catch_up(p, dp, p_a, dp_a, C, B, bx_zero: bool) -> None:
+    if bx_zero:  # the planner's B_a = (0, b_z): (12c) vanishes, the lean is not needed
+        B = np.array([0.0, B[1]])
+    m_p, m_a, g = 9.58, 0.70, 9.81
+    close(conserved_energy_scalar(xz(p), xz(dp), mat2(C), xz(B), m_p, m_a, g),
+          conserved_energy(p, dp, C, B, m_p, m_a, g))
+    radius = np.hypot(*p)
+    if abs(m_p * radius + m_a * cross(p_a, C @ perp(p) / radius)) > 1e-3:  # the momentum balance solvable
+        close(catch_up_velocity_scalar(xz(p), xz(dp), xz(p_a), xz(dp_a), mat2(C), m_p, m_a),
+              catch_up_velocity(p, dp, p_a, dp_a, C, m_p, m_a))
+
+
+# ------------------------------------------------------------------------------------------ phase, kick
+@settings(max_examples=300, deadline=None)
+@given(phase=st.sampled_from(list(Phase)), theta=_f(-0.6, 0.6), theta_iii=_f(0.0, 0.5), ds_time=_f(0.0, 1.0),
+       swing_down=st.booleans(), fraction=_f(0.1, 1.0), lean=st.none() | _f(0.0, 0.5))
+def test_advance(phase: Phase, theta: float, theta_iii: float, ds_time: float, swing_down: bool,
+                 fraction: float, lean: float | None) -> None:
+    new, event = advance(np.array([int(phase)]), np.array([theta]), np.array([theta_iii]),
+                         np.array([ds_time]), np.array([swing_down]), 0.5, fraction,
+                         None if lean is None else np.array([lean]))
+    fast_new, fast_event = advance_scalar(phase, theta, theta_iii, ds_time, swing_down, 0.5, fraction, lean)
+    assert (fast_new, fast_event) == (Phase(int(new[0])), Event(int(event[0])))
+    assert isinstance(fast_new, Phase) and isinstance(fast_event, Event)
+
+
+@EXAMPLES
+@given(kp=_f(0.0, 2.0), ki=st.sampled_from([0.0, 0.5, 5.0]), kd=st.sampled_from([0.0, 0.01]),
+       rate_max=_f(0.05, 1.0), lf_min=_f(-0.05, 0.0), lf_max=_f(0.0, 0.05),
+       steps=st.lists(st.tuples(_f(-5.0, 5.0), st.booleans(), st.sampled_from([0.001, 0.002]), st.booleans()),
+                      min_size=1, max_size=40))
+def test_kick_law_step_scalar(kp, ki, kd, rate_max, lf_min, lf_max, steps) -> None:
+    gains = KickGains(kp, ki, kd, rate_max, lf_max, lf_min)
+    vec, fast = KickLaw(gains), KickLaw(gains)
+    for e_err, active, dt, reset in steps:
+        if reset:
+            vec.reset()
+            fast.reset()
+        rate = float(vec.step(np.array([e_err]), dt, np.array([active]))[0])
+        close(fast.step_scalar(e_err, dt, active), rate)
+        for name in ("lf", "rate", "integral", "prev_err"):
+            np.testing.assert_allclose(getattr(fast, name), getattr(vec, name), rtol=REL, atol=ABS)
+
+
+# ------------------------------------------------------------------------- call sites: reference copies
+class _ReferenceEstimator(StateEstimator):
+    """StateEstimator.update on the vectorised gait.kinematics / gait.contact (the code before the
+    scalar path)."""
+
+    def update(self, position, velocity, effort=None) -> ModelState:
+        effort = effort or {}
+
+        def pos(name: str) -> float:
+            if name == "boom_pitch":
+                return float(position.get(name, 0.0))
+            if name not in position:
+                raise ValueError(f"joint {name!r}: no position in the sample")
+            return float(position[name])
+
+        def vel(name: str) -> float:
+            return float(velocity.get(name, 0.0))
+
+        for side in SIDES:
+            spring = pos(f"{side}_spring")
+            if spring >= self.on:
+                self.contact[side] = True
+            elif spring < self.off:
+                self.contact[side] = False
+        lengths = {s: leg_length(self.robot, pos(f"{s}_leg"), pos(f"{s}_spring")) for s in SIDES}
+        pitch = pos("boom_pitch")
+        foot_x = {s: pos("boom_x") + float(lengths[s]) * np.sin(pitch + pos(f"{s}_hip")) for s in SIDES}
+        down = [s for s in SIDES if self.contact[s]]
+        if len(down) == 1:
+            self.stance = down[0]
+        elif len(down) == 2:
+            self.stance = max(SIDES, key=lambda s: foot_x[s])
+        st_, sw = self.stance, "right" if self.stance == "left" else "left"
+        pose = forward(self.robot, pos("boom_x"), pos("boom_z"), pitch, pos(f"{st_}_hip"), lengths[st_],
+                       pos(f"{sw}_hip"), lengths[sw])
+        d_len = {s: vel(f"{s}_leg") - vel(f"{s}_spring") for s in SIDES}
+        dp_p, dp_a = forward_velocity(self.robot, pitch, pos(f"{st_}_hip"), lengths[st_], pos(f"{sw}_hip"),
+                                      lengths[sw], vel("boom_x"), vel("boom_z"), vel("boom_pitch"),
+                                      vel(f"{st_}_hip"), d_len[st_], vel(f"{sw}_hip"), d_len[sw])
+        grf = {s: leg_force(self.robot, pitch + pos(f"{s}_hip"), lengths[s], pos(f"{s}_spring"),
+                            vel(f"{s}_spring"), float(effort.get(f"{s}_hip", 0.0)), self.unsprung_mass_kg)
+               if self.contact[s] else np.zeros(2) for s in SIDES}
+        return ModelState(stance_left=st_ == "left", contact_left=self.contact["left"],
+                          contact_right=self.contact["right"], airborne=not down, p_p=pose.p_p, dp_p=dp_p,
+                          p_a=pose.p_a, dp_a=dp_a, stance_foot_x=float(pose.stance_foot[0]),
+                          rear_foot_x=float(pose.swing_foot[0]), stance_spring=pos(f"{st_}_spring"),
+                          rear_spring=pos(f"{sw}_spring"), stance_grf=grf[st_], rear_grf=grf[sw],
+                          hip_z=pos("boom_z"))
+
+
+def _reference_swing_target(robot, C, B, p_p, dp_p, pitch=0.0, side="swing") -> SwingTarget:
+    p_p, dp_p = np.asarray(p_p, dtype=float), np.asarray(dp_p, dtype=float)
+    _, l_stance = stance_leg_from_pendulum(robot, p_p)
+    scale = float(l_stance / pendulum_distance(robot, l_stance))
+    hip_rel, d_hip_rel = p_p * scale, dp_p * scale
+    p_a, dp_a = C @ p_p + B, C @ dp_p
+    ik = swing_leg_ik(robot, hip_rel, p_a, pitch, clamp=True, side=side)
+    d_hip, d_len = swing_leg_ik_velocity(robot, hip_rel, p_a, d_hip_rel, dp_a, pitch)
+    clamped = bool(np.any(ik.clamped))
+    return SwingTarget(float(ik.hip_rad), float(d_hip), float(ik.length_m), 0.0 if clamped else float(d_len),
+                       p_a, clamped)
+
+
+class _ReferenceSwingCore(SwingCore):
+    def update(self, s, plan, phase) -> SwingOutput:
+        r, p = self.robot, self.p
+        stance, swing = ("left", "right") if s.stance_left else ("right", "left")
+        lifting = phase == Phase.SS_I and self._phase == Phase.DS
+        self._phase = phase
+        if lifting:
+            self._held = float(s.rear_grf[1]) >= p.liftoff_load_n
+        self._held = self._held and phase == Phase.SS_I and getattr(s, f"contact_{swing}")
+        if phase == Phase.DS:
+            return SwingOutput(self.limp(), 0.0, False)
+        C, B = plan.C[int(phase) - 1], plan.B[int(phase) - 1]
+        target = _reference_swing_target(r, C, B, s.p_p, s.dp_p, side=swing)
+        _, l_stance = stance_leg_from_pendulum(r, s.p_p)
+        scale = float(l_stance / np.hypot(*s.p_p))
+        hip_rel, d_hip_rel = s.p_p * scale, s.dp_p * scale
+        now = swing_leg_ik(r, hip_rel, s.p_a, clamp=True, side=swing)
+        d_hip_now, _ = swing_leg_ik_velocity(r, hip_rel, s.p_a, d_hip_rel, s.dp_a)
+        err = math.remainder(target.hip_rad - float(now.hip_rad), 2 * math.pi)
+        torque = p.hip_kp_nm_per_rad * err + p.hip_kd_nms_per_rad * (target.hip_rate_radps - float(d_hip_now))
+        com = s.p_a - hip_rel
+        torque += p.gravity_compensation * r.m_a_kg * r.g_mps2 * float(com[0])
+        limit = p.hip_torque_max_nm
+        torque = min(max(torque, -limit), limit)
+        if self._held:
+            torque = 0.0
+        leg = target.length_m - r.l0_m
+        cmd = Commands(position={f"{swing}_leg": leg}, velocity={f"{swing}_leg": target.length_rate_mps},
+                       effort={f"{swing}_hip": torque, f"{stance}_hip": -p.stance_hip_compensation * torque})
+        return SwingOutput(cmd, float(np.hypot(*(s.p_a - target.p_a))), target.clamped)
+
+
+class _ReferenceKickCore(KickCore):
+    def energy(self, s, plan) -> float:
+        r = self.robot
+        C, B = plan.C[0], plan.B[0]
+        dp = s.dp_p
+        if self.catch_up and s.double_support:
+            dp = catch_up_velocity(s.p_p, s.dp_p, s.p_a, s.dp_a, C, r.m_p_kg, r.m_a_kg)
+        e = float(conserved_energy(s.p_p, dp, C, B, r.m_p_kg, r.m_a_kg, r.g_mps2))
+        return e + 0.5 * r.k0_npm * max(s.stance_spring, 0.0) ** 2
+
+
+def _vector_law_step(law: KickLaw):
+    """``law.step_scalar`` done by the vectorised ``law.step`` (the kick before the scalar path)."""
+    def step_scalar(e_err: float, dt: float, active: bool, i: int = 0) -> float:
+        return float(law.step(np.array([e_err]), dt, np.array([active]))[0])
+    return step_scalar
+
+
+@st.composite
+def samples(draw) -> tuple[dict, dict, dict]:
+    """A joint sample over the joints' ranges; springs often near the contact thresholds; some joints'
+    rates and efforts missing."""
+    hip, rate = _f(-HIP_RAD, HIP_RAD), _f(-5.0, 5.0)
+    spring = st.one_of(_f(*SPRING_M), st.sampled_from([0.0, 0.001, 0.0015, 0.002, 0.0025]), _f(-0.002, 0.0))
+    pos = {"boom_x": draw(_f(-50.0, 50.0)), "boom_z": draw(_f(0.3, 0.6)), "left_hip": draw(hip),
+           "right_hip": draw(hip), "left_leg": draw(_f(*LEG_M)), "right_leg": draw(_f(*LEG_M)),
+           "left_spring": draw(spring), "right_spring": draw(spring)}
+    if draw(st.booleans()):
+        pos["boom_pitch"] = draw(_f(-0.2, 0.2))
+    names = [*pos, "boom_pitch"]
+    vel = {n: draw(rate) for n in names if draw(st.integers(0, 9))}
+    eff = {n: draw(_f(-18.0, 18.0)) for n in ("left_hip", "right_hip") if draw(st.booleans())}
+    return pos, vel, eff
+
+
+def _assert_states_equal(fast: ModelState, ref: ModelState) -> None:
+    for field in dataclasses.fields(ModelState):
+        a, b = getattr(fast, field.name), getattr(ref, field.name)
+        if isinstance(b, np.ndarray):
+            assert isinstance(a, np.ndarray) and a.shape == b.shape == (2,) and a.dtype == b.dtype
+            close(a, b)
+        elif isinstance(b, bool):
+            assert a is b or a == b, field.name
+        else:
+            close(a, b)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+@settings(max_examples=60, deadline=None)
+@given(data=st.data())
+def test_state_estimator_matches_the_vectorised_reference(name: str, data) -> None:
+    robot = ROBOTS[name]
+    fast, ref = (cls(robot, unsprung_mass_kg=0.34) for cls in (StateEstimator, _ReferenceEstimator))
+    for pos, vel, eff in data.draw(st.lists(samples(), min_size=1, max_size=8)):
+        _assert_states_equal(fast.update(pos, vel, eff or None), ref.update(pos, vel, eff or None))
+        assert fast.contact == ref.contact and fast.stance == ref.stance
+
+
+def test_state_estimator_missing_joint_leaves_the_same_hysteresis() -> None:
+    pos = {"boom_x": 0.0, "boom_z": 0.45, "left_hip": 0.3, "right_hip": -0.3, "left_leg": 0.0,
+           "right_leg": 0.0, "left_spring": 0.01, "right_spring": 0.0}
+    for missing in [*pos, None]:
+        fast, ref = StateEstimator(TABLE_V), _ReferenceEstimator(TABLE_V)
+        sample = {k: v for k, v in pos.items() if k != missing}
+        outcomes = []
+        for est in (fast, ref):
+            try:
+                est.update(sample, {})
+                outcomes.append(None)
+            except ValueError as err:
+                outcomes.append(str(err))
+        assert outcomes[0] == outcomes[1]
+        assert fast.contact == ref.contact and fast.stance == ref.stance
+
+
+def test_airborne_force_is_read_only() -> None:
+    est = StateEstimator(TABLE_V)
+    s = est.update({"boom_x": 0.0, "boom_z": 0.45, "left_hip": 0.1, "right_hip": -0.1, "left_leg": 0.0,
+                    "right_leg": 0.0, "left_spring": 0.01, "right_spring": 0.0}, {})
+    assert np.all(s.rear_grf == 0.0) and not s.rear_grf.flags.writeable
+    with pytest.raises(ValueError):
+        s.rear_grf[0] = 1.0
+    for v in (s.p_p, s.dp_p, s.p_a, s.dp_a, s.stance_grf):  # fresh arrays the caller may keep or change
+        assert v.flags.writeable and v.flags.owndata
+
+
+_GAIT = GaitParams()
+_PLANNER = StepPlanner(TABLE_V, _GAIT)
+
+
+@st.composite
+def states(draw) -> ModelState:
+    """A model state from a joint sample (through the estimator checked above)."""
+    est = StateEstimator(TABLE_V)
+    for pos, vel, eff in draw(st.lists(samples(), min_size=1, max_size=3)):
+        s = est.update(pos, vel, eff)
+    return s
+
+
+def _standing_plan():
+    pos = {"boom_x": 0.0, "boom_z": 0.45, "boom_pitch": 0.0, "left_hip": 0.33, "right_hip": -0.33,
+           "left_leg": 0.0, "right_leg": 0.0, "left_spring": 0.01, "right_spring": 0.01}
+    return plan_from(_PLANNER, StateEstimator(TABLE_V).update(pos, {}), _GAIT.target_speed_mps)
+
+
+_PLAN = _standing_plan()
+
+
+@settings(max_examples=150, deadline=None)
+@given(s=states(), C=matrices(), B=vectors(-0.3, 0.3))
+def test_swing_target_matches_the_vectorised_reference(s: ModelState, C, B) -> None:
+    for c, b in ((_PLAN.C[1], _PLAN.B[1]), (C, B)):
+        fast, ref = (f(TABLE_V, c, b, s.p_p, s.dp_p) for f in (swing_target, _reference_swing_target))
+        for field in dataclasses.fields(SwingTarget):
+            a, r = getattr(fast, field.name), getattr(ref, field.name)
+            if isinstance(r, bool):
+                assert a == r
+            else:
+                close(a, r)
+        assert isinstance(fast.p_a, np.ndarray) and fast.p_a.shape == (2,)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seq=st.lists(st.tuples(states(), st.sampled_from(list(Phase)), st.sampled_from([0.0, 0.001, 0.002])),
+                    min_size=1, max_size=6),
+       ki=st.sampled_from([0.0, 2.0]), kd=st.sampled_from([0.0, 0.01]))
+def test_kick_and_swing_cores_match_the_vectorised_reference(seq, ki: float, kd: float) -> None:
+    gait = dataclasses.replace(_GAIT, ki=ki, kd=kd)
+    fast_kick, ref_kick = KickCore(TABLE_V, gait), _ReferenceKickCore(TABLE_V, gait)
+    ref_kick.law.step_scalar = _vector_law_step(ref_kick.law)
+    fast_swing, ref_swing = SwingCore(TABLE_V, SwingParams()), _ReferenceSwingCore(TABLE_V, SwingParams())
+    for s, phase, dt in seq:
+        a, b = fast_kick.update(s, _PLAN, phase, dt), ref_kick.update(s, _PLAN, phase, dt)
+        assert a.commands.position.keys() == b.commands.position.keys()
+        assert a.commands.velocity.keys() == b.commands.velocity.keys()
+        close([*a.commands.position.values(), *a.commands.velocity.values(), a.energy_j, a.energy_error_j,
+               a.rate_mps, a.displacement_m],
+              [*b.commands.position.values(), *b.commands.velocity.values(), b.energy_j, b.energy_error_j,
+               b.rate_mps, b.displacement_m])
+        a, b = fast_swing.update(s, _PLAN, phase), ref_swing.update(s, _PLAN, phase)
+        assert a.commands.effort.keys() == b.commands.effort.keys() and a.clamped == b.clamped
+        assert a.commands.position.keys() == b.commands.position.keys()
+        close([*a.commands.position.values(), *a.commands.velocity.values(), *a.commands.effort.values(),
+               a.tracking_error_m],
+              [*b.commands.position.values(), *b.commands.velocity.values(), *b.commands.effort.values(),
+               b.tracking_error_m])
