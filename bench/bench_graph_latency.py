@@ -33,11 +33,11 @@ import numpy as np
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 import rclpy  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from msgs_py.joints import JointSample, encode_joint_state  # noqa: E402
 from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES  # noqa: E402
+from nodes._base import make_executor  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the real-time options of the "_rt" modes (nodes/_realtime.py); refusals are logged by the nodes
@@ -47,16 +47,16 @@ STANDING = {"boom_x": 0.0, "boom_z": 0.45, "boom_pitch": 0.0, "left_hip": 0.33, 
             "left_leg": 0.0, "right_leg": 0.0, "left_spring": 0.01, "right_spring": 0.01}
 RELAY = """
 import os, sys, rclpy
-from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 from msgs_py.topics import CONTROL_QOS
+from nodes._base import make_executor, spin_until_shutdown
 rclpy.init()
 node = rclpy.create_node(sys.argv[3])
 pub = node.create_publisher(JointState, sys.argv[2], CONTROL_QOS)
-node.create_subscription(JointState, sys.argv[1], pub.publish, CONTROL_QOS)
-ex = SingleThreadedExecutor(); ex.add_node(node)
+node.create_subscription(JointState, sys.argv[1], pub.publish, CONTROL_QOS, raw=True)
+ex = make_executor(); ex.add_node(node)
 try:
-    ex.spin()
+    spin_until_shutdown(ex)
 except BaseException:
     pass
 finally:
@@ -104,7 +104,7 @@ def measure(out_topic: str, in_topic: str, rate_hz: float, duration_s: float, wa
 
     node.create_subscription(JointState, in_topic, on_reply, CONTROL_QOS)
     node.create_timer(1.0 / rate_hz, tick)
-    executor = SingleThreadedExecutor(context=context)
+    executor = make_executor(context=context)
     executor.add_node(node)
     try:
         end = time.monotonic() + warmup_s

@@ -12,6 +12,14 @@ Every record starts with ``stamp_sec`` and ``stamp_nanosec``: the stamp of the s
 computed from, so a consumer can tell how old it is and a bridge can measure sensor->command latency.
 Both are exact in float64.
 
+The per-sample chain does not build those message objects: :func:`to_cdr` and :func:`from_cdr` write and
+read the serialized (CDR) bytes directly, for ``publish(bytes)`` and raw subscriptions. A schema's layout
+serializes to the same bytes in every message, so :class:`Wire` writes them once (checked against
+rclpy's deserializer) and a message is that prefix plus its N float64 values; a message whose prefix
+differs (another serializer's padding, a wrong layout) goes through rclpy's deserializer and
+:func:`decode`, which names the fault. Measured (``bench/bench_msgs_codec.py``), this takes a 22-field
+state from about 43 to 1.5 µs to publish and from 60 to 4.5 µs to read.
+
 A schema's version goes up when its fields change; fields are only ever appended, so :func:`decode`
 with ``older=True`` still reads a bag of an earlier version (``OLDER``; the new fields take defaults).
 
@@ -22,7 +30,10 @@ payload or a NaN/inf value raises :class:`CodecError` naming the topic and the f
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+import operator
+import struct
 from dataclasses import dataclass
 from typing import Any, ClassVar, TypeVar
 
@@ -36,7 +47,9 @@ __all__ = [
     "WalkerState",
     "decode",
     "encode",
+    "from_cdr",
     "stamp_ns",
+    "to_cdr",
 ]
 
 
@@ -251,3 +264,92 @@ def decode(cls: type[_R], msg: Float64MultiArray, topic: str, *, older: bool = F
         missing = fields[len(data)].name if len(data) < len(fields) else None
         raise CodecError(topic, missing, f"payload has {len(data)} values, the schema {len(fields)}")
     return cls(**{f.name: _convert(f, float(v), topic) for f, v in zip(fields, data, strict=True)})
+
+
+def _cdr_prefix(dims: list[tuple[str, int, int]], n: int) -> bytes:
+    """The serialized Float64MultiArray up to its data: encapsulation (CDR, little endian), the layout
+    (``dims``: label, size, stride; data_offset 0) and the data's length ``n``, padded for float64.
+    Padding is zero, so every process writes the same bytes (rclpy's serializer leaves it unset)."""
+    out = bytearray(struct.pack("<I", len(dims)))  # alignment counts from after the 4-byte header
+
+    def align(k: int) -> None:
+        out.extend(bytes(-len(out) % k))
+
+    for label, size, stride in dims:
+        text = label.encode() + b"\0"
+        align(4)
+        out += struct.pack("<I", len(text)) + text
+        align(4)
+        out += struct.pack("<II", size, stride)
+    align(4)
+    out += struct.pack("<II", 0, n)
+    align(8)
+    return b"\x00\x01\x00\x00" + bytes(out)
+
+
+class Wire:
+    """One record class's serialized form: the CDR bytes of its layout (the same in every message) and
+    the struct of its N float64 values that follow them."""
+
+    def __init__(self, cls: type[_Record]):
+        from rclpy.serialization import deserialize_message
+
+        self.cls = cls
+        self.names = names = [f.name for f in _fields(cls)]
+        self.values = struct.Struct(f"<{len(names)}d")
+        self.getter = operator.attrgetter(*names)
+        template = encode(cls())
+        self.prefix = _cdr_prefix([(d.label, d.size, d.stride) for d in template.layout.dim], len(names))
+        self.size = len(self.prefix) + self.values.size
+        probe = [float(k + 1) for k in range(len(names))]
+        back = deserialize_message(self.prefix + self.values.pack(*probe), Float64MultiArray)
+        template.data = probe
+        if back != template:  # pragma: no cover - rclpy's deserializer is the judge of the image
+            raise RuntimeError(f"{cls.SCHEMA}: the CDR image does not deserialize to its message")
+        kinds = [type(f.default) for f in _fields(cls)]
+        self.exact = [(k, n, kind) for k, (n, kind) in enumerate(zip(names, kinds, strict=True))
+                      if kind in (bool, int)]
+
+    def to_cdr(self, record: _Record) -> bytes:
+        return self.prefix + self.values.pack(*self.getter(record))
+
+    def from_cdr(self, data: bytes, topic: str) -> _Record:
+        if len(data) != self.size or not data.startswith(self.prefix):
+            from rclpy.serialization import deserialize_message
+
+            try:
+                msg = deserialize_message(data, Float64MultiArray)
+            except Exception as err:  # rclpy raises a bare RuntimeError for bytes it cannot read
+                raise CodecError(topic, None, f"not a Float64MultiArray: {err}") from err
+            return decode(self.cls, msg, topic)
+        values = list(self.values.unpack_from(data, len(self.prefix)))
+        if not all(map(math.isfinite, values)):
+            k = next(k for k, v in enumerate(values) if not math.isfinite(v))
+            raise CodecError(topic, self.names[k], f"value is {values[k]}: not a finite number")
+        for k, name, kind in self.exact:
+            v = values[k]
+            if kind is bool:
+                if v not in (0.0, 1.0):
+                    raise CodecError(topic, name, f"boolean must be 0 or 1, got {v}")
+                values[k] = v == 1.0
+            else:
+                if v != int(v):
+                    raise CodecError(topic, name, f"integer field holds {v}")
+                values[k] = int(v)
+        return self.cls(*values)
+
+
+@functools.cache
+def wire(cls: type[_Record]) -> Wire:
+    """The (cached) :class:`Wire` of a record class."""
+    return Wire(cls)
+
+
+def to_cdr(record: _Record) -> bytes:
+    """The record as the serialized bytes of its labelled Float64MultiArray (:func:`encode`)."""
+    return wire(type(record)).to_cdr(record)
+
+
+def from_cdr(cls: type[_R], data: bytes, topic: str) -> _R:
+    """:func:`decode` for a raw (serialized) message; the same checks, the same CodecError."""
+    return wire(cls).from_cdr(data, topic)

@@ -18,18 +18,18 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
 from gait.params import ParamError, RobotParams, from_mapping, param_specs
 from gait.planner import StepPlan
-from msgs_py.records import CodecError, WalkerPhase, WalkerPlan, WalkerState, decode
+from msgs_py.records import CodecError, WalkerPhase, WalkerPlan, WalkerState, from_cdr
 from msgs_py.topics import DIAGNOSTICS, DIAGNOSTICS_QOS, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
 from nodes._convert import PlanGate, StampPairs, step_plan
 
-__all__ = ["WalkerNode", "run_node"]
+__all__ = ["WalkerNode", "make_executor", "run_node", "spin_until_shutdown"]
 
 _BIG = 1e300  # ROS ranges need both ends
 
@@ -90,16 +90,17 @@ class WalkerNode(Node):
     # -- input -----------------------------------------------------------------------------------------
     def subscribe_record(self, cls: type, topic: str, qos, callback: Callable[[Any], None]) -> None:
         """Subscribe to a msgs_py record topic: ``callback(record)`` for a valid message; a malformed one
-        is rejected (counted, logged) and never reaches the callback."""
-        def on_message(msg: Float64MultiArray) -> None:
+        is rejected (counted, logged) and never reaches the callback. The subscription is raw: the record
+        is read from the serialized bytes (msgs_py.records.from_cdr), with decode's checks."""
+        def on_message(data: bytes) -> None:
             try:
-                record = decode(cls, msg, topic)
+                record = from_cdr(cls, data, topic)
             except CodecError as err:
                 self.reject(topic, err)
                 return
             callback(record)
 
-        self.create_subscription(Float64MultiArray, topic, on_message, qos)
+        self.create_subscription(Float64MultiArray, topic, on_message, qos, raw=True)
 
     def subscribe_samples(self, on_sample: Callable[[WalkerState, WalkerPhase], None]) -> None:
         """The controllers' input. ``/walker/plan`` is kept as ``self.plan`` (the record) and
@@ -188,16 +189,43 @@ def own_loop(node, executor) -> None:
         node.spin_once(executor)
 
 
+def make_executor(context=None) -> Executor:
+    """The executor every walker process runs its nodes on: rclpy's EventsExecutor, or the
+    SingleThreadedExecutor with ``WALKER_EXECUTOR=single``.
+
+    The EventsExecutor runs the wait and the dispatch in C++; the SingleThreadedExecutor rebuilds its
+    wait set in Python on every callback, which on this graph was most of a sample's cost (the graph at
+    500 Hz: sensor->command p50 4.8 ms on it, 1.5 ms on the EventsExecutor; bench/bench_graph_latency.py).
+    """
+    choice = os.environ.get("WALKER_EXECUTOR", "events")
+    if choice == "single":
+        return SingleThreadedExecutor(context=context)
+    if choice != "events":
+        raise ValueError(f"WALKER_EXECUTOR={choice!r}: use 'events' (the default) or 'single'")
+    from rclpy.experimental import EventsExecutor
+
+    return EventsExecutor(context=context)
+
+
+def spin_until_shutdown(executor: Executor, context=None) -> None:
+    """Spin until the context shuts down (Ctrl-C, SIGTERM, ``rclpy.shutdown``).
+
+    In rclpy 7.1.6 (the PyPI Jazzy wheel) ``EventsExecutor.spin()`` never returns on SIGINT or SIGTERM,
+    whose handlers only shut the context down; ``spin_once`` with a timeout does return, and then
+    raises ExternalShutdownException, so this loop stops within 0.1 s on either executor.
+    """
+    while rclpy.ok(context=context):
+        executor.spin_once(timeout_sec=0.1)
+
+
 def run_node(factory: Callable[[], Node], args: list[str] | None = None,
-             spin: Callable[[Node, SingleThreadedExecutor], None] | None = None) -> int:
+             spin: Callable[[Node, Executor], None] | None = None) -> int:
     """Jazzy ``main()``: init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown; returns the
     exit status (2 for a parameter error, named). ``spin(node, executor)`` replaces ``executor.spin()``
     for a node that runs its own loop (the sim bridge's lockstep).
 
-    Executor: single-threaded by default. ``WALKER_EXECUTOR=events`` selects rclpy's EventsExecutor, but
-    in rclpy 7.1.6 (the PyPI Jazzy wheel) its ``spin()`` does not return on SIGINT/SIGTERM -- checked
-    here with rclpy's own signal handlers and with Python ones -- so a node on it must be killed; a clean
-    Ctrl-C matters more on a robot than the executor's lower overhead.
+    Executor: :func:`make_executor` (the EventsExecutor unless ``WALKER_EXECUTOR=single``), spun by
+    :func:`spin_until_shutdown`.
     """
     rclpy.init(args=args)
     node = None
@@ -209,15 +237,10 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None,
             return 2
         if isinstance(node, WalkerNode):
             node.apply_realtime()
-        executor = SingleThreadedExecutor()
-        if os.environ.get("WALKER_EXECUTOR", "single") == "events":
-            from rclpy.experimental import EventsExecutor
-
-            node.get_logger().warning("EventsExecutor: Ctrl-C will not stop this node (rclpy 7.1.6)")
-            executor = EventsExecutor()
+        executor = make_executor()
         executor.add_node(node)
         if spin is None:
-            executor.spin()
+            spin_until_shutdown(executor)
         else:
             spin(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -30,7 +30,7 @@ from gait.controller import GaitSequencer, plan_from
 from gait.params import GaitParams, ParamError, RobotParams
 from gait.phase import Event, Phase
 from gait.planner import GaitMode, StepPlan, StepPlanner
-from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, encode
+from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, to_cdr
 from msgs_py.topics import CMD_VEL, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE, STEP_LENGTH, USER_QOS
 from nodes._base import WalkerNode, run_node
 from nodes._convert import StampPairs, model_state
@@ -129,7 +129,7 @@ class EnergyPlanner(WalkerNode):
                                    f"estimation at {self.target_speed:.3f} m/s)")
         record = plan_record(plan, stamp_sec=s.stamp_sec, stamp_nanosec=s.stamp_nanosec,
                              step_index=self.step_index, stance_left=s.stance_left)
-        self._pub.publish(encode(record))
+        self._pub.publish(to_cdr(record))
         self.plans_published += 1
         return record
 

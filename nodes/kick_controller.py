@@ -22,7 +22,7 @@ from gait.controller import KickCore
 from gait.params import GaitParams, RobotParams
 from gait.phase import Event, Phase
 from msgs_py.joints import encode_joint_command
-from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState, encode
+from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState, to_cdr
 from msgs_py.topics import CONTROL_QOS, ENERGY, JOINT_COMMANDS
 from nodes._base import WalkerNode, run_node
 from nodes._convert import joint_command, model_state
@@ -64,7 +64,7 @@ class KickController(WalkerNode):
             return  # nothing to aim at yet, or an out-of-order sample (a repeated one gets the hold)
         out = self.core.update(model_state(s), self.step_plan, self.phase, dt, self.step_index)
         self._cmd_pub.publish(encode_joint_command(joint_command(out.commands, s, self.get_name())))
-        self._energy_pub.publish(encode(EnergyStatus(
+        self._energy_pub.publish(to_cdr(EnergyStatus(
             stamp_sec=s.stamp_sec, stamp_nanosec=s.stamp_nanosec, step_index=self.plan.step_index,
             energy_j=out.energy_j, target_energy_j=self.step_plan.target_energy_j,
             energy_error_j=out.energy_error_j, kick_rate_mps=out.rate_mps,

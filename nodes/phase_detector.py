@@ -27,7 +27,7 @@ from gait.contact import ContactKind, ContactMonitor, by_leg
 from gait.params import ContactParams, GaitParams, RobotParams
 from gait.phase import Event, PhaseTracker
 from gait.planner import GaitMode, StepPlanner
-from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, encode
+from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, to_cdr
 from msgs_py.topics import CONTROL_QOS, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
 from nodes._base import WalkerNode, run_node
 from nodes._realtime import RealtimeParams
@@ -61,7 +61,7 @@ class PhaseDetector(WalkerNode):
             self.events_seen += 1
         forces = by_leg(s.stance_left, (s.grf_stance_x_n, s.grf_stance_z_n), (s.grf_rear_x_n, s.grf_rear_z_n))
         contact = self.contact.update(s.stamp_s, phase, s.stance_left, forces, s.hip_z_m).event
-        self._pub.publish(encode(WalkerPhase(
+        self._pub.publish(to_cdr(WalkerPhase(
             stamp_sec=s.stamp_sec, stamp_nanosec=s.stamp_nanosec, phase=int(phase), event=int(event),
             step_index=self.tracker.step_index, time_in_phase_s=self.tracker.time_in_phase(s.stamp_s),
             contact_event=int(contact.kind) if contact else 0,

@@ -16,7 +16,7 @@ from std_msgs.msg import Float64MultiArray
 from gait.estimator import StateEstimator
 from gait.params import EstimatorParams, RobotParams
 from msgs_py.joints import decode_joint_state
-from msgs_py.records import WalkerState, encode
+from msgs_py.records import WalkerState, to_cdr
 from msgs_py.topics import CONTROL_QOS, JOINT_STATES, SAMPLE_QOS, STATE
 from nodes._base import WalkerNode, run_node
 from nodes._realtime import RealtimeParams
@@ -53,7 +53,7 @@ class StateEstimatorNode(WalkerNode):
             stance_spring_m=s.stance_spring, rear_spring_m=s.rear_spring, contact_left=s.contact_left,
             contact_right=s.contact_right, grf_stance_x_n=fx_s, grf_stance_z_n=fz_s, grf_rear_x_n=fx_r,
             grf_rear_z_n=fz_r, hip_z_m=s.hip_z)
-        self._pub.publish(encode(state))
+        self._pub.publish(to_cdr(state))
         self.published += 1
 
     def diagnostic_values(self) -> dict[str, str]:

@@ -17,7 +17,17 @@ from msgs_py.joints import (
     encode_joint_command,
     encode_joint_state,
 )
-from msgs_py.records import CodecError, EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, decode, encode
+from msgs_py.records import (
+    CodecError,
+    EnergyStatus,
+    WalkerPhase,
+    WalkerPlan,
+    WalkerState,
+    decode,
+    encode,
+    from_cdr,
+    to_cdr,
+)
 from msgs_py.topics import CONTROL_QOS, PLAN_QOS, TOPIC_QOS
 
 RECORDS = (WalkerState, WalkerPhase, WalkerPlan, EnergyStatus)
@@ -43,6 +53,55 @@ def _strategy(cls):
 def test_records_round_trip(cls, data):
     rec = data.draw(_strategy(cls))
     assert decode(cls, encode(rec), "/t") == rec
+
+
+@pytest.mark.parametrize("cls", RECORDS)
+@given(data=st.data())
+def test_the_raw_codec_is_rclpys_serialization(cls, data):
+    """to_cdr writes what rclpy's deserializer reads as encode(); from_cdr reads it, and rclpy's own
+    serialization (whose padding bytes differ, so it takes the full decode)."""
+    from rclpy.serialization import deserialize_message, serialize_message
+    from std_msgs.msg import Float64MultiArray
+
+    rec = data.draw(_strategy(cls))
+    raw = to_cdr(rec)
+    assert deserialize_message(raw, Float64MultiArray) == encode(rec)
+    assert len(raw) == len(serialize_message(encode(rec)))
+    assert from_cdr(cls, raw, "/t") == rec
+    assert from_cdr(cls, serialize_message(encode(rec)), "/t") == rec
+
+
+def test_the_raw_codec_rejects_what_decode_rejects():
+    from rclpy.serialization import serialize_message
+
+    def raw(msg):
+        return serialize_message(msg)
+
+    bad = encode(WalkerState())
+    bad.data[3] = math.inf  # x_p_m
+    with pytest.raises(CodecError, match=r"/walker/state: field 'x_p_m': value is inf"):
+        from_cdr(WalkerState, raw(bad), "/walker/state")
+    frac = encode(WalkerPhase())
+    frac.data[2] = 1.5
+    with pytest.raises(CodecError, match=r"'phase': integer field holds 1.5"):
+        from_cdr(WalkerPhase, raw(frac), "/walker/phase")
+    flag = encode(WalkerState())
+    flag.data[2] = 0.5  # stance_left
+    with pytest.raises(CodecError, match=r"'stance_left': boolean must be 0 or 1"):
+        from_cdr(WalkerState, raw(flag), "/walker/state")
+    # a different layout is not the fast path's prefix: the full decode names the fault
+    with pytest.raises(CodecError, match=r"expected schema 'walker_phase/2', got 'walker_state/2'"):
+        from_cdr(WalkerPhase, to_cdr(WalkerState()), "/walker/phase")
+    mislabelled = encode(WalkerState(x_p_m=0.1))
+    mislabelled.layout.dim[3].label = "stance"
+    with pytest.raises(CodecError, match=r"field 'stance_left': layout has 'stance'"):
+        from_cdr(WalkerState, raw(mislabelled), "/walker/state")
+    short = encode(WalkerState())
+    short.data = list(short.data)[:-1]
+    with pytest.raises(CodecError, match=r"'hip_z_m': payload has 21 values, the schema 22"):
+        from_cdr(WalkerState, raw(short), "/walker/state")
+    with pytest.raises(CodecError, match=r"/walker/state: not a Float64MultiArray"):
+        from_cdr(WalkerState, b"\x00\x01\x00\x00garbage", "/walker/state")
 
 
 def test_labels_travel_in_the_message():

@@ -91,10 +91,14 @@ def test_a_slippery_floor_raises_slip_events_through_the_graph(repo_root):
 
 
 def test_a_step_length_command_is_followed_through_the_graph(repo_root):
-    """Issue 7 item 3: /walker/step_length 0.35 m at 2 s; the steps from the next one on take it."""
-    report = trial(repo_root, 5, "--no-record", "--step-length", "2:0.35")
+    """Issue 7 item 3: /walker/step_length 0.35 m at 2 s; the steps from the next one on take it.
+
+    The monitor publishes the command as a user would, when it sees 2 s on /clock: the lockstep sim may
+    be a few tenths of a second further by then (more on a loaded machine), so the command can miss the
+    touchdown after 2 s and be taken at the one after; the steps checked start past that one."""
+    report = trial(repo_root, 6, "--no-record", "--step-length", "2:0.35")
     assert report["fell"] is False
-    after = [s for s in report["steps"] if s["t"] > 3.0 and s["step_length"] is not None]
+    after = [s for s in report["steps"] if s["t"] > 3.5 and s["step_length"] is not None]
     assert len(after) >= 2 and all(abs(s["step_length"] - 0.35) < 0.015 for s in after), report["steps"]
 
 

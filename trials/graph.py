@@ -91,13 +91,14 @@ def run_separate(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
 
 def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nodes: Sequence[str] = NODES
                  ) -> int:
-    """All nodes in this process on one single-threaded executor."""
+    """All nodes in this process on one executor (nodes._base.make_executor)."""
     import importlib
 
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
 
     from gait.params import ParamError
+    from nodes._base import make_executor, spin_until_shutdown
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     factories = {"state_estimator": ("nodes.state_estimator", "StateEstimatorNode"),
@@ -109,14 +110,14 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
     rclpy.init(args=argv + list(ros_args))
     created = []
     try:
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         for name in nodes:
             module, cls = factories[name]
             node = getattr(importlib.import_module(module), cls)()
             created.append(node)
             executor.add_node(node)
         created[0].apply_realtime()  # one process: the first node's real-time options serve them all
-        executor.spin()
+        spin_until_shutdown(executor)
     except ParamError as err:
         print(f"walker graph: parameter error: {err}", file=sys.stderr)
         return 2
