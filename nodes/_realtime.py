@@ -1,7 +1,9 @@
 """Real-time options for the nodes on the per-tick path, as ros2_control offers for its loop.
 
 Each is a parameter, applied once at start-up; where the OS refuses one, the node logs one warning that
-names the parameter and the reason, and runs on without it.
+names the parameter and the reason, and runs on without it. Priority and affinity go to every thread of
+the process: by start-up the DDS middleware has its receive threads, which take each sample off the
+transport before the executor sees it (Linux sets both per thread; a thread made later inherits them).
 
 * ``rt_priority`` (0 = off): SCHED_FIFO at this priority (needs CAP_SYS_NICE or an rtprio limit).
 * ``cpu_affinity`` ("" = any): CPUs to pin to, e.g. ``"1"`` or ``"0,1"``.
@@ -49,18 +51,28 @@ class RealtimeParams:
         return {int(c) for c in self.cpu_affinity.split(",")} if self.cpu_affinity.strip() else set()
 
 
+def _threads() -> list[int]:
+    """This process's thread ids (Linux: /proc/self/task); just this thread where that is not there."""
+    try:
+        return [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:
+        return [0]
+
+
 def apply_realtime(rt: RealtimeParams, warn: Callable[[str], None]) -> list[str]:
     """Apply ``rt`` to this process; return what took effect. Each refusal is one ``warn`` call."""
     applied = []
     if rt.cpus:
         try:
-            os.sched_setaffinity(0, rt.cpus)
+            for tid in _threads():
+                os.sched_setaffinity(tid, rt.cpus)
             applied.append(f"cpu_affinity={rt.cpu_affinity}")
         except OSError as err:
             warn(f"cpu_affinity {rt.cpu_affinity!r} refused by the OS ({err.strerror}); running on any CPU")
     if rt.rt_priority:
         try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt.rt_priority))
+            for tid in _threads():
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(rt.rt_priority))
             applied.append(f"SCHED_FIFO {rt.rt_priority}")
         except OSError as err:
             warn(f"rt_priority {rt.rt_priority} refused by the OS ({err.strerror}); running SCHED_OTHER")

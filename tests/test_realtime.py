@@ -1,6 +1,7 @@
 """Real-time options: applied at start-up, each refusal one named warning, the node runs on."""
 
 import gc
+import json
 import subprocess
 import sys
 import time
@@ -16,6 +17,27 @@ def test_refusals_are_named_and_harmless():
     warnings = []
     applied = apply_realtime(RealtimeParams(cpu_affinity="4095"), warnings.append)
     assert applied == [] and len(warnings) == 1 and "cpu_affinity '4095' refused" in warnings[0]
+
+
+def test_affinity_reaches_threads_started_before_it():
+    """The DDS threads exist before the options are applied: every thread of the process is pinned."""
+    code = """
+import json, os, threading
+from nodes._realtime import RealtimeParams, apply_realtime
+stop = threading.Event()
+worker = threading.Thread(target=stop.wait)
+worker.start()
+cpu = min(os.sched_getaffinity(0))
+applied = apply_realtime(RealtimeParams(cpu_affinity=str(cpu)), print)
+masks = sorted({tuple(os.sched_getaffinity(int(t))) for t in os.listdir('/proc/self/task')})
+stop.set()
+worker.join()
+print(json.dumps({"applied": applied, "masks": masks, "cpu": cpu}))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout)
+    assert got["applied"] == [f"cpu_affinity={got['cpu']}"] and got["masks"] == [[got["cpu"]]], got
 
 
 def test_gc_freeze():
