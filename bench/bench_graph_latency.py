@@ -2,24 +2,31 @@
 
 A fake bridge in this process publishes ``/joint_states`` (a robot standing on both feet, legs apart, so
 the graph plans a step and the kick controller answers every sample) at 500 Hz and 1 kHz, and times the
-first ``/joint_commands`` message answering each sample against that sample's stamp. The chain is three
-hops: bridge -> state_estimator -> kick_controller -> bridge. The floor is the same three hops through two
-relay processes that only copy a ``JointState`` on. Modes: the graph as separate processes, and
-``--composed``, each also with the real-time options (``_rt``: SCHED_FIFO 20, mlockall, gc.freeze).
+first ``/joint_commands`` message answering each sample against that sample's stamp. The chain is four
+hops: bridge -> state_estimator -> phase_detector -> kick_controller and swing_generator (each acts on a
+state together with its phase) -> bridge. The floor is three hops through two relay processes that only
+copy a ``JointState`` on (raw, no deserialisation). The fake bridge and the relays spin the nodes'
+executor (nodes._base.make_executor: the EventsExecutor, or ``WALKER_EXECUTOR=single``). Modes: the graph
+as separate processes, and ``--composed``, each also with the real-time options (``_rt``: SCHED_FIFO 20 on
+every thread, mlockall, gc.freeze).
 
 Prints what it measured (p50 / p99 / max latency, late samples = latency over one period, samples lost);
 it is a figure, not a pass/fail test. Goals from issue 3: multi-process p99 <= one period at 500 Hz,
 composed at 1 kHz with < 0.1 % late.
 
-    python bench/bench_graph_latency.py [--duration 60] [--rates 500 1000] [--record] [--json]
+    python bench/bench_graph_latency.py [--duration 60] [--rates 500 1000] [--modes ...]
+                                        [--record [--pairs N]] [--json]
 
 ``--record`` runs each graph mode again with the recorder (nodes.recorder) taking every default topic
-into a bag, and prints the p99 cost of recording (issue 5 goal: < 5 %) and how many samples it kept.
+into a bag, and prints the p99 cost of recording (issue 5 goal: < 5 %) and how many samples it kept;
+``--pairs N`` alternates N such (plain, recorded) pairs per mode and prints the median cost and its range
+(``recording_cost`` in the JSON).
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import signal
@@ -106,6 +113,8 @@ def measure(out_topic: str, in_topic: str, rate_hz: float, duration_s: float, wa
     node.create_timer(1.0 / rate_hz, tick)
     executor = make_executor(context=context)
     executor.add_node(node)
+    gc.collect()
+    gc.freeze()  # the fake bridge's own garbage collections are not the graph's latency
     try:
         end = time.monotonic() + warmup_s
         while time.monotonic() < end:
@@ -116,6 +125,7 @@ def measure(out_topic: str, in_topic: str, rate_hz: float, duration_s: float, wa
             executor.spin_once(timeout_sec=0.01)
         sent["measuring"] = False
     finally:
+        gc.unfreeze()
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
@@ -166,6 +176,19 @@ def run(mode: str, rate_hz: float, duration_s: float, record: bool = False) -> d
     return row
 
 
+def _cost_summary(mode: str, rate: float, pairs: list[tuple[dict, dict]]) -> dict:
+    """The p99 cost of recording over alternating (plain, recorded) pairs: the median of the pairs'
+    costs and their range, since one pair alone moves by tens of percent on a shared machine."""
+    costs = [100 * (r["p99_ms"] / p["p99_ms"] - 1) for p, r in pairs if p.get("p99_ms") and r.get("p99_ms")]
+    out = {"mode": mode, "rate_hz": rate, "pairs": len(pairs),
+           "p99_plain_ms_median": round(float(np.median([p.get("p99_ms", np.nan) for p, _ in pairs])), 3),
+           "p99_recorded_ms_median": round(float(np.median([r.get("p99_ms", np.nan) for _, r in pairs])), 3)}
+    if costs:
+        out.update(cost_pct_median=round(float(np.median(costs)), 1), cost_pct_min=round(min(costs), 1),
+                   cost_pct_max=round(max(costs), 1))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=60.0, help="measured seconds per case (default 60)")
@@ -174,14 +197,18 @@ def main() -> None:
                     help="_rt: with " + " ".join(RT_OPTIONS))
     ap.add_argument("--record", action="store_true",
                     help="run every graph mode twice, without and with the recorder, and give the p99 cost")
+    ap.add_argument("--pairs", type=int, default=1,
+                    help="with --record: alternate this many (plain, recorded) runs per mode and give the "
+                         "median cost and its range (default 1)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    rows = []
+    rows, costs = [], []
     for rate in args.rates:
         floor = None
         for mode in args.modes:
-            variants = (False, True) if args.record and mode != "floor" else (False,)
-            plain = None
+            record_pairs = args.record and mode != "floor"
+            variants = (False, True) * max(args.pairs, 1) if record_pairs else (False,)
+            plain, pairs = None, []
             for record in variants:
                 row = run(mode, rate, args.duration, record)
                 if mode == "floor":
@@ -191,12 +218,19 @@ def main() -> None:
                     row["p99_over_floor"] = round(row["p99_ms"] / floor["p99_ms"], 2)
                 if record and plain and plain.get("p99_ms") and row.get("p99_ms"):
                     row["p99_cost_of_recording_pct"] = round(100 * (row["p99_ms"] / plain["p99_ms"] - 1), 1)
+                if record:
+                    pairs.append((plain, row))
                 plain = row if not record else plain
                 rows.append(row)
                 if not args.json:
                     print(" ".join(f"{k}={v}" for k, v in row.items()), flush=True)
+            if pairs:
+                costs.append(_cost_summary(mode, rate, pairs))
+                if not args.json:
+                    print("recording cost: " + " ".join(f"{k}={v}" for k, v in costs[-1].items()), flush=True)
     if args.json:
-        print(json.dumps({"benchmark": "graph_latency", "duration_s": args.duration, "results": rows}))
+        print(json.dumps({"benchmark": "graph_latency", "duration_s": args.duration, "results": rows,
+                          "recording_cost": costs}))
 
 
 if __name__ == "__main__":

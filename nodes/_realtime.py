@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 from gait.params import ParamError, spec
 
-__all__ = ["RealtimeParams", "apply_realtime"]
+__all__ = ["RealtimeParams", "apply_realtime", "renice"]
 
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
 
@@ -57,6 +57,13 @@ def _threads() -> list[int]:
         return [int(t) for t in os.listdir("/proc/self/task")]
     except OSError:
         return [0]
+
+
+def renice(increment: int) -> None:
+    """``os.nice(increment)`` for every thread of the process (Linux's niceness is per thread: the DDS
+    threads, which take every message off the transport, would keep their own); raises OSError."""
+    for tid in _threads():
+        os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid) + increment)
 
 
 def apply_realtime(rt: RealtimeParams, warn: Callable[[str], None]) -> list[str]:

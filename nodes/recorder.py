@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import contextlib
 import importlib
-import os
 import time
 from dataclasses import dataclass
 
@@ -28,6 +27,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from gait.params import ParamError, spec
 from nodes._base import WalkerNode, run_node
+from nodes._realtime import renice
 from trials.bag import TRIAL_INFO_KEY, TRIAL_INFO_TOPIC, BagWriter, qos_of
 
 DEFAULT_TOPICS = ("/joint_states", "/joint_commands", "/walker/state", "/walker/phase", "/walker/plan",
@@ -72,7 +72,7 @@ class Recorder(WalkerNode):
         super().__init__("recorder", (RecorderParams,), **kwargs)
         p: RecorderParams = self.config[0]
         if p.nice:
-            os.nice(p.nice)
+            renice(p.nice)  # every thread: the DDS receive threads are already running
         out = p.out or time.strftime("bags/walker_%Y%m%d_%H%M%S")
         try:
             self.bag = BagWriter(out, split_size_mb=p.split_size_mb, split_duration_s=p.split_duration_s)

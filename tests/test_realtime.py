@@ -40,6 +40,27 @@ print(json.dumps({"applied": applied, "masks": masks, "cpu": cpu}))
     assert got["applied"] == [f"cpu_affinity={got['cpu']}"] and got["masks"] == [[got["cpu"]]], got
 
 
+def test_renice_reaches_every_thread():
+    """The recorder's niceness: Linux keeps one per thread, and the DDS threads run before it is set."""
+    code = """
+import json, os, threading
+from nodes._realtime import renice
+stop = threading.Event()
+worker = threading.Thread(target=stop.wait)
+worker.start()
+before = os.getpriority(os.PRIO_PROCESS, 0)
+renice(3)
+nices = sorted({os.getpriority(os.PRIO_PROCESS, int(t)) for t in os.listdir('/proc/self/task')})
+stop.set()
+worker.join()
+print(json.dumps({"before": before, "nices": nices}))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout)
+    assert got["nices"] == [got["before"] + 3], got
+
+
 def test_gc_freeze():
     before = gc.get_freeze_count()
     try:
