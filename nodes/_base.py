@@ -29,7 +29,7 @@ from msgs_py.records import CodecError, WalkerPhase, WalkerPlan, WalkerState, fr
 from msgs_py.topics import DIAGNOSTICS, DIAGNOSTICS_QOS, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
 from nodes._convert import PlanGate, StampPairs, step_plan
 
-__all__ = ["WalkerNode", "make_executor", "run_node", "spin_until_shutdown"]
+__all__ = ["WalkerNode", "executor_kind", "make_executor", "run_node", "spin_until_shutdown"]
 
 _BIG = 1e300  # ROS ranges need both ends
 
@@ -189,6 +189,14 @@ def own_loop(node, executor) -> None:
         node.spin_once(executor)
 
 
+def executor_kind() -> str:
+    """``WALKER_EXECUTOR``: ``events`` (the default) or ``single``; ValueError naming anything else."""
+    choice = os.environ.get("WALKER_EXECUTOR", "events")
+    if choice not in ("events", "single"):
+        raise ValueError(f"WALKER_EXECUTOR={choice!r}: use 'events' (the default) or 'single'")
+    return choice
+
+
 def make_executor(context=None) -> Executor:
     """The executor every walker process runs its nodes on: rclpy's EventsExecutor, or the
     SingleThreadedExecutor with ``WALKER_EXECUTOR=single``.
@@ -197,11 +205,8 @@ def make_executor(context=None) -> Executor:
     wait set in Python on every callback, which on this graph was most of a sample's cost (the graph at
     500 Hz: sensor->command p50 4.8 ms on it, 1.5 ms on the EventsExecutor; bench/bench_graph_latency.py).
     """
-    choice = os.environ.get("WALKER_EXECUTOR", "events")
-    if choice == "single":
+    if executor_kind() == "single":
         return SingleThreadedExecutor(context=context)
-    if choice != "events":
-        raise ValueError(f"WALKER_EXECUTOR={choice!r}: use 'events' (the default) or 'single'")
     from rclpy.experimental import EventsExecutor
 
     return EventsExecutor(context=context)
@@ -237,7 +242,11 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None,
             return 2
         if isinstance(node, WalkerNode):
             node.apply_realtime()
-        executor = make_executor()
+        try:
+            executor = make_executor()
+        except ValueError as err:
+            print(f"environment error: {err}", file=sys.stderr)
+            return 2
         executor.add_node(node)
         if spin is None:
             spin_until_shutdown(executor)

@@ -28,15 +28,19 @@ def test_ament_index_finds_every_node(name):
     assert os.path.isfile(os.path.join(share, "params", "gait.yaml"))
 
 
-def _start(args):
+def _start(args, env=None):
     return subprocess.Popen([_executable("energy_planner"), *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, env=env)
 
 
-def test_node_runs_with_params_files_and_stops_cleanly_on_sigint(repo_root):
+@pytest.mark.parametrize("executor_kind", ["events", "single"])
+@pytest.mark.parametrize("stop_signal", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_node_runs_with_params_files_and_stops_cleanly(repo_root, stop_signal, executor_kind):
+    """On either executor (nodes._base.make_executor), Ctrl-C and SIGTERM end the node with status 0:
+    rclpy 7.1.6's EventsExecutor.spin() would not return, the spin_once loop does."""
     params = ["--ros-args", "--params-file", str(repo_root / "params/robot.yaml"),
               "--params-file", str(repo_root / "params/gait.yaml"), "-p", "target_speed_mps:=0.35"]
-    proc = _start(params)
+    proc = _start(params, {**os.environ, "WALKER_EXECUTOR": executor_kind})
     context = rclpy.Context()
     rclpy.init(context=context)
     probe = rclpy.create_node("run_probe", context=context)
@@ -48,8 +52,8 @@ def test_node_runs_with_params_files_and_stops_cleanly_on_sigint(repo_root):
             executor.spin_once(timeout_sec=0.1)
             assert proc.poll() is None, proc.communicate()
         assert "energy_planner" in probe.get_node_names()
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=20) == 0
+        proc.send_signal(stop_signal)
+        assert proc.wait(timeout=20) == 0, proc.communicate()
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -71,6 +75,18 @@ def test_bad_params_file_names_the_key(tmp_path):
             proc.wait()
     assert proc.returncode == 2
     assert "la_iv_m: stride 2.0 m is longer than two legs" in err
+
+
+def test_an_unknown_executor_is_named():
+    proc = _start([], {**os.environ, "WALKER_EXECUTOR": "multi"})
+    try:
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 2
+    assert "WALKER_EXECUTOR='multi': use 'events' (the default) or 'single'" in err
 
 
 def test_the_launch_file_starts_executables_that_exist(repo_root):

@@ -98,7 +98,7 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
     from rclpy.executors import ExternalShutdownException
 
     from gait.params import ParamError
-    from nodes._base import make_executor, spin_until_shutdown
+    from nodes._base import executor_kind, make_executor, spin_until_shutdown
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     factories = {"state_estimator": ("nodes.state_estimator", "StateEstimatorNode"),
@@ -107,6 +107,11 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
                  "kick_controller": ("nodes.kick_controller", "KickController"),
                  "swing_generator": ("nodes.swing_generator", "SwingGenerator")}
     argv = ["walker", "--ros-args"] + [a for f in params_files for a in ("--params-file", str(f))]
+    try:
+        executor_kind()  # checked before any node exists
+    except ValueError as err:
+        print(f"walker graph: environment error: {err}", file=sys.stderr)
+        return 2
     rclpy.init(args=argv + list(ros_args))
     created = []
     try:
