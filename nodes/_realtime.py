@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 from gait.params import ParamError, spec
 
-__all__ = ["RealtimeParams", "apply_realtime", "renice"]
+__all__ = ["RealtimeParams", "apply_realtime", "set_niceness"]
 
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
 
@@ -59,11 +59,12 @@ def _threads() -> list[int]:
         return [0]
 
 
-def renice(increment: int) -> None:
-    """``os.nice(increment)`` for every thread of the process (Linux's niceness is per thread: the DDS
-    threads, which take every message off the transport, would keep their own); raises OSError."""
+def set_niceness(nice: int) -> None:
+    """Set the niceness of every thread of the process (Linux keeps one per thread: the DDS threads, which
+    take every message off the transport, would keep their own); raises OSError (below 0 needs
+    CAP_SYS_NICE)."""
     for tid in _threads():
-        os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid) + increment)
+        os.setpriority(os.PRIO_PROCESS, tid, nice)
 
 
 def apply_realtime(rt: RealtimeParams, warn: Callable[[str], None]) -> list[str]:

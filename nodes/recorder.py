@@ -27,7 +27,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from gait.params import ParamError, spec
 from nodes._base import WalkerNode, run_node
-from nodes._realtime import renice
+from nodes._realtime import set_niceness
 from trials.bag import TRIAL_INFO_KEY, TRIAL_INFO_TOPIC, BagWriter, qos_of
 
 DEFAULT_TOPICS = ("/joint_states", "/joint_commands", "/walker/state", "/walker/phase", "/walker/plan",
@@ -49,8 +49,9 @@ class RecorderParams:
     discovery_period_s: float = spec(0.5, "s", "how often the graph is looked up for new topics", lo=0.05)
     take_period_s: float = spec(0.01, "s", "messages are taken from the subscriptions in batches this often "
                                 "(no executor wake-up per message); 0 = one callback per message", lo=0.0)
-    nice: int = spec(19, "", "scheduling niceness of the recorder process: it yields the CPU to the control "
-                     "loop and catches up from its queues (0 = as the other nodes)", lo=0, hi=19)
+    nice: int = spec(19, "", "scheduling niceness of the recorder process: 19 yields the CPU to a real-time "
+                     "control loop and catches up from its queues; below 0 (privileged) it keeps up with a "
+                     "lockstep graph on a loaded machine (walker trial sets -5 there)", lo=-20, hi=19)
 
     def __post_init__(self) -> None:
         for t in self.topic_list:
@@ -72,7 +73,11 @@ class Recorder(WalkerNode):
         super().__init__("recorder", (RecorderParams,), **kwargs)
         p: RecorderParams = self.config[0]
         if p.nice:
-            renice(p.nice)  # every thread: the DDS receive threads are already running
+            try:
+                set_niceness(p.nice)  # every thread: the DDS receive threads are already running
+            except OSError as err:
+                self.get_logger().warning(f"nice {p.nice} refused by the OS ({err.strerror}); recording at "
+                                          "the niceness it was started with")
         out = p.out or time.strftime("bags/walker_%Y%m%d_%H%M%S")
         try:
             self.bag = BagWriter(out, split_size_mb=p.split_size_mb, split_duration_s=p.split_duration_s)

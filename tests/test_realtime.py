@@ -40,16 +40,16 @@ print(json.dumps({"applied": applied, "masks": masks, "cpu": cpu}))
     assert got["applied"] == [f"cpu_affinity={got['cpu']}"] and got["masks"] == [[got["cpu"]]], got
 
 
-def test_renice_reaches_every_thread():
+def test_niceness_reaches_every_thread():
     """The recorder's niceness: Linux keeps one per thread, and the DDS threads run before it is set."""
     code = """
 import json, os, threading
-from nodes._realtime import renice
+from nodes._realtime import set_niceness
 stop = threading.Event()
 worker = threading.Thread(target=stop.wait)
 worker.start()
 before = os.getpriority(os.PRIO_PROCESS, 0)
-renice(3)
+set_niceness(before + 3)
 nices = sorted({os.getpriority(os.PRIO_PROCESS, int(t)) for t in os.listdir('/proc/self/task')})
 stop.set()
 worker.join()

@@ -37,6 +37,9 @@ from trials.matcher import StepMatcher
 ROOT = Path(__file__).resolve().parents[1]
 STARTUP_TIMEOUT_S = 120.0
 CAN_LOCKSTEP_TIMEOUT_S = 5.0  # --robot can-emulated: the hardware bridge's wait for the controllers (wall)
+#: the niceness of the trial's observers (this monitor, the recorder) in lockstep: the graph waits for nothing
+#: but the bridge, so they go ahead of it in the scheduler and keep every sample (needs CAP_SYS_NICE)
+OBSERVER_NICE = -5
 STOP_GRACE_S = 20.0  # > the graph runner's own SIGINT/SIGTERM escalation (2 x 5 s)
 RECORDED = ("/joint_states", "/joint_commands", "/walker/state", "/walker/phase", "/walker/energy", "/odom",
             "/clock", "/walker/trial_info")  # the recorder must listen to these before the sim runs
@@ -106,13 +109,12 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
     from rcl_interfaces.msg import Parameter as ParamMsg
     from rcl_interfaces.msg import ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64, Float64MultiArray, String
     from std_srvs.srv import SetBool, Trigger
 
-    from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, decode
+    from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, from_cdr
     from msgs_py.topics import (
         CLOCK,
         CMD_VEL,
@@ -126,6 +128,8 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
         STEP_LENGTH,
         USER_QOS,
     )
+    from nodes._base import make_executor
+    from nodes._realtime import set_niceness
     from trials.bag import TRIAL_INFO_TOPIC, trial_info
 
     # this process joins the graph too (the monitor): keep DDS on this machine unless told otherwise
@@ -164,8 +168,16 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
     context = rclpy.Context()
     rclpy.init(context=context)
     node = rclpy.create_node("walker_trial_monitor", context=context)
-    executor = SingleThreadedExecutor(context=context)
+    # the nodes' executor, and the record topics read raw (msgs_py.records.from_cdr): the monitor takes
+    # every sample of five streams and must keep up with the lockstep graph on a loaded machine
+    executor = make_executor(context=context)
     executor.add_node(node)
+    if not cfg.realtime:  # like the recorder: observers of a lockstep graph must keep up with it
+        try:
+            set_niceness(OBSERVER_NICE)
+        except OSError as err:
+            log(f"nice {OBSERVER_NICE} refused by the OS ({err.strerror}): on a loaded machine the summary "
+                "may miss samples")
     deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2000, reliability=ReliabilityPolicy.BEST_EFFORT)
     latest: dict[str, object] = {}
     clock = {"t": -1.0}
@@ -176,8 +188,8 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
                          stop_at_s=cfg.stop_at_s, terrain=cfg.terrain)
     stops = StopWatch()
 
-    def on_phase(msg):
-        ph = decode(WalkerPhase, msg, PHASE)
+    def on_phase(data: bytes):
+        ph = from_cdr(WalkerPhase, data, PHASE)
         latest["phase"] = ph
         matcher.phase(ph)
         odom = latest.get("odom")
@@ -185,8 +197,8 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
                      math.nan if odom is None else float(odom.twist.twist.linear.x))
 
     def on_record(kind: str, cls, topic: str, feed):
-        def callback(m):
-            r = decode(cls, m, topic)
+        def callback(data: bytes):
+            r = from_cdr(cls, data, topic)
             latest[kind] = r
             feed(r)
         return callback
@@ -196,13 +208,13 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
         matcher.odom(m.header.stamp.sec, m.header.stamp.nanosec, float(m.twist.twist.linear.x))
 
     node.create_subscription(Float64MultiArray, STATE, on_record("state", WalkerState, STATE, matcher.state),
-                             deep)
+                             deep, raw=True)
     node.create_subscription(Float64MultiArray, ENERGY,
-                             on_record("energy", EnergyStatus, ENERGY, matcher.energy), deep)
+                             on_record("energy", EnergyStatus, ENERGY, matcher.energy), deep, raw=True)
     node.create_subscription(Odometry, "/odom", on_odom, deep)
-    node.create_subscription(Float64MultiArray, PHASE, on_phase, deep)
+    node.create_subscription(Float64MultiArray, PHASE, on_phase, deep, raw=True)
     node.create_subscription(Float64MultiArray, PLAN, on_record("plan", WalkerPlan, PLAN, lambda r: None),
-                             PLAN_QOS)
+                             PLAN_QOS, raw=True)
     node.create_subscription(Clock, CLOCK, lambda m: clock.__setitem__(
         "t", m.clock.sec + m.clock.nanosec * 1e-9), deep)
     diagnostics: dict[str, dict[str, str]] = {}
@@ -252,9 +264,10 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
                                       env=_env(), start_new_session=True))
         procs.append(subprocess.Popen(graph_cmd, cwd=ROOT, env=_env(), start_new_session=True))
         if cfg.record is not None:  # stopped last (see finally), so it has everything
-            # lockstep: the run waits for the graph anyway, so the recorder runs at normal priority and keeps
-            # every sample; wall-paced, it yields the CPU to the control loop (its default niceness)
-            nice = [] if cfg.realtime else ["-p", "nice:=0"]
+            # lockstep: the graph waits for nothing but the bridge, so the recorder runs ahead of it in the
+            # scheduler (OBSERVER_NICE) and keeps every sample; wall-paced, it yields the CPU to the control
+            # loop (its default niceness)
+            nice = [] if cfg.realtime else ["-p", f"nice:={OBSERVER_NICE}"]
             recorder = subprocess.Popen([sys.executable, "-m", "nodes.recorder", "--ros-args", "-p",
                                          f"out:={cfg.record}", *nice], cwd=ROOT, env=_env(),
                                         start_new_session=True)
