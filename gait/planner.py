@@ -263,10 +263,11 @@ class StepPlanner:
             stride_m = self.stop_stride(speed).stride_m
         step = terrain or TerrainStep(stride_m)
         stride_m = step.stride_m
+        sg = self.stride_gait(stride_m)
+        l_s = float(self.support_length(speed))
         if step.rise_m or step.stance_lf_end_m:
-            sg = self.stride_gait(stride_m)
-            ev = stair_events(self.robot, sg.la_ii_m, sg.ha_ii_m, sg.ha_iii_m, sg.la_iv_m,
-                              float(self.support_length(speed)), step.rise_m, step.stance_lf_end_m)
+            ev = stair_events(self.robot, sg.la_ii_m, sg.ha_ii_m, sg.ha_iii_m, sg.la_iv_m, l_s, step.rise_m,
+                              step.stance_lf_end_m)
         else:
             ev = self.events(speed, stride_m)
         cond, bz = g.condition, g.condition1_bz_m
@@ -281,11 +282,9 @@ class StepPlanner:
         C[0], B[0] = solve_constraint(p_lift, ev.pp_ii, a_lift, ev.pa_ii, cond, bz)
         C[1], B[1] = solve_constraint(ev.pp_ii, ev.pp_iii, ev.pa_ii, ev.pa_iii, cond, bz)
         C[2], B[2] = solve_constraint(ev.pp_iii, ev.pp_iv, ev.pa_iii, ev.pa_iv, cond, bz)
-        l_s = float(self.support_length(speed))
         e_target = float(midstance_target_energy(C[0], B[0], l_s, speed, self.robot, g.energy_offset_j,
                                                  step.stance_lf_end_m))
         r = self.robot
         e_target -= (r.m_p_kg + r.m_a_kg) * r.g_mps2 * (step.stance_lf_end_m - step.stance_lf_start_m)
-        stride = self.stride_gait(stride_m).la_iv_m
-        return StepPlan(float(speed), e_target, l_s, float(ev.theta_iii), C, B, GaitMode(mode), lean, stride,
-                        step.rise_m, step.stance_lf_start_m, step.stance_lf_end_m)
+        return StepPlan(float(speed), e_target, l_s, float(ev.theta_iii), C, B, GaitMode(mode), lean,
+                        sg.la_iv_m, step.rise_m, step.stance_lf_start_m, step.stance_lf_end_m)

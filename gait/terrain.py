@@ -71,12 +71,9 @@ class Terrain:
         then ``n`` steps down to the floor."""
         if not (n >= 1 and 0.0 < height_m <= 0.1 and tread_m > 0):
             raise ParamError(f"stairs: need n >= 1 steps of height in (0, 0.1] m, got {n} x {height_m} m")
-        edges = [start_m + k * tread_m for k in range(2 * n + 1)]
-        heights = [height_m * (k + 1) for k in range(n)] + [height_m * n] + [height_m * (n - 1 - k)
-                                                                             for k in range(n)]
-        # the landing is one tread at the top: merge it into the last step up
-        edges.pop(n)
-        heights.pop(n)
+        # the landing (one tread at the top) belongs to the last step up: no edge at k = n
+        edges = [start_m + k * tread_m for k in range(2 * n + 1) if k != n]
+        heights = [height_m * (k + 1) for k in range(n)] + [height_m * (n - 1 - k) for k in range(n)]
         return cls(tuple(edges), tuple(heights))
 
     @classmethod
