@@ -63,29 +63,29 @@ def test_node_runs_with_params_files_and_stops_cleanly(repo_root, stop_signal, e
         rclpy.try_shutdown(context=context)
 
 
-def test_bad_params_file_names_the_key(tmp_path):
-    bad = tmp_path / "gait.yaml"
-    bad.write_text("/**:\n  ros__parameters:\n    la_iv_m: 2.0\n")
-    proc = _start(["--ros-args", "--params-file", str(bad)])
+def _run_to_exit(args, env=None) -> tuple[int, str]:
+    """Start the node, wait for it to exit (killed after 30 s); its exit status and stderr."""
+    proc = _start(args, env)
     try:
-        out, err = proc.communicate(timeout=30)
+        _, err = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert proc.returncode == 2
+    return proc.returncode, err
+
+
+def test_bad_params_file_names_the_key(tmp_path):
+    bad = tmp_path / "gait.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    la_iv_m: 2.0\n")
+    status, err = _run_to_exit(["--ros-args", "--params-file", str(bad)])
+    assert status == 2
     assert "la_iv_m: stride 2.0 m is longer than two legs" in err
 
 
 def test_an_unknown_executor_is_named():
-    proc = _start([], {**os.environ, "WALKER_EXECUTOR": "multi"})
-    try:
-        out, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 2
+    status, err = _run_to_exit([], {**os.environ, "WALKER_EXECUTOR": "multi"})
+    assert status == 2
     assert "WALKER_EXECUTOR='multi': use 'events' (the default) or 'single'" in err
 
 
