@@ -19,6 +19,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from gait.steps import REST_SPEED_MPS
+
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_STOPS = "5.0,5.3,5.6,5.9,6.2,6.5,6.8,7.1,7.4,7.7"
 AFTER_STOP_S = 5.0
@@ -49,7 +51,8 @@ def main() -> int:
                **d["stop"]}
         stops.append(row)
         say(f"stop at {t:5.2f} s: stride {row['stride_m']} m, {row['touchdowns']} touchdowns, standing "
-            f"after {row['standing_after_s']} s, at rest (< 0.02 m/s) after {row['at_rest_after_s']} s, "
+            f"after {row['standing_after_s']} s, at rest (< {REST_SPEED_MPS} m/s) after "
+            f"{row['at_rest_after_s']} s, "
             f"final speed {row['final_speed']:+.4f} m/s, fell {row['fell']}, stopped {row['stopped']}")
     for i in range(a.starts):
         d = trial(["--speed", str(a.speed), "--start", "standing", "--duration", str(6.0 + i)])
@@ -59,9 +62,9 @@ def main() -> int:
                        "first_step_within_0.03": near})
         say(f"start {i}: fell {d['fell']}, midstance speeds {[round(v, 3) for v in speeds if v]}, first step "
             f"within 0.03 m/s: {near}")
-    n_ok = sum(r["stopped"] and not r["fell"] and abs(r["final_speed"]) < 0.02 and r["touchdowns"] <= 3
-               for r in stops)
-    say(f"stops: {n_ok} of {len(stops)} standing, < 0.02 m/s, within 3 touchdowns")
+    n_ok = sum(r["stopped"] and not r["fell"] and abs(r["final_speed"]) < REST_SPEED_MPS
+               and r["touchdowns"] <= 3 for r in stops)
+    say(f"stops: {n_ok} of {len(stops)} standing, < {REST_SPEED_MPS} m/s, within 3 touchdowns")
     if a.json:
         print(json.dumps({"stops": stops, "starts": starts, "stops_ok": n_ok}, indent=1))
     return 0
