@@ -30,6 +30,7 @@ import gc
 import json
 import os
 import signal
+import struct
 import subprocess
 import sys
 import time
@@ -47,9 +48,14 @@ from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES  # noqa: E4
 from nodes._base import make_executor  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
+#: a JointState's header stamp in its CDR bytes: int32 sec, uint32 nanosec after the 4-byte encapsulation
+#: (little endian, as every publisher on this machine writes it)
+_STAMP = struct.Struct("<iI")
 #: the real-time options of the "_rt" modes (nodes/_realtime.py); refusals are logged by the nodes
 RT_OPTIONS = ("rt_priority:=20", "mlockall:=true", "gc_freeze:=true")
 MODES = ("floor", "separate", "separate_rt", "composed", "composed_rt")
+#: run only when named: the composed graph with its nodes exchanging the walker topics over DDS
+EXTRA_MODES = ("composed_dds",)
 STANDING = {"boom_x": 0.0, "boom_z": 0.45, "boom_pitch": 0.0, "left_hip": 0.33, "right_hip": -0.33,
             "left_leg": 0.0, "right_leg": 0.0, "left_spring": 0.01, "right_spring": 0.01}
 RELAY = """
@@ -97,9 +103,10 @@ def measure(out_topic: str, in_topic: str, rate_hz: float, duration_s: float, wa
     first_reply: dict[int, float] = {}  # sample stamp (ns) -> latency (s) of its first answer
     sent = {"n": 0, "measuring": False}
 
-    def on_reply(msg: JointState) -> None:
+    def on_reply(data: bytes) -> None:  # raw: the header's stamp, without deserialising the message
         if sent["measuring"]:
-            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            sec, nanosec = _STAMP.unpack_from(data, 4)
+            stamp = sec * 1_000_000_000 + nanosec
             first_reply.setdefault(stamp, (clock.now().nanoseconds - stamp) * 1e-9)
 
     def tick() -> None:
@@ -109,7 +116,7 @@ def measure(out_topic: str, in_topic: str, rate_hz: float, duration_s: float, wa
         if sent["measuring"]:
             sent["n"] += 1
 
-    node.create_subscription(JointState, in_topic, on_reply, CONTROL_QOS)
+    node.create_subscription(JointState, in_topic, on_reply, CONTROL_QOS, raw=True)
     node.create_timer(1.0 / rate_hz, tick)
     executor = make_executor(context=context)
     executor.add_node(node)
@@ -150,6 +157,8 @@ def run(mode: str, rate_hz: float, duration_s: float, record: bool = False) -> d
         cmd = [sys.executable, "-m", "trials.cli", "graph"]
         if mode.startswith("composed"):
             cmd.append("--composed")
+        if mode == "composed_dds":
+            cmd.append("--no-intra-process")
         if mode.endswith("_rt"):
             cmd += ["--ros-args", *(a for opt in RT_OPTIONS for a in ("-p", opt))]
         procs = [_start(cmd)]
@@ -193,8 +202,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=60.0, help="measured seconds per case (default 60)")
     ap.add_argument("--rates", type=float, nargs="+", default=[500.0, 1000.0])
-    ap.add_argument("--modes", nargs="+", default=list(MODES), choices=MODES,
-                    help="_rt: with " + " ".join(RT_OPTIONS))
+    ap.add_argument("--modes", nargs="+", default=list(MODES), choices=MODES + EXTRA_MODES,
+                    help="_rt: with " + " ".join(RT_OPTIONS) + "; composed_dds (only when named): composed "
+                         "with --no-intra-process")
     ap.add_argument("--record", action="store_true",
                     help="run every graph mode twice, without and with the recorder, and give the p99 cost")
     ap.add_argument("--pairs", type=int, default=1,

@@ -10,7 +10,9 @@ ros2_control reads a NaN command).
 
 from __future__ import annotations
 
+import functools
 import math
+import struct
 from dataclasses import dataclass, field
 
 from builtin_interfaces.msg import Time
@@ -73,33 +75,51 @@ def encode_joint_state(sample: JointSample) -> JointState:
     return msg
 
 
-def _columns(msg: JointState, topic: str, allowed: tuple[str, ...], nan_is_absent: bool = False
-             ) -> dict[str, dict[str, float]]:
-    names = list(msg.name)
+def _columns(names: list[str], columns: tuple, topic: str, allowed: tuple[str, ...],
+             nan_is_absent: bool = False) -> dict[str, dict[str, float]]:
+    """``{"position": {...}, "velocity": {...}, "effort": {...}}`` of a JointState's names and columns,
+    checked: every name allowed and named once, every column empty or one value per name, every value
+    finite (or, with ``nan_is_absent``, NaN for "not commanded", left out)."""
+    _check_names(tuple(names), topic, allowed)
+    out = {}
+    for col, values in zip(("position", "velocity", "effort"), columns, strict=True):
+        if values and len(values) != len(names):
+            raise CodecError(topic, col, f"{len(values)} values for {len(names)} joints")
+        if not all(map(math.isfinite, values)):
+            for n, v in zip(names, values, strict=False):
+                if not math.isfinite(v) and not (nan_is_absent and math.isnan(v)):
+                    raise CodecError(topic, n, f"{col} is {v}: not a finite number")
+            out[col] = {n: float(v) for n, v in zip(names, values, strict=False) if not math.isnan(v)}
+        else:
+            out[col] = dict(zip(names, map(float, values), strict=False))
+    return out
+
+
+@functools.lru_cache(maxsize=256)
+def _check_names(names: tuple[str, ...], topic: str, allowed: tuple[str, ...]) -> None:
+    """CodecError for a joint named twice or not in ``allowed`` (cached: a stream names the same joints)."""
     if len(set(names)) != len(names):
         dup = next(n for n in names if names.count(n) > 1)
         raise CodecError(topic, dup, "joint named twice")
     for n in names:
         if n not in allowed:
             raise CodecError(topic, n, f"unknown joint (expected one of {', '.join(allowed)})")
-    out = {}
-    for col in ("position", "velocity", "effort"):
-        values = list(getattr(msg, col))
-        if values and len(values) != len(names):
-            raise CodecError(topic, col, f"{len(values)} values for {len(names)} joints")
-        for n, v in zip(names, values, strict=False):
-            if not math.isfinite(v) and not (nan_is_absent and math.isnan(v)):
-                raise CodecError(topic, n, f"{col} is {v}: not a finite number")
-        out[col] = {n: float(v) for n, v in zip(names, values, strict=False) if not math.isnan(v)}
-    return out
+
+
+def _msg_columns(msg: JointState) -> tuple:
+    return msg.position, msg.velocity, msg.effort
 
 
 def decode_joint_state(msg: JointState, topic: str = "/joint_states") -> JointSample:
-    cols = _columns(msg, topic, JOINT_NAMES)
-    if not cols["position"] and msg.name:
+    return _joint_sample(msg.header.stamp.sec, msg.header.stamp.nanosec, list(msg.name), _msg_columns(msg),
+                         topic)
+
+
+def _joint_sample(sec: int, nanosec: int, names: list[str], columns: tuple, topic: str) -> JointSample:
+    cols = _columns(names, columns, topic, JOINT_NAMES)
+    if not cols["position"] and names:
         raise CodecError(topic, "position", "joint states without positions")
-    return JointSample(msg.header.stamp.sec, msg.header.stamp.nanosec, cols["position"], cols["velocity"],
-                       cols["effort"])
+    return JointSample(sec, nanosec, cols["position"], cols["velocity"], cols["effort"])
 
 
 def encode_joint_command(cmd: JointCommand) -> JointState:
@@ -121,6 +141,118 @@ def encode_joint_command(cmd: JointCommand) -> JointState:
 
 
 def decode_joint_command(msg: JointState, topic: str = "/joint_commands") -> JointCommand:
-    cols = _columns(msg, topic, ACTUATED_JOINTS, nan_is_absent=True)
+    cols = _columns(list(msg.name), _msg_columns(msg), topic, ACTUATED_JOINTS, nan_is_absent=True)
     return JointCommand(msg.header.stamp.sec, msg.header.stamp.nanosec, cols["position"], cols["velocity"],
                         cols["effort"], msg.header.frame_id)
+
+
+# -- the serialized (CDR) form, for publish(bytes) and raw subscriptions --------------------------------
+# sensor_msgs/JointState in CDR, little endian, after the 4-byte encapsulation header (alignment counts
+# from there): header.stamp (int32 sec, uint32 nanosec), header.frame_id (uint32 length with the NUL,
+# the bytes, NUL), name (uint32 count, then each string as frame_id, 4-aligned), then position, velocity
+# and effort, each a uint32 count and, if not empty, the float64 values 8-aligned. Padding is zero.
+_ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR, little endian
+_U32 = struct.Struct("<I")
+_STAMP = struct.Struct("<iI")
+
+
+def _pad(n: int, k: int) -> bytes:
+    return bytes(-n % k)
+
+
+@functools.lru_cache(maxsize=64)
+def _names_cdr(frame_id: str, names: tuple[str, ...]) -> bytes:
+    """frame_id and the names, as serialized from offset 8 (after the stamp): the same in every message
+    of one source commanding one set of joints, so written once."""
+    out = bytearray()
+
+    def string(text: str) -> None:
+        raw = text.encode().split(b"\0", 1)[0] + b"\0"  # a NUL ends the string, as rclpy writes it
+        out.extend(_pad(8 + len(out), 4) + _U32.pack(len(raw)) + raw)
+
+    string(frame_id)
+    out += _pad(8 + len(out), 4) + _U32.pack(len(names))
+    for name in names:
+        string(name)
+    return bytes(out)
+
+
+def joint_state_cdr(sec: int, nanosec: int, frame_id: str, names: tuple[str, ...], columns: tuple) -> bytes:
+    """The CDR bytes of a JointState: ``columns`` is (position, velocity, effort), each empty or one
+    float per name. rclpy's ``deserialize_message`` reads them back (tests/test_msgs_codecs.py)."""
+    out = bytearray(_ENCAPSULATION)
+    out += _STAMP.pack(sec, nanosec) + _names_cdr(frame_id, names)
+    for values in columns:
+        out += _pad(len(out) - 4, 4) + _U32.pack(len(values))
+        if values:
+            out += _pad(len(out) - 4, 8) + struct.pack(f"<{len(values)}d", *values)
+    return bytes(out)
+
+
+def joint_command_cdr(cmd: JointCommand) -> bytes:
+    """:func:`encode_joint_command`'s message, serialized: the same checks, the same bytes to a reader."""
+    names = tuple(dict.fromkeys([*cmd.position, *cmd.velocity, *cmd.effort]))
+    columns = []
+    for col in ("position", "velocity", "effort"):
+        values = getattr(cmd, col)
+        if values and not all(map(math.isfinite, values.values())):
+            bad = [n for n, v in values.items() if not math.isfinite(v)]
+            raise ValueError(f"joint command: {col} of {', '.join(bad)} is not a finite number")
+        columns.append([float(values.get(n, math.nan)) for n in names] if values else [])
+    return joint_state_cdr(cmd.stamp_sec, cmd.stamp_nanosec, cmd.source, names, tuple(columns))
+
+
+def _read_cdr(data: bytes) -> tuple[int, int, str, list[str], tuple]:
+    """(sec, nanosec, frame_id, names, columns) of a little-endian JointState; struct.error, IndexError
+    or UnicodeDecodeError for bytes that are not one."""
+    if data[:2] != _ENCAPSULATION[:2]:
+        raise ValueError("not little-endian CDR")
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    off = 12
+
+    def string() -> str:
+        nonlocal off
+        off += -(off - 4) % 4
+        (n,) = _U32.unpack_from(data, off)
+        if n == 0 or data[off + 3 + n] != 0:
+            raise ValueError("string without its NUL")
+        text = data[off + 4:off + 3 + n].decode()
+        off += 4 + n
+        return text
+
+    frame_id = string()
+    off += -(off - 4) % 4
+    (count,) = _U32.unpack_from(data, off)
+    off += 4
+    if count > len(data):
+        raise ValueError("name count past the message's end")
+    names = [string() for _ in range(count)]
+    columns = []
+    for _ in range(3):
+        off += -(off - 4) % 4
+        (n,) = _U32.unpack_from(data, off)
+        off += 4
+        if n:
+            off += -(off - 4) % 8
+            columns.append(struct.unpack_from(f"<{n}d", data, off))
+            off += 8 * n
+        else:
+            columns.append(())
+    return sec, nanosec, frame_id, names, tuple(columns)
+
+
+def joint_state_from_cdr(data: bytes, topic: str = "/joint_states") -> JointSample:
+    """:func:`decode_joint_state` of a raw (serialized) message: the same checks, the same CodecError.
+    Bytes this reader does not take (another byte order, a malformed message) go through rclpy's
+    deserializer, which names what it cannot read."""
+    try:
+        sec, nanosec, _, names, columns = _read_cdr(data)
+    except (ValueError, IndexError, struct.error):
+        from rclpy.serialization import deserialize_message
+
+        try:
+            msg = deserialize_message(data, JointState)
+        except Exception as err:  # rclpy raises a bare RuntimeError for bytes it cannot read
+            raise CodecError(topic, None, f"not a JointState: {err}") from err
+        return decode_joint_state(msg, topic)
+    return _joint_sample(sec, nanosec, names, columns, topic)

@@ -28,6 +28,7 @@ from gait.planner import StepPlan
 from msgs_py.records import CodecError, WalkerPhase, WalkerPlan, WalkerState, from_cdr
 from msgs_py.topics import DIAGNOSTICS, DIAGNOSTICS_QOS, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
 from nodes._convert import PlanGate, StampPairs, step_plan
+from nodes._intra import IntraProcess, RecordPublisher
 
 __all__ = ["WalkerNode", "executor_kind", "make_executor", "run_node", "spin_until_shutdown"]
 
@@ -39,8 +40,11 @@ class WalkerNode(Node):
 
     HARDWARE_ID = "intermittent_walker"  # /diagnostics hardware_id
 
-    def __init__(self, name: str, param_classes: Sequence[type], **kwargs: Any):
+    def __init__(self, name: str, param_classes: Sequence[type], *, intra_process: IntraProcess | None = None,
+                 **kwargs: Any):
         super().__init__(name, **kwargs)
+        #: the record topics' in-process bus of a composed graph (nodes._intra), or None: over DDS
+        self.intra_process = intra_process
         self._param_classes = tuple(param_classes)
         for cls in self._param_classes:
             for pname, spec in param_specs(cls).items():
@@ -87,11 +91,22 @@ class WalkerNode(Node):
         holds the old one."""
         self._on_config.append(callback)
 
-    # -- input -----------------------------------------------------------------------------------------
+    # -- records ---------------------------------------------------------------------------------------
+    def create_record_publisher(self, topic: str, qos) -> RecordPublisher:
+        """A msgs_py record topic's publisher: ``publish(record)``, over DDS or, in a composed graph,
+        through the in-process bus first (nodes._intra)."""
+        publisher = self.create_publisher(Float64MultiArray, topic, qos)
+        return RecordPublisher(publisher, topic, self.intra_process)
+
     def subscribe_record(self, cls: type, topic: str, qos, callback: Callable[[Any], None]) -> None:
         """Subscribe to a msgs_py record topic: ``callback(record)`` for a valid message; a malformed one
         is rejected (counted, logged) and never reaches the callback. The subscription is raw: the record
-        is read from the serialized bytes (msgs_py.records.from_cdr), with decode's checks."""
+        is read from the serialized bytes (msgs_py.records.from_cdr), with decode's checks. In a composed
+        graph the record comes from the in-process bus instead (nodes._intra), read by the same codec."""
+        if self.intra_process is not None:
+            self.intra_process.subscribe(topic, callback, self.reject)
+            return
+
         def on_message(data: bytes) -> None:
             try:
                 record = from_cdr(cls, data, topic)

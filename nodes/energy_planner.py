@@ -23,14 +23,14 @@ from __future__ import annotations
 import math
 
 from geometry_msgs.msg import Twist
-from std_msgs.msg import Float64, Float64MultiArray
+from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 from gait.controller import GaitSequencer, plan_from
 from gait.params import GaitParams, ParamError, RobotParams
 from gait.phase import Event, Phase
 from gait.planner import GaitMode, StepPlan, StepPlanner
-from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, to_cdr
+from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState
 from msgs_py.topics import CMD_VEL, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE, STEP_LENGTH, USER_QOS
 from nodes._base import WalkerNode, run_node
 from nodes._convert import StampPairs, model_state
@@ -62,7 +62,7 @@ class EnergyPlanner(WalkerNode):
         self.sequencer = GaitSequencer(self.config[1].start_standing)
         self.step_index = 0
         self.plans_published = 0
-        self._pub = self.create_publisher(Float64MultiArray, PLAN, PLAN_QOS)
+        self._pub = self.create_record_publisher(PLAN, PLAN_QOS)
         # plan from the very sample that touched down (the stance foot switches at that sample): each state
         # meets the phase computed from it, in whichever order the two topics arrive
         self._pairs = StampPairs(self._on_sample)
@@ -129,7 +129,7 @@ class EnergyPlanner(WalkerNode):
                                    f"estimation at {self.target_speed:.3f} m/s)")
         record = plan_record(plan, stamp_sec=s.stamp_sec, stamp_nanosec=s.stamp_nanosec,
                              step_index=self.step_index, stance_left=s.stance_left)
-        self._pub.publish(to_cdr(record))
+        self._pub.publish(record)
         self.plans_published += 1
         return record
 

@@ -16,13 +16,12 @@ the state they answer; ``/walker/energy`` reports every sample.
 from __future__ import annotations
 
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
 from gait.controller import KickCore
 from gait.params import GaitParams, RobotParams
 from gait.phase import Event, Phase
-from msgs_py.joints import encode_joint_command
-from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState, to_cdr
+from msgs_py.joints import joint_command_cdr
+from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState
 from msgs_py.topics import CONTROL_QOS, ENERGY, JOINT_COMMANDS
 from nodes._base import WalkerNode, run_node
 from nodes._convert import joint_command, model_state
@@ -39,7 +38,7 @@ class KickController(WalkerNode):
         self._last_t: float | None = None
         self.commands = 0
         self._cmd_pub = self.create_publisher(JointState, JOINT_COMMANDS, CONTROL_QOS)
-        self._energy_pub = self.create_publisher(Float64MultiArray, ENERGY, CONTROL_QOS)
+        self._energy_pub = self.create_record_publisher(ENERGY, CONTROL_QOS)
         self.subscribe_samples(self._on_sample)
 
     @property
@@ -63,12 +62,12 @@ class KickController(WalkerNode):
         if self.step_plan is None or dt < 0.0:
             return  # nothing to aim at yet, or an out-of-order sample (a repeated one gets the hold)
         out = self.core.update(model_state(s), self.step_plan, self.phase, dt, self.step_index)
-        self._cmd_pub.publish(encode_joint_command(joint_command(out.commands, s, self.get_name())))
-        self._energy_pub.publish(to_cdr(EnergyStatus(
+        self._cmd_pub.publish(joint_command_cdr(joint_command(out.commands, s, self.get_name())))
+        self._energy_pub.publish(EnergyStatus(
             stamp_sec=s.stamp_sec, stamp_nanosec=s.stamp_nanosec, step_index=self.plan.step_index,
             energy_j=out.energy_j, target_energy_j=self.step_plan.target_energy_j,
             energy_error_j=out.energy_error_j, kick_rate_mps=out.rate_mps,
-            kick_displacement_m=out.displacement_m)))
+            kick_displacement_m=out.displacement_m))
         self.commands += 1
 
     def diagnostic_values(self) -> dict[str, str]:

@@ -21,13 +21,11 @@ from __future__ import annotations
 
 import math
 
-from std_msgs.msg import Float64MultiArray
-
 from gait.contact import ContactKind, ContactMonitor, by_leg
 from gait.params import ContactParams, GaitParams, RobotParams
 from gait.phase import Event, PhaseTracker
 from gait.planner import GaitMode, StepPlanner
-from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, to_cdr
+from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState
 from msgs_py.topics import CONTROL_QOS, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
 from nodes._base import WalkerNode, run_node
 from nodes._realtime import RealtimeParams
@@ -42,7 +40,7 @@ class PhaseDetector(WalkerNode):
         self.contact = ContactMonitor(self.config[3])
         self.on_config(self._apply_config)
         self.events_seen = 0
-        self._pub = self.create_publisher(Float64MultiArray, PHASE, CONTROL_QOS)
+        self._pub = self.create_record_publisher(PHASE, CONTROL_QOS)
         self.subscribe_record(WalkerState, STATE, SAMPLE_QOS, self._on_state)
         self.subscribe_record(WalkerPlan, PLAN, PLAN_QOS, self._on_plan)
 
@@ -61,11 +59,11 @@ class PhaseDetector(WalkerNode):
             self.events_seen += 1
         forces = by_leg(s.stance_left, (s.grf_stance_x_n, s.grf_stance_z_n), (s.grf_rear_x_n, s.grf_rear_z_n))
         contact = self.contact.update(s.stamp_s, phase, s.stance_left, forces, s.hip_z_m).event
-        self._pub.publish(to_cdr(WalkerPhase(
+        self._pub.publish(WalkerPhase(
             stamp_sec=s.stamp_sec, stamp_nanosec=s.stamp_nanosec, phase=int(phase), event=int(event),
             step_index=self.tracker.step_index, time_in_phase_s=self.tracker.time_in_phase(s.stamp_s),
             contact_event=int(contact.kind) if contact else 0,
-            contact_event_left=bool(contact and contact.leg == "left"))))
+            contact_event_left=bool(contact and contact.leg == "left")))
 
     def diagnostic_values(self) -> dict[str, str]:
         values = {"phase": self.tracker.phase.name, "step": str(self.tracker.step_index),

@@ -11,12 +11,11 @@ came from.
 from __future__ import annotations
 
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
 from gait.estimator import StateEstimator
 from gait.params import EstimatorParams, RobotParams
-from msgs_py.joints import decode_joint_state
-from msgs_py.records import WalkerState, to_cdr
+from msgs_py.joints import joint_state_from_cdr
+from msgs_py.records import WalkerState
 from msgs_py.topics import CONTROL_QOS, JOINT_STATES, SAMPLE_QOS, STATE
 from nodes._base import WalkerNode, run_node
 from nodes._realtime import RealtimeParams
@@ -28,17 +27,19 @@ class StateEstimatorNode(WalkerNode):
         self._estimator = self._make(self.config)
         self.on_config(lambda cfg: setattr(self, "_estimator", self._make(cfg)))
         self.published = 0
-        self._pub = self.create_publisher(Float64MultiArray, STATE, CONTROL_QOS)
-        self.create_subscription(JointState, JOINT_STATES, self._on_joint_states, SAMPLE_QOS)
+        self._pub = self.create_record_publisher(STATE, CONTROL_QOS)
+        self.create_subscription(JointState, JOINT_STATES, self._on_joint_states, SAMPLE_QOS, raw=True)
 
     @staticmethod
     def _make(config: tuple) -> StateEstimator:
         robot, est = config[0], config[1]
         return StateEstimator.from_params(robot, est)
 
-    def _on_joint_states(self, msg: JointState) -> None:
+    def _on_joint_states(self, data: bytes) -> None:
+        """A raw ``/joint_states`` message (msgs_py.joints.joint_state_from_cdr reads it, with
+        decode_joint_state's checks)."""
         try:
-            sample = decode_joint_state(msg, JOINT_STATES)
+            sample = joint_state_from_cdr(data, JOINT_STATES)
             s = self._estimator.update(sample.position, sample.velocity, sample.effort)
         except ValueError as err:  # CodecError, or a joint missing from the sample
             self.reject(JOINT_STATES, err)
@@ -53,7 +54,7 @@ class StateEstimatorNode(WalkerNode):
             stance_spring_m=s.stance_spring, rear_spring_m=s.rear_spring, contact_left=s.contact_left,
             contact_right=s.contact_right, grf_stance_x_n=fx_s, grf_stance_z_n=fz_s, grf_rear_x_n=fx_r,
             grf_rear_z_n=fz_r, hip_z_m=s.hip_z)
-        self._pub.publish(to_cdr(state))
+        self._pub.publish(state)
         self.published += 1
 
     def diagnostic_values(self) -> dict[str, str]:

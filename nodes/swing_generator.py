@@ -18,7 +18,7 @@ from sensor_msgs.msg import JointState
 from gait.controller import SwingCore
 from gait.params import RobotParams, SwingParams
 from gait.phase import Phase
-from msgs_py.joints import encode_joint_command
+from msgs_py.joints import joint_command_cdr
 from msgs_py.records import WalkerPhase, WalkerState
 from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS
 from nodes._base import WalkerNode, run_node
@@ -43,7 +43,7 @@ class SwingGenerator(WalkerNode):
             return
         out = self.core.update(model_state(s), self.step_plan, self.phase)
         self.clamped += int(out.clamped)
-        self._pub.publish(encode_joint_command(joint_command(out.commands, s, self.get_name())))
+        self._pub.publish(joint_command_cdr(joint_command(out.commands, s, self.get_name())))
         self.commands += 1
 
     def diagnostic_values(self) -> dict[str, str]:

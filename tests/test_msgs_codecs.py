@@ -4,8 +4,10 @@ import dataclasses
 import math
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
 
 from msgs_py.joints import (
     ACTUATED_JOINTS,
@@ -16,6 +18,8 @@ from msgs_py.joints import (
     decode_joint_state,
     encode_joint_command,
     encode_joint_state,
+    joint_command_cdr,
+    joint_state_from_cdr,
 )
 from msgs_py.records import (
     CodecError,
@@ -203,6 +207,74 @@ def test_joint_messages_are_checked_by_name():
     cmd = encode_joint_command(JointCommand(0, 0, effort={"boom_x": 1.0}))
     with pytest.raises(CodecError, match="'boom_x': unknown joint"):  # not actuated: never commanded
         decode_joint_command(cmd)
+
+
+# -- JointState as raw CDR (msgs_py.joints.joint_state_cdr / joint_command_cdr / joint_state_from_cdr) ------
+def _same(a: JointState, b: JointState) -> bool:
+    """Message equality with NaN equal to NaN (a command's "not commanded")."""
+    def cols(m):
+        return [[repr(v) for v in getattr(m, c)] for c in ("position", "velocity", "effort")]
+    return (a.header == b.header and list(a.name) == list(b.name) and cols(a) == cols(b))
+
+
+@given(st.dictionaries(st.sampled_from(ACTUATED_JOINTS), finite),
+       st.dictionaries(st.sampled_from(ACTUATED_JOINTS), finite),
+       st.dictionaries(st.sampled_from(ACTUATED_JOINTS), finite), st.text(max_size=20),
+       st.integers(-2**31, 2**31 - 1), st.integers(0, 2**32 - 1))
+def test_a_raw_command_deserializes_to_the_encoded_message(position, velocity, effort, source, sec, nsec):
+    """rclpy's deserializer is the judge: the bytes read as encode_joint_command's message serialized by
+    rclpy (a NUL ends a string in both), whatever the columns given (empty ones too: an empty float64
+    sequence has no alignment padding)."""
+    cmd = JointCommand(sec, nsec, position, velocity, effort, source)
+    back = deserialize_message(joint_command_cdr(cmd), JointState)
+    assert _same(back, deserialize_message(serialize_message(encode_joint_command(cmd)), JointState))
+
+
+def test_a_raw_command_refuses_what_the_message_refuses():
+    with pytest.raises(ValueError, match="effort of left_hip"):
+        joint_command_cdr(JointCommand(0, 0, effort={"left_hip": float("nan")}))
+
+
+names = st.lists(st.one_of(st.sampled_from(JOINT_NAMES), st.text(max_size=12)), max_size=10)
+values = st.floats(allow_nan=True, allow_infinity=True, width=64)
+
+
+@given(names, st.lists(values, max_size=10), st.lists(values, max_size=10), st.lists(values, max_size=10),
+       st.text(max_size=12), st.integers(-2**31, 2**31 - 1), st.integers(0, 2**32 - 1))
+@settings(max_examples=300)
+def test_a_raw_joint_state_reads_as_the_message_does(names, position, velocity, effort, frame_id, sec, nsec):
+    """joint_state_from_cdr on rclpy's serialization gives decode_joint_state's sample of the message a
+    typed subscription would get, or the same CodecError (topic, field, reason): unknown or repeated
+    names, ragged columns, NaN/inf."""
+    msg = JointState(name=names, position=position, velocity=velocity, effort=effort)
+    msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = sec, nsec, frame_id
+    data = serialize_message(msg)
+    try:
+        expected = decode_joint_state(deserialize_message(data, JointState))
+    except CodecError as err:
+        with pytest.raises(CodecError) as raised:
+            joint_state_from_cdr(data)
+        assert (raised.value.topic, raised.value.field, raised.value.reason) == (err.topic, err.field,
+                                                                                   err.reason)
+    else:
+        assert joint_state_from_cdr(data) == expected
+
+
+@given(st.binary(max_size=80))
+def test_bytes_that_are_no_joint_state_are_refused_by_name(data):
+    try:
+        sample = joint_state_from_cdr(data, "/joint_states")
+    except CodecError as err:
+        assert err.topic == "/joint_states"
+    else:  # a few short byte strings are a valid (empty) message
+        assert not sample.position
+
+
+def test_a_truncated_joint_state_is_refused():
+    msg = encode_joint_state(JointSample(1, 2, {n: 0.1 for n in JOINT_NAMES}, {n: 0.0 for n in JOINT_NAMES}))
+    data = serialize_message(msg)
+    with pytest.raises(CodecError, match="/joint_states: not a JointState"):
+        joint_state_from_cdr(data[:-12])
 
 
 def test_qos_contract():

@@ -119,6 +119,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "gait file's energy_offset_j) or a value in J (default: auto)")
     gr = sub.add_parser("graph", help="run the five controller nodes (separate processes, or --composed)")
     gr.add_argument("--composed", action="store_true", help="all nodes in one process, one executor")
+    gr.add_argument("--no-intra-process", dest="intra_process", action="store_false",
+                    help="with --composed: the nodes exchange the walker topics over DDS, as separate "
+                         "processes do, instead of in-process (nodes/_intra.py)")
     gr.add_argument("--params-file", dest="params_files", type=Path, action="append",
                     help="ROS params file, repeatable (default: params/robot.yaml, gait.yaml, swing.yaml)")
     gr.epilog = "Everything after --ros-args goes to every node, e.g. --ros-args -p use_sim_time:=true"
@@ -464,7 +467,9 @@ def _graph(args) -> int:
         if not f.is_file():
             print(f"walker graph: params file {f} not found", file=sys.stderr)
             return 2
-    return run_composed(files, args.ros_args) if args.composed else run_separate(files, args.ros_args)
+    if not args.composed:
+        return run_separate(files, args.ros_args)
+    return run_composed(files, args.ros_args, intra_process=args.intra_process)
 
 
 def _load(args) -> tuple[RobotParams, GaitParams, NumericalSimParams]:

@@ -3,7 +3,8 @@
 Separate processes (the default) are started as ``python -m nodes.<name> --ros-args --params-file ...``;
 their output is prefixed with the node name. The graph stops as a whole: on Ctrl-C or SIGTERM every child
 gets SIGINT (then SIGTERM, then SIGKILL if it lingers), and when any child dies the others are stopped and
-the exit status names it. ``--composed`` runs all five in one process on one executor (the lowest latency).
+the exit status names it. ``--composed`` runs all five in one process on one executor (the lowest latency),
+exchanging the walker topics in-process (nodes._intra; ``--no-intra-process``: over DDS).
 
 ROS discovery stays on this machine unless the caller chose otherwise: ``ROS_AUTOMATIC_DISCOVERY_RANGE``
 defaults to ``LOCALHOST`` for the children.
@@ -89,9 +90,10 @@ def run_separate(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
     return status
 
 
-def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nodes: Sequence[str] = NODES
-                 ) -> int:
-    """All nodes in this process on one executor (nodes._base.make_executor)."""
+def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nodes: Sequence[str] = NODES,
+                 intra_process: bool = True) -> int:
+    """All nodes in this process on one executor (nodes._base.make_executor), the walker topics between
+    them on one nodes._intra.IntraProcess bus unless ``intra_process`` is false."""
     import importlib
 
     import rclpy
@@ -99,6 +101,7 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
 
     from gait.params import ParamError
     from nodes._base import executor_kind, make_executor, spin_until_shutdown
+    from nodes._intra import IntraProcess
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     factories = {"state_estimator": ("nodes.state_estimator", "StateEstimatorNode"),
@@ -114,11 +117,12 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
         return 2
     rclpy.init(args=argv + list(ros_args))
     created = []
+    bus = IntraProcess() if intra_process else None
     try:
         executor = make_executor()
         for name in nodes:
             module, cls = factories[name]
-            node = getattr(importlib.import_module(module), cls)()
+            node = getattr(importlib.import_module(module), cls)(intra_process=bus)
             created.append(node)
             executor.add_node(node)
         created[0].apply_realtime()  # one process: the first node's real-time options serve them all
