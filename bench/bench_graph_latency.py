@@ -19,8 +19,9 @@ composed at 1 kHz with < 0.1 % late.
 
 ``--record`` runs each graph mode again with the recorder (nodes.recorder) taking every default topic
 into a bag, and prints the p99 cost of recording (issue 5 goal: < 5 %) and how many samples it kept;
-``--pairs N`` alternates N such (plain, recorded) pairs per mode and prints the median cost and its range
-(``recording_cost`` in the JSON).
+``--pairs N`` alternates N such (plain, recorded) pairs per mode and prints the median cost and its range,
+and the cost on the pooled samples (every plain run's latencies against every recorded run's) with a 90 %
+bootstrap interval over the pairs (``recording_cost`` in the JSON).
 """
 
 from __future__ import annotations
@@ -56,6 +57,7 @@ RT_OPTIONS = ("rt_priority:=20", "mlockall:=true", "gc_freeze:=true")
 MODES = ("floor", "separate", "separate_rt", "composed", "composed_rt")
 #: run only when named: the composed graph with its nodes exchanging the walker topics over DDS
 EXTRA_MODES = ("composed_dds",)
+BOOTSTRAP = 1000  # resamplings of the pairs for the pooled recording cost's interval
 STANDING = {"boom_x": 0.0, "boom_z": 0.45, "boom_pitch": 0.0, "left_hip": 0.33, "right_hip": -0.33,
             "left_leg": 0.0, "right_leg": 0.0, "left_spring": 0.01, "right_spring": 0.01}
 RELAY = """
@@ -145,7 +147,7 @@ def measure(out_topic: str, in_topic: str, rate_hz: float, duration_s: float, wa
             "p50_ms": round(float(np.percentile(lat, 50)) * 1e3, 3),
             "p99_ms": round(float(np.percentile(lat, 99)) * 1e3, 3),
             "max_ms": round(float(lat.max()) * 1e3, 3),
-            "late_pct": round(100.0 * float(np.mean(lat > period)), 3)}
+            "late_pct": round(100.0 * float(np.mean(lat > period)), 3), "_latencies": lat}
 
 
 def run(mode: str, rate_hz: float, duration_s: float, record: bool = False) -> dict:
@@ -186,8 +188,10 @@ def run(mode: str, rate_hz: float, duration_s: float, record: bool = False) -> d
 
 
 def _cost_summary(mode: str, rate: float, pairs: list[tuple[dict, dict]]) -> dict:
-    """The p99 cost of recording over alternating (plain, recorded) pairs: the median of the pairs'
-    costs and their range, since one pair alone moves by tens of percent on a shared machine."""
+    """The p99 cost of recording over alternating (plain, recorded) pairs, since one pair alone moves by
+    tens of percent on a shared machine: the median of the pairs' costs and their range, and the cost on
+    the pooled samples (all plain runs' latencies against all recorded runs') with a 90 % bootstrap
+    interval over the pairs."""
     costs = [100 * (r["p99_ms"] / p["p99_ms"] - 1) for p, r in pairs if p.get("p99_ms") and r.get("p99_ms")]
     out = {"mode": mode, "rate_hz": rate, "pairs": len(pairs),
            "p99_plain_ms_median": round(float(np.median([p.get("p99_ms", np.nan) for p, _ in pairs])), 3),
@@ -195,6 +199,23 @@ def _cost_summary(mode: str, rate: float, pairs: list[tuple[dict, dict]]) -> dic
     if costs:
         out.update(cost_pct_median=round(float(np.median(costs)), 1), cost_pct_min=round(min(costs), 1),
                    cost_pct_max=round(max(costs), 1))
+    runs = [(p["_latencies"], r["_latencies"]) for p, r in pairs
+            if len(p.get("_latencies", ())) and len(r.get("_latencies", ()))]
+    if runs:
+        def pooled_cost(idx) -> float:
+            plain = np.percentile(np.concatenate([runs[i][0] for i in idx]), 99)
+            recorded = np.percentile(np.concatenate([runs[i][1] for i in idx]), 99)
+            return 100 * (recorded / plain - 1)
+
+        rng = np.random.default_rng(0)
+        boot = [pooled_cost(rng.integers(0, len(runs), len(runs))) for _ in range(BOOTSTRAP)]
+        out.update(p99_plain_ms_pooled=round(float(np.percentile(np.concatenate([a for a, _ in runs]), 99))
+                                             * 1e3, 3),
+                   p99_recorded_ms_pooled=round(float(np.percentile(np.concatenate([b for _, b in runs]), 99))
+                                                * 1e3, 3),
+                   cost_pct_pooled=round(pooled_cost(range(len(runs))), 1),
+                   cost_pct_pooled_90ci=[round(float(np.percentile(boot, 5)), 1),
+                                         round(float(np.percentile(boot, 95)), 1)])
     return out
 
 
@@ -233,13 +254,14 @@ def main() -> None:
                 plain = row if not record else plain
                 rows.append(row)
                 if not args.json:
-                    print(" ".join(f"{k}={v}" for k, v in row.items()), flush=True)
+                    print(" ".join(f"{k}={v}" for k, v in row.items() if not k.startswith("_")), flush=True)
             if pairs:
                 costs.append(_cost_summary(mode, rate, pairs))
                 if not args.json:
                     print("recording cost: " + " ".join(f"{k}={v}" for k, v in costs[-1].items()), flush=True)
     if args.json:
-        print(json.dumps({"benchmark": "graph_latency", "duration_s": args.duration, "results": rows,
+        results = [{k: v for k, v in row.items() if not k.startswith("_")} for row in rows]
+        print(json.dumps({"benchmark": "graph_latency", "duration_s": args.duration, "results": results,
                           "recording_cost": costs}))
 
 

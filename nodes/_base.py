@@ -28,7 +28,7 @@ from gait.planner import StepPlan
 from msgs_py.records import CodecError, WalkerPhase, WalkerPlan, WalkerState, from_cdr
 from msgs_py.topics import DIAGNOSTICS, DIAGNOSTICS_QOS, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
 from nodes._convert import PlanGate, StampPairs, step_plan
-from nodes._intra import IntraProcess, RecordPublisher
+from nodes._intra import IntraProcess, RecordPublisher, TappedPublisher
 
 __all__ = ["WalkerNode", "executor_kind", "make_executor", "run_node", "spin_until_shutdown"]
 
@@ -97,6 +97,25 @@ class WalkerNode(Node):
         through the in-process bus first (nodes._intra)."""
         publisher = self.create_publisher(Float64MultiArray, topic, qos)
         return RecordPublisher(publisher, topic, self.intra_process)
+
+    def create_tapped_publisher(self, msg_type: type, topic: str, qos) -> TappedPublisher:
+        """A publisher of serialized ``msg_type`` messages that, in a composed graph, also puts each into
+        the graph's recording tap (nodes._intra.Tap)."""
+        return TappedPublisher(self.create_publisher(msg_type, topic, qos), topic, self.intra_process)
+
+    def create_tapped_subscription(self, msg_type: type, topic: str, callback: Callable[[bytes], None],
+                                   qos) -> None:
+        """A raw subscription whose messages, in a composed graph, also go into its recording tap."""
+        bus = self.intra_process
+        if bus is None:
+            self.create_subscription(msg_type, topic, callback, qos, raw=True)
+            return
+
+        def on_message(data: bytes) -> None:
+            bus.to_tap(topic, data)
+            callback(data)
+
+        self.create_subscription(msg_type, topic, on_message, qos, raw=True)
 
     def subscribe_record(self, cls: type, topic: str, qos, callback: Callable[[Any], None]) -> None:
         """Subscribe to a msgs_py record topic: ``callback(record)`` for a valid message; a malformed one

@@ -14,16 +14,23 @@ made.
 The composed nodes do not also subscribe the record topics over DDS (they would hear every record
 twice), so a record topic published by another process is not heard by them: in a composed graph the
 graph owns ``/walker/state``, ``/walker/phase``, ``/walker/plan`` and ``/walker/energy``.
+
+The bus also feeds the graph's recording :class:`Tap` (msgs_py.tap): the control-rate messages the graph
+takes and makes, published in batches for the recorder, so that recording them costs the loop no extra
+delivery per message.
 """
 
 from __future__ import annotations
 
+import contextlib
+import time
 from collections.abc import Callable
 from typing import Any
 
 from msgs_py.records import CodecError, from_cdr, to_cdr
+from msgs_py.tap import TAP, TAP_PERIOD_S, TAP_QOS, TAP_TOPICS, pack
 
-__all__ = ["IntraProcess", "RecordPublisher"]
+__all__ = ["IntraProcess", "RecordPublisher", "Tap", "TappedPublisher"]
 
 _Subscriber = tuple[Callable[[Any], None], Callable[[str, Exception], None]]  # (callback, reject)
 
@@ -35,6 +42,12 @@ class IntraProcess:
         self._subscribers: dict[str, list[_Subscriber]] = {}
         self._held: list[tuple[Any, bytes]] = []  # (DDS publisher, bytes), in publish order
         self._depth = 0  # publishes in progress: a callback publishing is a nested publish
+        self.tap: Tap | None = None  # the graph's recording tap, once started (Tap.start)
+
+    def to_tap(self, topic: str, data: bytes) -> None:
+        """Put a message the graph took or made into its recording tap, if it has one."""
+        if self.tap is not None:
+            self.tap.add(topic, data)
 
     def subscribe(self, topic: str, callback: Callable[[Any], None],
                   reject: Callable[[str, Exception], None]) -> None:
@@ -46,24 +59,36 @@ class IntraProcess:
         """Deliver ``data`` (a ``cls`` record's CDR) to this process's subscribers of ``topic`` now, and
         publish it on ``dds_publisher`` once the outermost publish in progress returns."""
         self._held.append((dds_publisher, data))
+        self.to_tap(topic, data)
         self._depth += 1
         try:
-            subscribers = self._subscribers.get(topic)
-            if subscribers:
-                try:
-                    record = from_cdr(cls, data, topic)
-                except CodecError as err:
-                    for _, reject in subscribers:
-                        reject(topic, err)
-                else:
-                    for callback, _ in subscribers:
-                        callback(record)
-        finally:
+            self._deliver(cls, topic, data)
+        except BaseException:
             self._depth -= 1
-            if self._depth == 0:
-                held, self._held = self._held, []
-                for publisher, payload in held:
-                    publisher.publish(payload)
+            if self._depth == 0:  # still send what was made; the error that stopped the chain goes on
+                with contextlib.suppress(Exception):  # e.g. the context shut down by Ctrl-C meanwhile
+                    self._send_held()
+            raise
+        self._depth -= 1
+        if self._depth == 0:
+            self._send_held()
+
+    def _deliver(self, cls: type, topic: str, data: bytes) -> None:
+        subscribers = self._subscribers.get(topic)
+        if subscribers:
+            try:
+                record = from_cdr(cls, data, topic)
+            except CodecError as err:
+                for _, reject in subscribers:
+                    reject(topic, err)
+            else:
+                for callback, _ in subscribers:
+                    callback(record)
+
+    def _send_held(self) -> None:
+        held, self._held = self._held, []
+        for publisher, payload in held:
+            publisher.publish(payload)
 
 
 class RecordPublisher:
@@ -79,3 +104,53 @@ class RecordPublisher:
             self.dds_publisher.publish(data)
         else:
             self.intra.publish(type(record), self.topic, data, self.dds_publisher)
+
+
+class TappedPublisher:
+    """A publisher of serialized messages (a controller's ``/joint_commands``) that also puts each into
+    the graph's recording tap, after its DDS publish."""
+
+    def __init__(self, dds_publisher: Any, topic: str, intra: IntraProcess | None = None):
+        self.dds_publisher, self.topic, self.intra = dds_publisher, topic, intra
+
+    def publish(self, data: bytes) -> None:
+        self.dds_publisher.publish(data)
+        if self.intra is not None:
+            self.intra.to_tap(self.topic, data)
+
+
+class Tap:
+    """The composed graph's side of msgs_py.tap: keeps the messages of TAP_TOPICS with their system time
+    (as the rmw stamps a message's reception, so they sit with the directly recorded topics) and
+    publishes them every ``period_s`` of wall time while someone subscribes ``/walker/tap``, else drops
+    them. It keeps them whether or not anyone listens (a list append per message), so a recorder's
+    first batch also holds the period before the graph saw its subscription."""
+
+    def __init__(self, node, period_s: float = TAP_PERIOD_S):
+        from rclpy.clock import Clock, ClockType
+        from std_msgs.msg import UInt8MultiArray
+
+        self._pub = node.create_publisher(UInt8MultiArray, TAP, TAP_QOS)
+        self._topics = list(TAP_TOPICS.items())
+        self._index = {topic: k for k, (topic, _) in enumerate(self._topics)}
+        self._entries: list[tuple[int, int, bytes]] = []
+        self.batches = 0
+        node.create_timer(period_s, self.flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    @classmethod
+    def start(cls, bus: IntraProcess, node, period_s: float = TAP_PERIOD_S) -> Tap:
+        """A tap on ``node`` (its publisher and flush timer), fed by ``bus``."""
+        bus.tap = tap = cls(node, period_s)
+        return tap
+
+    def add(self, topic: str, data: bytes) -> None:
+        k = self._index.get(topic)
+        if k is not None:
+            self._entries.append((k, time.time_ns(), data))
+
+    def flush(self) -> None:
+        """Publish what has been kept, if anyone listens."""
+        entries, self._entries = self._entries, []
+        if entries and self._pub.get_subscription_count() > 0:
+            self._pub.publish(pack(self._topics, entries))
+            self.batches += 1

@@ -37,7 +37,7 @@ class KickController(WalkerNode):
         self.step_index = 0
         self._last_t: float | None = None
         self.commands = 0
-        self._cmd_pub = self.create_publisher(JointState, JOINT_COMMANDS, CONTROL_QOS)
+        self._cmd_pub = self.create_tapped_publisher(JointState, JOINT_COMMANDS, CONTROL_QOS)
         self._energy_pub = self.create_record_publisher(ENERGY, CONTROL_QOS)
         self.subscribe_samples(self._on_sample)
 

@@ -8,6 +8,15 @@ late recorder still gets the latest plan -- and a deep queue (``queue_depth``), 
 bag. Timestamps are the node clock at reception (sim time with ``use_sim_time``). The trial metadata of
 ``/walker/trial_info`` (JSON) also goes into the bag's custom data.
 
+From a composed graph (``walker graph --composed``), the control-rate topics of msgs_py.tap
+(``/joint_states``, ``/joint_commands``, ``/walker/state``, ``/walker/phase``, ``/walker/energy``) come
+in the graph's ``/walker/tap`` batches instead: the recorder takes those, writes each message under its
+own topic with the time the graph took or made it, and does not subscribe the topics themselves -- a
+subscriber in another process on a 1 kHz topic is a second delivery of every message, which cost the
+loop about a quarter of its p99 latency. The bag is the same. A topic the recorder had subscribed before
+the tap appeared is unsubscribed at the tap's first batch, and the tap's copies of what it had already
+recorded are left out. The other topics are recorded directly as before.
+
 Crash safety: SIGINT/SIGTERM close the bag (``metadata.yaml`` written); the pending chunk is flushed every
 ``flush_interval_s``, so after a SIGKILL everything but the last interval is readable (trials.bag).
 
@@ -26,6 +35,7 @@ import rclpy
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from gait.params import ParamError, spec
+from msgs_py.tap import TAP, TAP_TOPICS, TapError, unpack
 from nodes._base import WalkerNode, run_node
 from nodes._realtime import set_niceness
 from trials.bag import TRIAL_INFO_KEY, TRIAL_INFO_TOPIC, BagWriter, qos_of
@@ -86,6 +96,8 @@ class Recorder(WalkerNode):
         self.recorded: dict[str, int] = {}
         self._subs = {}
         self._writers = {}
+        self._last_ns: dict[str, int] = {}  # per topic, the time of the last message recorded directly
+        self._tapped: set[str] = set()  # topics taken from a composed graph's /walker/tap
         self._wanted = p.topic_list
         self.get_logger().info(f"recording into {self.bag.paths[0]}: {', '.join(self._wanted)}")
         # Batched intake: the subscriptions live on a node no executor spins, and a timer takes whatever
@@ -100,8 +112,10 @@ class Recorder(WalkerNode):
 
     def _discover(self) -> None:
         types = dict(self.get_topic_names_and_types())
+        if TAP not in self._subs and TAP in types and self.get_publishers_info_by_topic(TAP):
+            self._take_from_tap()
         for topic in self._wanted:
-            if topic in self._subs or topic not in types:
+            if topic in self._subs or topic not in types or (TAP in self._subs and topic in TAP_TOPICS):
                 continue
             pubs = self.get_publishers_info_by_topic(topic)
             if not pubs:
@@ -127,9 +141,43 @@ class Recorder(WalkerNode):
             self._subs[topic] = owner.create_subscription(cls, topic, self._writer_for(topic), qos, raw=True)
             self.get_logger().info(f"recording {topic} [{type_name}]")
 
+    def _take_from_tap(self) -> None:
+        """Subscribe the composed graph's tap. A topic it carries is no longer subscribed directly from
+        its first batch on (until then both come in, and the tap's copies of what was already recorded
+        are left out)."""
+        from std_msgs.msg import UInt8MultiArray
+
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.config[0].queue_depth,
+                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+        self._writers[TAP] = self._on_tap
+        self._subs[TAP] = (self._intake or self).create_subscription(UInt8MultiArray, TAP, self._on_tap, qos,
+                                                                      raw=True)
+        self.get_logger().info(f"recording {', '.join(t for t in TAP_TOPICS if t in self._wanted)} from "
+                               f"the composed graph's {TAP}")
+
+    def _on_tap(self, data: bytes, _t_ns: int | None = None) -> None:
+        try:
+            topics, messages = unpack(data)
+        except TapError as err:
+            self.reject(TAP, err)
+            return
+        for topic, type_name in topics:
+            if topic in self._wanted and topic not in self._tapped:
+                direct = self._subs.pop(topic, None)
+                if direct is not None:
+                    (self._intake or self).destroy_subscription(direct)
+                else:  # never recorded directly
+                    self.bag.add_topic(topic, type_name, [qos_of(False, False, 1)])  # best effort, depth 1
+                    self.recorded[topic] = 0
+                self._tapped.add(topic)
+        for topic, t_ns, payload in messages:
+            if topic in self._tapped and t_ns > self._last_ns.get(topic, -1):
+                self.bag.write(topic, t_ns, payload)
+                self.recorded[topic] += 1
+
     def _take_all(self) -> None:
-        for topic, sub in self._subs.items():
-            if sub is None:
+        for topic, sub in list(self._subs.items()):
+            if sub is None or self._subs.get(topic) is not sub:  # not recorded, or dropped for the tap
                 continue
             write = self._writers[topic]
             with sub.handle:
@@ -139,8 +187,10 @@ class Recorder(WalkerNode):
 
     def _writer_for(self, topic: str):
         def on_message(data: bytes, t_ns: int | None = None) -> None:
-            self.bag.write(topic, self.get_clock().now().nanoseconds if t_ns is None else t_ns, data)
+            t_ns = self.get_clock().now().nanoseconds if t_ns is None else t_ns
+            self.bag.write(topic, t_ns, data)
             self.recorded[topic] += 1
+            self._last_ns[topic] = t_ns
             if topic == TRIAL_INFO_TOPIC:
                 from rosbags.typesys import Stores, get_typestore
 
@@ -150,7 +200,8 @@ class Recorder(WalkerNode):
         return on_message
 
     def diagnostic_values(self) -> dict[str, str]:
-        values = {"bag": str(self.bag.paths[-1]), "messages": str(self.bag.messages)}
+        values = {"bag": str(self.bag.paths[-1]), "messages": str(self.bag.messages),
+                  "from the tap": ", ".join(sorted(self._tapped)) or "none"}
         values.update({f"recorded {t}": str(n) for t, n in sorted(self.recorded.items())})
         return values
 

@@ -28,7 +28,7 @@ class StateEstimatorNode(WalkerNode):
         self.on_config(lambda cfg: setattr(self, "_estimator", self._make(cfg)))
         self.published = 0
         self._pub = self.create_record_publisher(STATE, CONTROL_QOS)
-        self.create_subscription(JointState, JOINT_STATES, self._on_joint_states, SAMPLE_QOS, raw=True)
+        self.create_tapped_subscription(JointState, JOINT_STATES, self._on_joint_states, SAMPLE_QOS)
 
     @staticmethod
     def _make(config: tuple) -> StateEstimator:

@@ -34,7 +34,7 @@ class SwingGenerator(WalkerNode):
         self.phase = Phase.DS
         self.commands = 0
         self.clamped = 0
-        self._pub = self.create_publisher(JointState, JOINT_COMMANDS, CONTROL_QOS)
+        self._pub = self.create_tapped_publisher(JointState, JOINT_COMMANDS, CONTROL_QOS)
         self.subscribe_samples(self._on_sample)
 
     def _on_sample(self, s: WalkerState, phase: WalkerPhase) -> None:

@@ -61,6 +61,33 @@ def test_the_robot_walks_through_the_multiprocess_graph(repo_root, tmp_path):
     assert (tmp_path / "t" / "report" / "speed_per_step.png").stat().st_size > 0
 
 
+def test_a_composed_trial_walks_as_the_separate_graph_and_records_through_the_tap(repo_root, tmp_path):
+    """``--composed``: the nodes on one in-process bus (nodes._intra) take the very steps of the separate
+    graph, and the recorder gets the control-rate topics from the graph's /walker/tap batches -- every
+    sample, under the topics' own names and types."""
+    report = trial(repo_root, 3, "--composed", "--out", str(tmp_path / "t"))
+    separate = trial(repo_root, 3, "--no-record")
+    assert report["mode"] == "composed lockstep" and report["fell"] is False
+    assert report["steps"] and report["steps"] == separate["steps"]
+    assert report["unmatched_phase_samples"] <= 3
+    recorder = report["diagnostics"]["/recorder"]
+    assert recorder["from the tap"] == ", ".join(sorted(
+        ["/joint_commands", "/joint_states", "/walker/energy", "/walker/phase", "/walker/state"]))
+    from rosbags.highlevel import AnyReader
+
+    bag = tmp_path / "t" / "bag"
+    with AnyReader([bag]) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        counts = {t: sum(c.msgcount for c in reader.connections if c.topic == t) for t in types}
+    assert types["/joint_states"] == "sensor_msgs/msg/JointState"
+    assert types["/walker/state"] == "std_msgs/msg/Float64MultiArray"
+    assert "/walker/tap" not in types
+    assert counts["/joint_states"] >= 3000 and counts["/walker/phase"] >= 2900  # 1 kHz, 3 s
+    assert counts["/joint_commands"] >= 2 * 2900  # both controllers, every sample
+    summary = json.loads((tmp_path / "t" / "report" / "summary.json").read_text())
+    assert summary["steps"] == report["steps"] and not summary["missing_topics"]
+
+
 def test_lockstep_trials_through_the_graph_are_deterministic(repo_root):
     a, b = trial(repo_root, 1.2, "--no-record"), trial(repo_root, 1.2, "--no-record")
     assert a["steps"] and a["steps"] == b["steps"]  # bit for bit, across six processes each

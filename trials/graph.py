@@ -101,7 +101,7 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
 
     from gait.params import ParamError
     from nodes._base import executor_kind, make_executor, spin_until_shutdown
-    from nodes._intra import IntraProcess
+    from nodes._intra import IntraProcess, Tap
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     factories = {"state_estimator": ("nodes.state_estimator", "StateEstimatorNode"),
@@ -125,6 +125,8 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
             node = getattr(importlib.import_module(module), cls)(intra_process=bus)
             created.append(node)
             executor.add_node(node)
+        if bus is not None:  # the recording tap's batches (a stop loses the last, at most 10 ms)
+            Tap.start(bus, created[0])
         created[0].apply_realtime()  # one process: the first node's real-time options serve them all
         spin_until_shutdown(executor)
     except ParamError as err:

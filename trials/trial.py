@@ -115,6 +115,7 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
     from std_srvs.srv import SetBool, Trigger
 
     from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, from_cdr
+    from msgs_py.tap import TAP, TAP_TOPICS
     from msgs_py.topics import (
         CLOCK,
         CMD_VEL,
@@ -274,10 +275,13 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
         # The bridge starts paused and answers sample 0 until the graph is up; unpause once this monitor
         # hears every stream, so the summary has the trial from its first sample.
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
+        # a composed graph's control-rate topics reach the recorder through its tap (msgs_py.tap)
+        recorded = ([t for t in RECORDED if t not in TAP_TOPICS] + [TAP]) if cfg.composed else RECORDED
+
         def listening() -> bool:
             return cfg.record is None or all(
                 any(i.node_name.startswith("recorder") for i in node.get_subscriptions_info_by_topic(t))
-                for t in RECORDED)
+                for t in recorded)
 
         while not (all(k in latest for k in ("phase", "state", "odom", "energy")) and listening()):
             executor.spin_once(timeout_sec=0.1)

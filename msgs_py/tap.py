@@ -1,0 +1,95 @@
+"""``/walker/tap``: the composed graph's recording tap -- its control-rate messages, in batches.
+
+A recorder in another process that subscribes a control-rate topic makes every publish of it a second
+delivery, into shared memory and a wake-up of that process: at 1 kHz this cost the composed graph's loop
+about a quarter of its p99 latency, whether or not the recorder did anything with the messages
+(bench/bench_graph_latency.py --record). So the composed graph keeps, as it goes, the serialized bytes
+of :data:`TAP_TOPICS` it takes and makes -- with the time it took or made each, on its node clock -- and
+publishes them every 10 ms as one message; the recorder (nodes.recorder) writes each back
+under its own topic and type, and does not subscribe those topics itself. The bag is the one a direct
+recording gives: the same topics, types and bytes.
+
+The topics themselves are still published as always (``ros2 topic echo``, ``ros2 bag record`` and a
+trial's monitor see no difference); ``/walker/plan`` is not in the tap: once per step, and transient
+local, so a late recorder still gets the current plan from DDS.
+
+Wire form: a ``std_msgs/UInt8MultiArray`` (no layout) whose data is::
+
+    b"WTAP1", u8 topic count, then per topic: u8 length + name, u8 length + type (UTF-8)
+    then per message: u8 topic index, i64 time (ns), u32 length, the message's CDR bytes
+
+little endian, written by :func:`pack` and read by :func:`unpack`.
+"""
+
+from __future__ import annotations
+
+import struct
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+__all__ = ["TAP", "TAP_PERIOD_S", "TAP_QOS", "TAP_TOPICS", "TapError", "pack", "unpack"]
+
+TAP = "/walker/tap"
+TAP_PERIOD_S = 0.01  # a batch every 10 ms (wall time): 10 samples at 1 kHz, about 30 kB
+#: reliable, so no batch is lost; 100 deep on a keep-last writer, so a slow recorder never blocks the loop
+TAP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
+JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"
+RECORD_TYPE = "std_msgs/msg/Float64MultiArray"
+#: topic -> type of what the tap carries
+TAP_TOPICS = {"/joint_states": JOINT_STATE_TYPE, "/joint_commands": JOINT_STATE_TYPE,
+              "/walker/state": RECORD_TYPE, "/walker/phase": RECORD_TYPE, "/walker/energy": RECORD_TYPE}
+
+_MAGIC = b"WTAP1"
+_ENTRY = struct.Struct("<BqI")
+# UInt8MultiArray's CDR up to its data: encapsulation (CDR, little endian), no layout dims, data_offset 0
+_CDR_PREFIX = b"\x00\x01\x00\x00" + struct.pack("<II", 0, 0)
+
+
+class TapError(ValueError):
+    """Bytes that are not a tap message."""
+
+
+def pack(topics: list[tuple[str, str]], entries: list[tuple[int, int, bytes]]) -> bytes:
+    """The serialized tap message of ``entries`` (topic index into ``topics``, time ns, CDR bytes)."""
+    head = bytearray(_MAGIC) + bytes([len(topics)])
+    for name, type_name in topics:
+        for text in (name.encode(), type_name.encode()):
+            head += bytes([len(text)]) + text
+    body = b"".join(_ENTRY.pack(k, t_ns, len(data)) + data for k, t_ns, data in entries)
+    return _CDR_PREFIX + struct.pack("<I", len(head) + len(body)) + bytes(head) + body
+
+
+def unpack(data: bytes) -> tuple[list[tuple[str, str]], list[tuple[str, int, bytes]]]:
+    """``(topics, messages)`` of a serialized tap message: topics as (name, type), messages as
+    (topic name, time ns, CDR bytes) in the order they were taken or made. TapError if it is not one."""
+    try:
+        if not data.startswith(_CDR_PREFIX):
+            raise TapError("not a little-endian UInt8MultiArray without layout")
+        (n,) = struct.unpack_from("<I", data, len(_CDR_PREFIX))
+        off = len(_CDR_PREFIX) + 4
+        end = off + n
+        if end > len(data) or data[off:off + len(_MAGIC)] != _MAGIC:
+            raise TapError("no tap header")
+        off += len(_MAGIC)
+        count = data[off]
+        off += 1
+        topics = []
+        for _ in range(count):
+            texts = []
+            for _ in range(2):
+                k = data[off]
+                texts.append(data[off + 1:off + 1 + k].decode())
+                off += 1 + k
+            topics.append((texts[0], texts[1]))
+        messages = []
+        while off < end:
+            k, t_ns, size = _ENTRY.unpack_from(data, off)
+            off += _ENTRY.size
+            if off + size > end:
+                raise TapError("a message runs past the end")
+            messages.append((topics[k][0], t_ns, bytes(data[off:off + size])))
+            off += size
+    except (IndexError, struct.error, UnicodeDecodeError) as err:
+        raise TapError(f"malformed tap message: {err}") from err
+    return topics, messages

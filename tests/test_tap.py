@@ -1,0 +1,95 @@
+"""msgs_py.tap, the composed graph's recording tap: its wire form (hypothesis), and the recorder writing
+what comes through it back under each topic -- once each, also when it had subscribed a topic directly
+before the tap appeared."""
+
+import signal
+import time
+
+import pytest
+from conftest import stop_process
+from hypothesis import given
+from hypothesis import strategies as st
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import UInt8MultiArray
+from test_recorder import RELIABLE, start_recorder
+
+from msgs_py.joints import joint_state_cdr
+from msgs_py.records import WalkerState, to_cdr
+from msgs_py.tap import TAP, TAP_QOS, TAP_TOPICS, TapError, pack, unpack
+from trials.bag import read_bag
+
+TOPICS = list(TAP_TOPICS.items())
+entries = st.lists(st.tuples(st.integers(0, len(TOPICS) - 1), st.integers(-2**63, 2**63 - 1),
+                             st.binary(max_size=300)), max_size=30)
+
+
+@given(entries)
+def test_a_tap_message_round_trips_and_is_a_uint8_multiarray(batch):
+    data = pack(TOPICS, batch)
+    topics, messages = unpack(data)
+    assert topics == TOPICS
+    assert messages == [(TOPICS[k][0], t, payload) for k, t, payload in batch]
+    assert bytes(deserialize_message(data, UInt8MultiArray).data) == data[16:]  # rclpy reads it as one
+
+
+@given(entries.filter(bool), st.data())
+def test_a_cut_or_foreign_message_is_refused(batch, data):
+    packed = pack(TOPICS, batch)
+    cut = data.draw(st.integers(13, len(packed) - 1))
+    with pytest.raises(TapError):
+        unpack(packed[:cut])
+    with pytest.raises(TapError):
+        unpack(b"\x00\x01\x00\x00" + bytes(12))  # a UInt8MultiArray that is no tap
+
+
+def _js(k: int) -> tuple[tuple[int, int], bytes]:
+    sec, nsec = 70 + k // 1000, (k % 1000) * 1_000_000
+    return (sec, nsec), joint_state_cdr(sec, nsec, "", ("left_hip",), ([0.001 * k], [0.0], []))
+
+
+def test_the_recorder_takes_the_tap_and_records_each_message_once(repo_root, tmp_path, ros):
+    """The recorder subscribes /joint_states directly (no tap yet) and records 50 samples; then a tap
+    appears carrying those 50 again, 100 more, and /walker/state. The bag has the 150 samples once each,
+    in order, and the states, under their own types; the recorder then takes /joint_states from the tap
+    only."""
+    probe = ros.node
+    direct = probe.create_publisher(JointState, "/joint_states", RELIABLE)
+    out = tmp_path / "bag"
+    proc = start_recorder(repo_root, out)
+    try:
+        assert ros.spin_until(lambda: any(i.node_name.startswith("recorder")
+                                          for i in probe.get_subscriptions_info_by_topic("/joint_states")),
+                              timeout=60)
+        kept = []  # (topic index, publish time, bytes), as the graph's tap keeps them
+        for k in range(50):
+            stamp, data = _js(k)
+            kept.append((0, time.time_ns(), data))
+            direct.publish(data)
+            ros.spin_until(lambda: False, timeout=0.002)
+        ros.spin_until(lambda: False, timeout=1.0)  # the recorder has them (reliable)
+        tap = probe.create_publisher(UInt8MultiArray, TAP, TAP_QOS)
+        assert ros.spin_until(lambda: tap.get_subscription_count() > 0, timeout=30)
+        states = [WalkerState(stamp_sec=70, stamp_nanosec=k, x_p_m=0.01 * k) for k in range(20)]
+        for k in range(50, 150):
+            kept.append((0, time.time_ns(), _js(k)[1]))
+        kept += [(2, time.time_ns(), to_cdr(s)) for s in states]
+        for start in range(0, len(kept), 40):  # a few batches, as every 10 ms
+            tap.publish(pack(TOPICS, kept[start:start + 40]))
+            ros.spin_until(lambda: False, timeout=0.05)
+        assert ros.spin_until(lambda: not any(i.node_name.startswith("recorder") for i in
+                                              probe.get_subscriptions_info_by_topic("/joint_states")),
+                              timeout=10), "the recorder still subscribes /joint_states directly"
+        ros.spin_until(lambda: False, timeout=0.5)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
+    finally:
+        stop_process(proc)
+    messages, _ = read_bag(out, ["/joint_states", "/walker/state"])
+    js = [(m.msg.header.stamp.sec, m.msg.header.stamp.nanosec) for m in messages
+          if m.topic == "/joint_states"]
+    assert js == [_js(k)[0] for k in range(150)]
+    tapped = [m for m in messages if m.topic == "/walker/state"]
+    assert [m.msgtype for m in tapped] == ["std_msgs/msg/Float64MultiArray"] * 20
+    assert [m.msg.layout.dim[0].label for m in tapped] == ["walker_state/2"] * 20
+    assert [float(m.msg.data[3]) for m in tapped] == [s.x_p_m for s in states]  # x_p_m, the 4th field
