@@ -5,7 +5,8 @@ Records ``topics`` (default: every walker topic, ``/joint_states``, ``/joint_com
 up every ``discovery_period_s``, and each topic is subscribed raw (the serialized CDR goes to the bag as
 is) with its publishers' QoS -- best effort when any publisher is, transient local when all are, so a
 late recorder still gets the latest plan -- and a deep queue (``queue_depth``), recording that QoS in the
-bag. Timestamps are the node clock at reception (sim time with ``use_sim_time``). The trial metadata of
+bag. Timestamps are the time of reception: the rmw's reception stamp (system time), or the node clock
+(sim time with ``use_sim_time``) when ``take_period_s`` is 0. The trial metadata of
 ``/walker/trial_info`` (JSON) also goes into the bag's custom data.
 
 From a composed graph (``walker graph --composed``), the control-rate topics of msgs_py.tap
