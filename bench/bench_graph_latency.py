@@ -45,6 +45,7 @@ import rclpy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from msgs_py.joints import JointSample, encode_joint_state  # noqa: E402
+from msgs_py.tap import TAP  # noqa: E402
 from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES  # noqa: E402
 from nodes._base import make_executor  # noqa: E402
 
@@ -150,6 +151,27 @@ def measure(out_topic: str, in_topic: str, rate_hz: float, duration_s: float, wa
             "late_pct": round(100.0 * float(np.mean(lat > period)), 3), "_latencies": lat}
 
 
+def _wait_for_recorder(topic: str, timeout_s: float = 30.0) -> None:
+    """Until a node named ``recorder*`` subscribes ``topic`` (RuntimeError after ``timeout_s``)."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("bench_probe", context=context)
+    try:
+        deadline = time.monotonic() + timeout_s
+
+        def subscribed() -> bool:
+            infos = node.get_subscriptions_info_by_topic(topic)
+            return any(i.node_name.startswith("recorder") for i in infos)
+
+        while not subscribed():
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"the recorder did not subscribe {topic} within {timeout_s:.0f} s")
+            time.sleep(0.1)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
 def run(mode: str, rate_hz: float, duration_s: float, record: bool = False) -> dict:
     if mode == "floor":
         procs = [_start([sys.executable, "-c", RELAY, "/bench/a", "/bench/b", "relay_a"]),
@@ -173,6 +195,9 @@ def run(mode: str, rate_hz: float, duration_s: float, record: bool = False) -> d
         procs.append(_start([sys.executable, "-m", "nodes.recorder", "--ros-args", "-p", f"out:={bag_dir}"]))
     try:
         time.sleep(4.0)  # let the processes start and discover each other
+        if record:  # and the recorder take its control-rate topics: its start-up is not recording's cost
+            tapped = mode.startswith("composed") and mode != "composed_dds"
+            _wait_for_recorder(TAP if tapped else JOINT_STATES)
         row = {"mode": mode + ("+record" if record else ""), **measure(*topics, rate_hz, duration_s)}
     finally:
         _stop(procs)

@@ -7,9 +7,8 @@ there (bench/bench_graph_latency.py). With an :class:`IntraProcess` bus, a recor
 reaches the other nodes' callbacks at once, in the publishing thread, read from its bytes by the same
 codec as off the wire (msgs_py.records.from_cdr: a malformed record is rejected and counted by each
 subscriber, as before). Its DDS publish, for every other process (``ros2 topic echo``, the recorder, a
-trial's monitor), is held until the sample's chain has run: the commands leave first, and recording the
-walker topics adds nothing to the chain's own path. The held publishes go out in the order they were
-made.
+trial's monitor), is held until the sample's chain has run: the commands leave before any observer is
+served. The held publishes go out in the order they were made.
 
 The composed nodes do not also subscribe the record topics over DDS (they would hear every record
 twice), so a record topic published by another process is not heard by them: in a composed graph the
