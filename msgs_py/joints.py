@@ -122,21 +122,29 @@ def _joint_sample(sec: int, nanosec: int, names: list[str], columns: tuple, topi
     return JointSample(sec, nanosec, cols["position"], cols["velocity"], cols["effort"])
 
 
+def _command_columns(cmd: JointCommand) -> tuple[tuple[str, ...], tuple[list[float], ...]]:
+    """A command's joint names and its (position, velocity, effort) columns, each empty or one value per
+    name. JointState has no per-entry "absent" marker: a column is given for every named joint or left
+    empty, and NaN marks a joint the column does not command (as ros2_control reads a NaN command).
+    ValueError for a commanded value that is not finite."""
+    names = tuple(dict.fromkeys([*cmd.position, *cmd.velocity, *cmd.effort]))
+    columns = []
+    for col in ("position", "velocity", "effort"):
+        values = getattr(cmd, col)
+        if values and not all(map(math.isfinite, values.values())):
+            bad = [n for n, v in values.items() if not math.isfinite(v)]
+            raise ValueError(f"joint command: {col} of {', '.join(bad)} is not a finite number")
+        columns.append([float(values.get(n, math.nan)) for n in names] if values else [])
+    return names, tuple(columns)
+
+
 def encode_joint_command(cmd: JointCommand) -> JointState:
-    names = list(dict.fromkeys([*cmd.position, *cmd.velocity, *cmd.effort]))
+    names, (position, velocity, effort) = _command_columns(cmd)
     msg = JointState()
     msg.header.stamp = _stamp(cmd.stamp_sec, cmd.stamp_nanosec)
     msg.header.frame_id = cmd.source
-    msg.name = names
-    # JointState has no per-entry "absent" marker: a column is given for every named joint or left empty,
-    # and NaN marks a joint the column does not command (as ros2_control reads a NaN command).
-    for col in ("position", "velocity", "effort"):
-        values = getattr(cmd, col)
-        if values:
-            bad = [n for n, v in values.items() if not math.isfinite(v)]
-            if bad:
-                raise ValueError(f"joint command: {col} of {', '.join(bad)} is not a finite number")
-            setattr(msg, col, [float(values.get(n, math.nan)) for n in names])
+    msg.name = list(names)
+    msg.position, msg.velocity, msg.effort = position, velocity, effort
     return msg
 
 
@@ -191,20 +199,13 @@ def joint_state_cdr(sec: int, nanosec: int, frame_id: str, names: tuple[str, ...
 
 def joint_command_cdr(cmd: JointCommand) -> bytes:
     """:func:`encode_joint_command`'s message, serialized: the same checks, the same bytes to a reader."""
-    names = tuple(dict.fromkeys([*cmd.position, *cmd.velocity, *cmd.effort]))
-    columns = []
-    for col in ("position", "velocity", "effort"):
-        values = getattr(cmd, col)
-        if values and not all(map(math.isfinite, values.values())):
-            bad = [n for n, v in values.items() if not math.isfinite(v)]
-            raise ValueError(f"joint command: {col} of {', '.join(bad)} is not a finite number")
-        columns.append([float(values.get(n, math.nan)) for n in names] if values else [])
-    return joint_state_cdr(cmd.stamp_sec, cmd.stamp_nanosec, cmd.source, names, tuple(columns))
+    names, columns = _command_columns(cmd)
+    return joint_state_cdr(cmd.stamp_sec, cmd.stamp_nanosec, cmd.source, names, columns)
 
 
 def _read_cdr(data: bytes) -> tuple[int, int, str, list[str], tuple]:
-    """(sec, nanosec, frame_id, names, columns) of a little-endian JointState; struct.error, IndexError
-    or UnicodeDecodeError for bytes that are not one."""
+    """(sec, nanosec, frame_id, names, columns) of a little-endian JointState; ValueError (also
+    UnicodeDecodeError), IndexError or struct.error for bytes that are not one."""
     if data[:2] != _ENCAPSULATION[:2]:
         raise ValueError("not little-endian CDR")
     sec, nanosec = _STAMP.unpack_from(data, 4)
