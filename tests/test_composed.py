@@ -52,12 +52,13 @@ def run_step(intra_process: bool) -> tuple[dict, dict]:
                                          PLAN_QOS if topic == PLAN else CONTROL_QOS)
         pub = ros.node.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
         assert ros.spin_until(lambda: pub.get_subscription_count() and ros.node.count_publishers(STATE))
-        for s in step_samples():
+        for k, s in enumerate(step_samples()):
             pub.publish(encode_joint_state(s))
             stamp = s.stamp_sec * 10**9 + s.stamp_nanosec
-            # one sample at a time: both controllers have answered, and the observers have the records
-            # (the first sample only starts the kick's clock: no kick command for it)
-            assert ros.spin_until(lambda st=stamp: (st, "swing_generator") in commands
+            # one sample at a time: both controllers have answered (the first sample only starts the
+            # kick's clock: no kick command for it), and the observers have the records
+            sources = ("swing_generator",) if k == 0 else ("swing_generator", "kick_controller")
+            assert ros.spin_until(lambda st=stamp, src=sources: all((st, n) in commands for n in src)
                                   and seen[STATE] and seen[STATE][-1].stamp_ns == st
                                   and seen[PHASE] and seen[PHASE][-1].stamp_ns == st)
         assert ros.spin_until(lambda: len(seen[PLAN]) >= 2)
