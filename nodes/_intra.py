@@ -133,7 +133,6 @@ class Tap:
         self._topics = list(TAP_TOPICS.items())
         self._index = {topic: k for k, (topic, _) in enumerate(self._topics)}
         self._entries: list[tuple[int, int, bytes]] = []
-        self.batches = 0
         node.create_timer(period_s, self.flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     @classmethod
@@ -152,4 +151,3 @@ class Tap:
         entries, self._entries = self._entries, []
         if entries and self._pub.get_subscription_count() > 0:
             self._pub.publish(pack(self._topics, entries))
-            self.batches += 1
