@@ -48,6 +48,7 @@ from msgs_py.joints import JointSample, encode_joint_state  # noqa: E402
 from msgs_py.tap import TAP  # noqa: E402
 from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES  # noqa: E402
 from nodes._base import make_executor  # noqa: E402
+from nodes.recorder import subscribes as recorder_subscribes  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 #: a JointState's header stamp in its CDR bytes: int32 sec, uint32 nanosec after the 4-byte encapsulation
@@ -158,12 +159,7 @@ def _wait_for_recorder(topic: str, timeout_s: float = 30.0) -> None:
     node = rclpy.create_node("bench_probe", context=context)
     try:
         deadline = time.monotonic() + timeout_s
-
-        def subscribed() -> bool:
-            infos = node.get_subscriptions_info_by_topic(topic)
-            return any(i.node_name.startswith("recorder") for i in infos)
-
-        while not subscribed():
+        while not recorder_subscribes(node, topic):
             if time.monotonic() > deadline:
                 raise RuntimeError(f"the recorder did not subscribe {topic} within {timeout_s:.0f} s")
             time.sleep(0.1)

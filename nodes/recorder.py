@@ -74,6 +74,11 @@ class RecorderParams:
         return [t.strip() for t in self.topics.split(",") if t.strip()]
 
 
+def subscribes(node, topic: str) -> bool:
+    """Whether a recorder node (named ``recorder*``) subscribes ``topic``, as ``node`` sees the graph."""
+    return any(i.node_name.startswith("recorder") for i in node.get_subscriptions_info_by_topic(topic))
+
+
 def _msg_class(type_name: str):
     pkg, kind, name = type_name.split("/")
     return getattr(importlib.import_module(f"{pkg}.{kind}"), name)

@@ -131,6 +131,7 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
     )
     from nodes._base import make_executor
     from nodes._realtime import set_niceness
+    from nodes.recorder import subscribes as recorder_subscribes
     from trials.bag import TRIAL_INFO_TOPIC, trial_info
 
     # this process joins the graph too (the monitor): keep DDS on this machine unless told otherwise
@@ -279,9 +280,7 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
         recorded = ([t for t in RECORDED if t not in TAP_TOPICS] + [TAP]) if cfg.composed else RECORDED
 
         def listening() -> bool:
-            return cfg.record is None or all(
-                any(i.node_name.startswith("recorder") for i in node.get_subscriptions_info_by_topic(t))
-                for t in recorded)
+            return cfg.record is None or all(recorder_subscribes(node, t) for t in recorded)
 
         while not (all(k in latest for k in ("phase", "state", "odom", "energy")) and listening()):
             executor.spin_once(timeout_sec=0.1)
