@@ -223,18 +223,17 @@ def _cost_summary(mode: str, rate: float, pairs: list[tuple[dict, dict]]) -> dic
     runs = [(p["_latencies"], r["_latencies"]) for p, r in pairs
             if len(p.get("_latencies", ())) and len(r.get("_latencies", ()))]
     if runs:
-        def pooled_cost(idx) -> float:
-            plain = np.percentile(np.concatenate([runs[i][0] for i in idx]), 99)
-            recorded = np.percentile(np.concatenate([runs[i][1] for i in idx]), 99)
-            return 100 * (recorded / plain - 1)
+        def pooled_p99(idx) -> tuple[float, float]:
+            return tuple(float(np.percentile(np.concatenate([runs[i][k] for i in idx]), 99)) for k in (0, 1))
+
+        def cost(p99s: tuple[float, float]) -> float:
+            return 100 * (p99s[1] / p99s[0] - 1)
 
         rng = np.random.default_rng(0)
-        boot = [pooled_cost(rng.integers(0, len(runs), len(runs))) for _ in range(BOOTSTRAP)]
-        out.update(p99_plain_ms_pooled=round(float(np.percentile(np.concatenate([a for a, _ in runs]), 99))
-                                             * 1e3, 3),
-                   p99_recorded_ms_pooled=round(float(np.percentile(np.concatenate([b for _, b in runs]), 99))
-                                                * 1e3, 3),
-                   cost_pct_pooled=round(pooled_cost(range(len(runs))), 1),
+        boot = [cost(pooled_p99(rng.integers(0, len(runs), len(runs)))) for _ in range(BOOTSTRAP)]
+        plain, recorded = pooled_p99(range(len(runs)))
+        out.update(p99_plain_ms_pooled=round(plain * 1e3, 3), p99_recorded_ms_pooled=round(recorded * 1e3, 3),
+                   cost_pct_pooled=round(cost((plain, recorded)), 1),
                    cost_pct_pooled_90ci=[round(float(np.percentile(boot, 5)), 1),
                                          round(float(np.percentile(boot, 95)), 1)])
     return out
