@@ -7,14 +7,25 @@ the controllers run as ``walker graph --composed`` (one process: "the controller
 a different sim time in each repetition. Each repetition has a ROS domain of its own: a killed process's
 endpoints stay on the graph until DDS's lease runs out, and the bridge (rightly) refuses commands while two
 publishers share a controller's name.
+
+Each repetition runs in a process of its own (this file, run as a script), which prints its result and
+then leaves with ``os._exit`` once the motors are disabled and the buses closed, without deleting its DDS
+participant. That deletion, after a peer was SIGKILLed, segfaults now and then in Fast DDS 2.14 (the
+Jazzy wheels): ``SharedMemChannelResource::release`` locks a mutex in a shared-memory port segment that
+is no longer mapped (seen in CI and in 2 of 3 local runs of the 20 repetitions, from core dumps). The
+crash is in the middleware's teardown, after the measurement; a process per repetition keeps it from
+taking pytest down, and is what a robot runs anyway: the bridge is its own process.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
 import sys
+import traceback
+from pathlib import Path
 
 import pytest
 from conftest import RosProbe
@@ -27,13 +38,15 @@ from hardware_bridge.safety import State  # noqa: E402
 
 REPETITIONS = int(os.environ.get("WALKER_CAN_KILL_REPS", "20"))  # 20: the acceptance; fewer while developing
 PERIOD_S = 0.001
+SHM = Path("/dev/shm")  # Fast DDS's shared-memory transport files (Linux)
 
 
 def _graph(repo_root, log, domain: int):
+    """The controller: one process, in the repetition's process group (the test ends that group)."""
     return subprocess.Popen(
         [sys.executable, "-m", "trials.cli", "graph", "--composed", "--ros-args", "-p", "use_sim_time:=true",
          "-p", "target_speed_mps:=0.3"], cwd=repo_root, stdout=log, stderr=subprocess.STDOUT,
-        start_new_session=True, env={**os.environ, "ROS_DOMAIN_ID": str(domain)})
+        env={**os.environ, "ROS_DOMAIN_ID": str(domain)})
 
 
 def _domain(rep: int) -> int:
@@ -44,7 +57,7 @@ def _domain(rep: int) -> int:
 
 def _kill(proc) -> None:
     if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGKILL)  # its own session: the group id is its pid
+        proc.kill()  # SIGKILL: the controller crashes
     proc.wait(timeout=20)
 
 
@@ -67,17 +80,16 @@ def _spin_until(ros, bridge, cond, timeout_s: float) -> bool:
     return cond()
 
 
-def _one_repetition(repo_root, tmp_path, rep: int) -> dict[str, int]:
+def _one_repetition(repo_root: Path, log_dir: Path, rep: int, domain: int) -> dict[str, int]:
     """Walk, kill the controller at a rep-dependent sim time, return joint -> periods from the last command
-    the bridge took to the first damping frame its motor got."""
+    the bridge took to the first damping frame its motor got. Runs in the repetition's process."""
     kill_at_s = 0.6 + 0.1 * rep  # mid-walk: from the first single support to the 4th step
-    domain = _domain(rep)
     ros = RosProbe(domain)
     bridge = _bridge(ros)
     emulator = bridge.emulator
     joints = list(bridge.core.config.joints)
     sources = bridge.params.allowlist
-    with open(tmp_path / f"graph_{rep}.log", "w") as log:
+    with open(log_dir / f"graph_{rep}.log", "w") as log:
         graph = _graph(repo_root, log, domain)
         try:
             assert _spin_until(ros, bridge, lambda: all(s in bridge.gate.latest for s in sources), 60.0), \
@@ -101,12 +113,75 @@ def _one_repetition(repo_root, tmp_path, rep: int) -> dict[str, int]:
             return {j: emulator.damping_cycle[j] - last for j in joints}
         finally:
             _kill(graph)
-            ros.close()  # destroys the bridge too: motors disabled, buses and emulator closed
+            bridge.core.close()  # as the bridge's destroy_node does: every motor disabled, buses closed
+            emulator.stop()
+
+
+def _run_repetition(repo_root: Path, log_dir: Path, rep: int) -> dict[str, int]:
+    """Run one repetition in its own process (and process group: it and its controller end with it)."""
+    err_path = log_dir / f"repetition_{rep}.log"
+    with open(err_path, "w") as err:
+        proc = subprocess.Popen([sys.executable, __file__, str(rep), str(_domain(rep)), str(log_dir)],
+                                cwd=repo_root, stdout=subprocess.PIPE, stderr=err, text=True,
+                                start_new_session=True)
+        try:
+            out, _ = proc.communicate(timeout=300)
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+    tail = "\n".join(err_path.read_text().splitlines()[-30:])
+    assert proc.returncode == 0, f"rep {rep} exited with {proc.returncode}:\n{tail}"
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def _remove_zombie_shm(before: set[str]) -> None:
+    """Remove the Fast DDS shared-memory files that appeared since ``before`` and that no live process
+    holds, told as ``fastdds shm clean`` tells them: a segment or port is in use while its ``_el`` file is
+    flock'ed. The SIGKILLed controllers and the repetitions that leave by os._exit leave theirs behind
+    (about 1 MB a repetition)."""
+    import fcntl
+
+    for el in SHM.glob("fastrtps_*_el"):
+        if el.name in before:
+            continue
+        try:
+            with open(el, "rb") as f:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)  # held by a live participant: OSError
+                base = el.name.removesuffix("_el")
+                for path in (SHM / base, el, SHM / f"sem.{base}_mutex"):
+                    path.unlink(missing_ok=True)
+        except OSError:
+            continue
 
 
 @pytest.mark.slow
 def test_killing_the_controller_mid_walk_damps_every_joint_within_two_periods(repo_root, tmp_path):
-    results = [_one_repetition(repo_root, tmp_path, rep) for rep in range(REPETITIONS)]
+    shm_before = {p.name for p in SHM.iterdir()} if SHM.is_dir() else set()
+    try:
+        results = [_run_repetition(repo_root, tmp_path, rep) for rep in range(REPETITIONS)]
+    finally:
+        if SHM.is_dir():
+            _remove_zombie_shm(shm_before)
     worst = max(max(r.values()) for r in results)
     print(f"periods from the last command to damping, worst of {REPETITIONS} repetitions x 4 joints: {worst}")
     assert all(1 <= p <= 2 for r in results for p in r.values()), results
+
+
+def _repetition_main(rep: int, domain: int, log_dir: str) -> None:
+    """A repetition's process: its result as the last line of stdout, then os._exit (module docstring)."""
+    code = 1
+    try:
+        result = _one_repetition(Path(__file__).resolve().parents[1], Path(log_dir), rep, domain)
+        print(json.dumps(result), flush=True)
+        code = 0
+    except BaseException:
+        traceback.print_exc()
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+
+
+if __name__ == "__main__":
+    _repetition_main(int(sys.argv[1]), int(sys.argv[2]), sys.argv[3])
