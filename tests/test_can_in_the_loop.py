@@ -2,11 +2,11 @@
 bridge's real CAN code path (hardware_bridge.bridge_node with ``emulate``), and killing the controller
 mid-walk puts every joint into damping within 2 periods -- as the emulated motors see it on the bus.
 
-The bridge runs in this process (python-can's virtual bus is in-process, so the emulator is here too);
-the controllers run as ``walker graph --composed`` (one process: "the controller"), killed with SIGKILL at
-a different sim time in each repetition. Each repetition has a ROS domain of its own: a killed process's
-endpoints stay on the graph until DDS's lease runs out, and the bridge (rightly) refuses commands while two
-publishers share a controller's name.
+The bridge runs in the repetition's process (python-can's virtual bus is in-process, so the emulator is
+there too); the controllers run as ``walker graph --composed`` (one process: "the controller"), killed
+with SIGKILL at a different sim time in each repetition. Each repetition has a ROS domain of its own: a
+killed process's endpoints stay on the graph until DDS's lease runs out, and the bridge (rightly) refuses
+commands while two publishers share a controller's name.
 
 Each repetition runs in a process of its own (this file, run as a script), which prints its result and
 then leaves with ``os._exit`` once the motors are disabled and the buses closed, without deleting its DDS
