@@ -15,13 +15,15 @@ it is a figure, not a pass/fail test. Goals from issue 3: multi-process p99 <= o
 composed at 1 kHz with < 0.1 % late.
 
     python bench/bench_graph_latency.py [--duration 60] [--rates 500 1000] [--modes ...]
-                                        [--record [--pairs N]] [--json]
+                                        [--record [--pairs N] [--recorder-param NAME:=VALUE ...]]
+                                        [--json]
 
 ``--record`` runs each graph mode again with the recorder (nodes.recorder) taking every default topic
 into a bag, and prints the p99 cost of recording (issue 5 goal: < 5 %) and how many samples it kept;
 ``--pairs N`` alternates N such (plain, recorded) pairs per mode and prints the median cost and its range,
 and the cost on the pooled samples (every plain run's latencies against every recorded run's) with a 90 %
-bootstrap interval over the pairs (``recording_cost`` in the JSON).
+bootstrap interval over the pairs (``recording_cost`` in the JSON, with the ``recorder_params`` it ran
+with: ``--recorder-param`` passes one to the recorder, e.g. ``nice:=0``).
 """
 
 from __future__ import annotations
@@ -100,7 +102,7 @@ def _stop(procs: list[subprocess.Popen]) -> None:
 def measure(out_topic: str, in_topic: str, rate_hz: float, duration_s: float, warmup_s: float = 3.0) -> dict:
     """Publish joint states on ``out_topic`` at ``rate_hz``; time what comes back on ``in_topic``."""
     context = rclpy.Context()
-    rclpy.init(context=context)
+    rclpy.init(args=[], context=context)  # not sys.argv, where a NAME:=VALUE reads as a remap rule
     node = rclpy.create_node("bench_bridge", context=context)
     pub = node.create_publisher(JointState, out_topic, CONTROL_QOS)
     clock = node.get_clock()
@@ -155,7 +157,7 @@ def measure(out_topic: str, in_topic: str, rate_hz: float, duration_s: float, wa
 def _wait_for_recorder(topic: str, timeout_s: float = 30.0) -> None:
     """Until a node named ``recorder*`` subscribes ``topic`` (RuntimeError after ``timeout_s``)."""
     context = rclpy.Context()
-    rclpy.init(context=context)
+    rclpy.init(args=[], context=context)  # not sys.argv, where a NAME:=VALUE reads as a remap rule
     node = rclpy.create_node("bench_probe", context=context)
     try:
         deadline = time.monotonic() + timeout_s
@@ -168,7 +170,8 @@ def _wait_for_recorder(topic: str, timeout_s: float = 30.0) -> None:
         rclpy.try_shutdown(context=context)
 
 
-def run(mode: str, rate_hz: float, duration_s: float, record: bool = False) -> dict:
+def run(mode: str, rate_hz: float, duration_s: float, record: bool = False,
+        recorder_params: tuple[str, ...] = ()) -> dict:
     if mode == "floor":
         procs = [_start([sys.executable, "-c", RELAY, "/bench/a", "/bench/b", "relay_a"]),
                  _start([sys.executable, "-c", RELAY, "/bench/b", "/bench/c", "relay_b"])]
@@ -188,7 +191,8 @@ def run(mode: str, rate_hz: float, duration_s: float, record: bool = False) -> d
         import tempfile
 
         bag_dir = Path(tempfile.mkdtemp(prefix="bench_rec_")) / "bag"
-        procs.append(_start([sys.executable, "-m", "nodes.recorder", "--ros-args", "-p", f"out:={bag_dir}"]))
+        procs.append(_start([sys.executable, "-m", "nodes.recorder", "--ros-args", "-p", f"out:={bag_dir}",
+                             *(a for param in recorder_params for a in ("-p", param))]))
     try:
         time.sleep(4.0)  # let the processes start and discover each other
         if record:  # and the recorder take its control-rate topics: its start-up is not recording's cost
@@ -251,6 +255,8 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=1,
                     help="with --record: alternate this many (plain, recorded) runs per mode and give the "
                          "median cost and its range (default 1)")
+    ap.add_argument("--recorder-param", action="append", default=[], metavar="NAME:=VALUE",
+                    help="with --record: a parameter for the recorder, e.g. nice:=0 (repeatable)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     rows, costs = [], []
@@ -261,7 +267,7 @@ def main() -> None:
             variants = (False, True) * max(args.pairs, 1) if record_pairs else (False,)
             plain, pairs = None, []
             for record in variants:
-                row = run(mode, rate, args.duration, record)
+                row = run(mode, rate, args.duration, record, tuple(args.recorder_param))
                 if mode == "floor":
                     floor = row
                 elif floor and floor.get("p50_ms") and row.get("p50_ms"):
@@ -276,7 +282,8 @@ def main() -> None:
                 if not args.json:
                     print(" ".join(f"{k}={v}" for k, v in row.items() if not k.startswith("_")), flush=True)
             if pairs:
-                costs.append(_cost_summary(mode, rate, pairs))
+                costs.append({**_cost_summary(mode, rate, pairs),
+                              "recorder_params": " ".join(args.recorder_param) or "defaults"})
                 if not args.json:
                     print("recording cost: " + " ".join(f"{k}={v}" for k, v in costs[-1].items()), flush=True)
     if args.json:
