@@ -126,6 +126,8 @@ def _run_repetition(repo_root: Path, log_dir: Path, rep: int) -> dict[str, int]:
                                 start_new_session=True)
         try:
             out, _ = proc.communicate(timeout=300)
+        except subprocess.TimeoutExpired:
+            out = ""  # ended below: the assertion then shows its log
         finally:
             if proc.poll() is None:
                 os.killpg(proc.pid, signal.SIGKILL)
@@ -157,12 +159,11 @@ def _remove_zombie_shm(before: set[str]) -> None:
 
 @pytest.mark.slow
 def test_killing_the_controller_mid_walk_damps_every_joint_within_two_periods(repo_root, tmp_path):
-    shm_before = {p.name for p in SHM.iterdir()} if SHM.is_dir() else set()
+    shm_before = {p.name for p in SHM.glob("fastrtps_*")}  # none where there is no /dev/shm
     try:
         results = [_run_repetition(repo_root, tmp_path, rep) for rep in range(REPETITIONS)]
     finally:
-        if SHM.is_dir():
-            _remove_zombie_shm(shm_before)
+        _remove_zombie_shm(shm_before)
     worst = max(max(r.values()) for r in results)
     print(f"periods from the last command to damping, worst of {REPETITIONS} repetitions x 4 joints: {worst}")
     assert all(1 <= p <= 2 for r in results for p in r.values()), results
