@@ -15,15 +15,18 @@ it is a figure, not a pass/fail test. Goals from issue 3: multi-process p99 <= o
 composed at 1 kHz with < 0.1 % late.
 
     python bench/bench_graph_latency.py [--duration 60] [--rates 500 1000] [--modes ...]
-                                        [--record [--pairs N] [--recorder-param NAME:=VALUE ...]]
-                                        [--json]
+                                        [--record [--pairs N] [--recorder-param NAME:=VALUE ...]
+                                         [--recorder-wrap CMD] [--null-recorder]] [--json]
 
 ``--record`` runs each graph mode again with the recorder (nodes.recorder) taking every default topic
 into a bag, and prints the p99 cost of recording (issue 5 goal: < 5 %) and how many samples it kept;
 ``--pairs N`` alternates N such (plain, recorded) pairs per mode and prints the median cost and its range,
 and the cost on the pooled samples (every plain run's latencies against every recorded run's) with a 90 %
-bootstrap interval over the pairs (``recording_cost`` in the JSON, with the ``recorder_params`` it ran
-with: ``--recorder-param`` passes one to the recorder, e.g. ``nice:=0``).
+bootstrap interval over the pairs (``recording_cost`` in the JSON, with the ``recorder`` it ran:
+``--recorder-param`` passes a parameter to the recorder, e.g. ``nice:=0``; ``--recorder-wrap`` runs it
+under a command, e.g. ``'chrt --idle 0'``; ``--null-recorder`` puts in its place a node that subscribes
+what the recorder would and drops what it takes, so the graph's cost of being listened to shows apart from the
+recorder's own work).
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ import argparse
 import gc
 import json
 import os
+import shlex
 import signal
 import struct
 import subprocess
@@ -47,7 +51,7 @@ import rclpy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from msgs_py.joints import JointSample, encode_joint_state  # noqa: E402
-from msgs_py.tap import TAP  # noqa: E402
+from msgs_py.tap import TAP, TAP_TOPICS  # noqa: E402
 from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES  # noqa: E402
 from nodes._base import make_executor  # noqa: E402
 from nodes.recorder import subscribes as recorder_subscribes  # noqa: E402
@@ -73,6 +77,32 @@ rclpy.init()
 node = rclpy.create_node(sys.argv[3])
 pub = node.create_publisher(JointState, sys.argv[2], CONTROL_QOS)
 node.create_subscription(JointState, sys.argv[1], pub.publish, CONTROL_QOS, raw=True)
+ex = make_executor(); ex.add_node(node)
+try:
+    spin_until_shutdown(ex)
+except BaseException:
+    pass
+finally:
+    rclpy.try_shutdown()
+"""
+
+#: --null-recorder: a node named like the recorder that subscribes (raw) the topics the recorder takes at
+#: the control rate -- the composed graph's tap, or a separate graph's topics themselves -- and drops what
+#: it takes: what the graph pays for being listened to, apart from the recorder's own work
+NULL_RECORDER = """
+import sys, rclpy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, UInt8MultiArray
+from msgs_py.tap import TAP, TAP_QOS
+from nodes._base import make_executor, spin_until_shutdown
+rclpy.init()
+node = rclpy.create_node("recorder_null")
+deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
+types = {TAP: UInt8MultiArray, "/joint_states": JointState, "/joint_commands": JointState}
+for topic in sys.argv[1:]:
+    node.create_subscription(types.get(topic, Float64MultiArray), topic, lambda m: None,
+                             TAP_QOS if topic == TAP else deep, raw=True)
 ex = make_executor(); ex.add_node(node)
 try:
     spin_until_shutdown(ex)
@@ -171,7 +201,8 @@ def _wait_for_recorder(topic: str, timeout_s: float = 30.0) -> None:
 
 
 def run(mode: str, rate_hz: float, duration_s: float, record: bool = False,
-        recorder_params: tuple[str, ...] = ()) -> dict:
+        recorder_params: tuple[str, ...] = (), recorder_wrap: tuple[str, ...] = (),
+        null_recorder: bool = False) -> dict:
     if mode == "floor":
         procs = [_start([sys.executable, "-c", RELAY, "/bench/a", "/bench/b", "relay_a"]),
                  _start([sys.executable, "-c", RELAY, "/bench/b", "/bench/c", "relay_b"])]
@@ -187,16 +218,20 @@ def run(mode: str, rate_hz: float, duration_s: float, record: bool = False,
         procs = [_start(cmd)]
         topics = (JOINT_STATES, JOINT_COMMANDS)
     bag_dir = None
+    tapped = mode.startswith("composed") and mode != "composed_dds"
     if record:  # the recorder (nodes.recorder) on every default topic, as in a walker trial
         import tempfile
 
-        bag_dir = Path(tempfile.mkdtemp(prefix="bench_rec_")) / "bag"
-        procs.append(_start([sys.executable, "-m", "nodes.recorder", "--ros-args", "-p", f"out:={bag_dir}",
-                             *(a for param in recorder_params for a in ("-p", param))]))
+        if null_recorder:
+            cmd = [sys.executable, "-c", NULL_RECORDER, *((TAP,) if tapped else TAP_TOPICS)]
+        else:
+            bag_dir = Path(tempfile.mkdtemp(prefix="bench_rec_")) / "bag"
+            cmd = [sys.executable, "-m", "nodes.recorder", "--ros-args", "-p", f"out:={bag_dir}",
+                   *(a for param in recorder_params for a in ("-p", param))]
+        procs.append(_start([*recorder_wrap, *cmd]))
     try:
         time.sleep(4.0)  # let the processes start and discover each other
         if record:  # and the recorder take its control-rate topics: its start-up is not recording's cost
-            tapped = mode.startswith("composed") and mode != "composed_dds"
             _wait_for_recorder(TAP if tapped else JOINT_STATES)
         row = {"mode": mode + ("+record" if record else ""), **measure(*topics, rate_hz, duration_s)}
     finally:
@@ -257,8 +292,17 @@ def main() -> None:
                          "median cost and its range (default 1)")
     ap.add_argument("--recorder-param", action="append", default=[], metavar="NAME:=VALUE",
                     help="with --record: a parameter for the recorder, e.g. nice:=0 (repeatable)")
+    ap.add_argument("--recorder-wrap", default="", metavar="CMD",
+                    help="with --record: run the recorder under this command, e.g. 'chrt --idle 0'")
+    ap.add_argument("--null-recorder", action="store_true",
+                    help="with --record: in place of the recorder, a node that subscribes what it would at "
+                         "the control rate (the tap, or the topics) and drops what it takes")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
+    recorder = {"recorder_params": tuple(args.recorder_param),
+                "recorder_wrap": tuple(shlex.split(args.recorder_wrap)), "null_recorder": args.null_recorder}
+    recorder_label = ("null" if args.null_recorder
+                      else " ".join([args.recorder_wrap, *args.recorder_param]).strip() or "defaults")
     rows, costs = [], []
     for rate in args.rates:
         floor = None
@@ -267,7 +311,7 @@ def main() -> None:
             variants = (False, True) * max(args.pairs, 1) if record_pairs else (False,)
             plain, pairs = None, []
             for record in variants:
-                row = run(mode, rate, args.duration, record, tuple(args.recorder_param))
+                row = run(mode, rate, args.duration, record, **recorder)
                 if mode == "floor":
                     floor = row
                 elif floor and floor.get("p50_ms") and row.get("p50_ms"):
@@ -282,8 +326,7 @@ def main() -> None:
                 if not args.json:
                     print(" ".join(f"{k}={v}" for k, v in row.items() if not k.startswith("_")), flush=True)
             if pairs:
-                costs.append({**_cost_summary(mode, rate, pairs),
-                              "recorder_params": " ".join(args.recorder_param) or "defaults"})
+                costs.append({**_cost_summary(mode, rate, pairs), "recorder": recorder_label})
                 if not args.json:
                     print("recording cost: " + " ".join(f"{k}={v}" for k, v in costs[-1].items()), flush=True)
     if args.json:
