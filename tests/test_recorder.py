@@ -16,6 +16,7 @@ from std_msgs.msg import Float64MultiArray, String
 from msgs_py.joints import JointSample, encode_joint_state
 from msgs_py.records import WalkerState, encode
 from msgs_py.topics import CONTROL_QOS, STATE
+from nodes.recorder import subscribes as recorder_subscribes
 from trials.bag import TRIAL_INFO_TOPIC, read_bag
 
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -39,9 +40,8 @@ def stream(ros):
     sent = {"js": [], "state": []}
 
     def wait_for_recorder(timeout=60.0):
-        return ros.spin_until(lambda: all(
-            any(i.node_name.startswith("recorder") for i in probe.get_subscriptions_info_by_topic(t))
-            for t in ("/joint_states", STATE, TRIAL_INFO_TOPIC)), timeout=timeout)
+        topics = ("/joint_states", STATE, TRIAL_INFO_TOPIC)
+        return ros.spin_until(lambda: all(recorder_subscribes(probe, t) for t in topics), timeout=timeout)
 
     def publish(n, rate_hz=200.0):
         for _ in range(n):

@@ -17,6 +17,7 @@ from test_recorder import RELIABLE, start_recorder
 from msgs_py.joints import joint_state_cdr
 from msgs_py.records import WalkerState, to_cdr
 from msgs_py.tap import TAP, TAP_QOS, TAP_TOPICS, TapError, pack, unpack
+from nodes.recorder import subscribes as recorder_subscribes
 from trials.bag import read_bag
 
 TOPICS = list(TAP_TOPICS.items())
@@ -58,9 +59,7 @@ def test_the_recorder_takes_the_tap_and_records_each_message_once(repo_root, tmp
     out = tmp_path / "bag"
     proc = start_recorder(repo_root, out)
     try:
-        assert ros.spin_until(lambda: any(i.node_name.startswith("recorder")
-                                          for i in probe.get_subscriptions_info_by_topic("/joint_states")),
-                              timeout=60)
+        assert ros.spin_until(lambda: recorder_subscribes(probe, "/joint_states"), timeout=60)
         kept = []  # (topic index, publish time, bytes), as the graph's tap keeps them
         for k in range(50):
             stamp, data = _js(k)
@@ -77,9 +76,8 @@ def test_the_recorder_takes_the_tap_and_records_each_message_once(repo_root, tmp
         for start in range(0, len(kept), 40):  # a few batches, as every 10 ms
             tap.publish(pack(TOPICS, kept[start:start + 40]))
             ros.spin_until(lambda: False, timeout=0.05)
-        assert ros.spin_until(lambda: not any(i.node_name.startswith("recorder") for i in
-                                              probe.get_subscriptions_info_by_topic("/joint_states")),
-                              timeout=10), "the recorder still subscribes /joint_states directly"
+        assert ros.spin_until(lambda: not recorder_subscribes(probe, "/joint_states"), timeout=10), \
+            "the recorder still subscribes /joint_states directly"
         ros.spin_until(lambda: False, timeout=0.5)
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=30) == 0
