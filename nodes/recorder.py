@@ -58,7 +58,7 @@ class RecorderParams:
     queue_depth: int = spec(1000, "", "subscription queue per topic (no drops while the recorder catches "
                             "up)", lo=1, hi=100000)
     discovery_period_s: float = spec(0.5, "s", "how often the graph is looked up for new topics", lo=0.05)
-    take_period_s: float = spec(0.05, "s", "messages are taken from the subscriptions in batches this often "
+    take_period_s: float = spec(0.01, "s", "messages are taken from the subscriptions in batches this often "
                                 "(no executor wake-up per message); 0 = one callback per message", lo=0.0)
     nice: int = spec(19, "", "scheduling niceness of the recorder process: 19 yields the CPU to a real-time "
                      "control loop and catches up from its queues; below 0 (privileged) it keeps up with a "
