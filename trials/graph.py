@@ -125,7 +125,7 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
             node = getattr(importlib.import_module(module), cls)(intra_process=bus)
             created.append(node)
             executor.add_node(node)
-        if bus is not None:  # the recording tap's batches (a stop loses the last, at most 50 ms)
+        if bus is not None:  # the recording tap's batches (a stop loses the last, at most 10 ms)
             Tap.start(bus, created[0])
         created[0].apply_realtime()  # one process: the first node's real-time options serve them all
         spin_until_shutdown(executor)
