@@ -39,7 +39,9 @@ def test_the_robot_walks_through_the_multiprocess_graph(repo_root, tmp_path):
     assert {"index", "t", "midstance_speed", "step_length", "period"} <= set(steps[0])
     assert report["unmatched_phase_samples"] <= 3  # of ~3000: best effort may drop one under load
     bridge = report["diagnostics"]["/sim_bridge"]
-    assert bridge["lockstep timeouts"] == "0" and bridge["latency p99 periods"] == "1"
+    # a sample best effort drops under load is answered by no one: the lockstep steps on after its timeout
+    assert int(bridge["lockstep timeouts"]) <= 3, (bridge, report["_log_tail"])
+    assert bridge["latency p99 periods"] == "1", bridge
 
     # the trial's bag: Jazzy's default format, readable by rosbags and by the mcap library; its report has
     # the very steps of the trial's JSON
