@@ -50,15 +50,16 @@ ROOT = Path(__file__).resolve().parents[1]
 LISTENER = """
 import sys, time, rclpy
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, UInt8MultiArray
+from std_msgs.msg import UInt8MultiArray
+from msgs_py.tap import TAP, TAP_TOPICS
+from nodes.recorder import _msg_class
 rclpy.init()
 node = rclpy.create_node("bench_listener")
-types = {"/joint_states": JointState, "/joint_commands": JointState, "/walker/tap": UInt8MultiArray}
 for topic in sys.argv[1:]:
-    reliability = ReliabilityPolicy.RELIABLE if topic == "/walker/tap" else ReliabilityPolicy.BEST_EFFORT
+    reliability = ReliabilityPolicy.RELIABLE if topic == TAP else ReliabilityPolicy.BEST_EFFORT
     qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=reliability)
-    node.create_subscription(types.get(topic, Float64MultiArray), topic, lambda m: None, qos, raw=True)
+    cls = UInt8MultiArray if topic == TAP else _msg_class(TAP_TOPICS[topic])
+    node.create_subscription(cls, topic, lambda m: None, qos, raw=True)
 try:
     while rclpy.ok():
         time.sleep(0.1)

@@ -68,6 +68,16 @@ EXTRA_MODES = ("composed_dds",)
 BOOTSTRAP = 1000  # resamplings of the pairs for the pooled recording cost's interval
 STANDING = {"boom_x": 0.0, "boom_z": 0.45, "boom_pitch": 0.0, "left_hip": 0.33, "right_hip": -0.33,
             "left_leg": 0.0, "right_leg": 0.0, "left_spring": 0.01, "right_spring": 0.01}
+#: the end of the helper scripts below: spin the script's ``node`` until SIGINT, then shut down
+_SPIN = """
+ex = make_executor(); ex.add_node(node)
+try:
+    spin_until_shutdown(ex)
+except BaseException:
+    pass
+finally:
+    rclpy.try_shutdown()
+"""
 RELAY = """
 import os, sys, rclpy
 from sensor_msgs.msg import JointState
@@ -77,14 +87,7 @@ rclpy.init()
 node = rclpy.create_node(sys.argv[3])
 pub = node.create_publisher(JointState, sys.argv[2], CONTROL_QOS)
 node.create_subscription(JointState, sys.argv[1], pub.publish, CONTROL_QOS, raw=True)
-ex = make_executor(); ex.add_node(node)
-try:
-    spin_until_shutdown(ex)
-except BaseException:
-    pass
-finally:
-    rclpy.try_shutdown()
-"""
+""" + _SPIN
 
 #: --null-recorder: a node named like the recorder that subscribes (raw) the topics the recorder takes at
 #: the control rate -- the composed graph's tap, or a separate graph's topics themselves -- and drops what
@@ -92,25 +95,17 @@ finally:
 NULL_RECORDER = """
 import sys, rclpy
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, UInt8MultiArray
-from msgs_py.tap import TAP, TAP_QOS
+from std_msgs.msg import UInt8MultiArray
+from msgs_py.tap import TAP, TAP_QOS, TAP_TOPICS
 from nodes._base import make_executor, spin_until_shutdown
+from nodes.recorder import _msg_class
 rclpy.init()
 node = rclpy.create_node("recorder_null")
 deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
-types = {TAP: UInt8MultiArray, "/joint_states": JointState, "/joint_commands": JointState}
 for topic in sys.argv[1:]:
-    node.create_subscription(types.get(topic, Float64MultiArray), topic, lambda m: None,
-                             TAP_QOS if topic == TAP else deep, raw=True)
-ex = make_executor(); ex.add_node(node)
-try:
-    spin_until_shutdown(ex)
-except BaseException:
-    pass
-finally:
-    rclpy.try_shutdown()
-"""
+    cls = UInt8MultiArray if topic == TAP else _msg_class(TAP_TOPICS[topic])
+    node.create_subscription(cls, topic, lambda m: None, TAP_QOS if topic == TAP else deep, raw=True)
+""" + _SPIN
 
 
 def _start(cmd: list[str]) -> subprocess.Popen:
