@@ -15,8 +15,9 @@ it is a figure, not a pass/fail test. Goals from issue 3: multi-process p99 <= o
 composed at 1 kHz with < 0.1 % late.
 
     python bench/bench_graph_latency.py [--duration 60] [--rates 500 1000] [--modes ...]
-                                        [--record [--pairs N] [--recorder-param NAME:=VALUE ...]
-                                         [--recorder-wrap CMD] [--null-recorder]] [--json]
+                                        [--record [--pairs N] [--interleave]
+                                         [--recorder-param NAME:=VALUE ...] [--recorder-wrap CMD]
+                                         [--null-recorder]] [--json]
 
 ``--record`` runs each graph mode again with the recorder (nodes.recorder) taking every default topic
 into a bag, and prints the p99 cost of recording (issue 5 goal: < 5 %) and how many samples it kept;
@@ -26,7 +27,10 @@ bootstrap interval over the pairs (``recording_cost`` in the JSON, with the ``re
 ``--recorder-param`` passes a parameter to the recorder, e.g. ``nice:=0``; ``--recorder-wrap`` runs it
 under a command, e.g. ``'chrt --idle 0'``; ``--null-recorder`` puts in its place a node that subscribes
 what the recorder would and drops what it takes, so the graph's cost of being listened to shows apart from the
-recorder's own work).
+recorder's own work). ``--interleave`` makes the pairs windows of ``--duration`` within one run of the
+graph and one fake bridge, the recorder started and stopped between them (P R R P P R ...; the windows
+begin 3 s after the recorder has subscribed or exited): separate runs differ by more than recording costs
+(where the processes land on the CPUs, how soon they discover each other), which windows of one run share.
 """
 
 from __future__ import annotations
@@ -40,7 +44,9 @@ import signal
 import struct
 import subprocess
 import sys
+import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -65,6 +71,7 @@ RT_OPTIONS = ("rt_priority:=20", "mlockall:=true", "gc_freeze:=true")
 MODES = ("floor", "separate", "separate_rt", "composed", "composed_rt")
 #: run only when named: the composed graph with its nodes exchanging the walker topics over DDS
 EXTRA_MODES = ("composed_dds",)
+SETTLE_S = 3.0  # --interleave: seconds between a recorder's start or stop and the next window
 BOOTSTRAP = 1000  # resamplings of the pairs for the pooled recording cost's interval
 STANDING = {"boom_x": 0.0, "boom_z": 0.45, "boom_pitch": 0.0, "left_hip": 0.33, "right_hip": -0.33,
             "left_leg": 0.0, "right_leg": 0.0, "left_spring": 0.01, "right_spring": 0.01}
@@ -124,18 +131,36 @@ def _stop(procs: list[subprocess.Popen]) -> None:
             p.wait()
 
 
-def measure(out_topic: str, in_topic: str, rate_hz: float, duration_s: float, warmup_s: float = 3.0) -> dict:
-    """Publish joint states on ``out_topic`` at ``rate_hz``; time what comes back on ``in_topic``."""
+def _stats(lat: np.ndarray, sent: int, rate_hz: float) -> dict:
+    """p50 / p99 / max latency (ms), late (over one period) and lost (never answered) samples (%)."""
+    if len(lat) == 0:
+        return {"rate_hz": rate_hz, "sent": sent, "received": 0}
+    return {"rate_hz": rate_hz, "sent": sent, "received": len(lat),
+            "lost_pct": round(100.0 * max(sent - len(lat), 0) / max(sent, 1), 3),
+            "p50_ms": round(float(np.percentile(lat, 50)) * 1e3, 3),
+            "p99_ms": round(float(np.percentile(lat, 99)) * 1e3, 3),
+            "max_ms": round(float(lat.max()) * 1e3, 3),
+            "late_pct": round(100.0 * float(np.mean(lat > 1.0 / rate_hz)), 3), "_latencies": lat}
+
+
+def measure(out_topic: str, in_topic: str, rate_hz: float, duration_s: float, warmup_s: float = 3.0,
+            schedule: Callable[[], object] | None = None) -> dict:
+    """Publish joint states on ``out_topic`` at ``rate_hz``; time what comes back on ``in_topic``.
+
+    With ``schedule``, measure for as long as it runs (in a thread, after the warm-up) instead of
+    ``duration_s``; the row then also holds every sample's stamp (``_sent``, ns) and the stamps of the
+    answered ones (``_stamps``, with ``_latencies`` in the same order), to be cut into its windows."""
     context = rclpy.Context()
     rclpy.init(args=[], context=context)  # not sys.argv, where a NAME:=VALUE reads as a remap rule
     node = rclpy.create_node("bench_bridge", context=context)
     pub = node.create_publisher(JointState, out_topic, CONTROL_QOS)
     clock = node.get_clock()
     first_reply: dict[int, float] = {}  # sample stamp (ns) -> latency (s) of its first answer
-    sent = {"n": 0, "measuring": False}
+    sent: list[int] = []  # the stamps of the samples sent while measuring
+    measuring = threading.Event()
 
     def on_reply(data: bytes) -> None:  # raw: the header's stamp, without deserialising the message
-        if sent["measuring"]:
+        if measuring.is_set():
             sec, nanosec = _STAMP.unpack_from(data, 4)
             stamp = sec * 1_000_000_000 + nanosec
             first_reply.setdefault(stamp, (clock.now().nanoseconds - stamp) * 1e-9)
@@ -144,8 +169,8 @@ def measure(out_topic: str, in_topic: str, rate_hz: float, duration_s: float, wa
         now = clock.now().nanoseconds
         pub.publish(encode_joint_state(JointSample(now // 1_000_000_000, now % 1_000_000_000, STANDING,
                                                    {k: 0.0 for k in STANDING})))
-        if sent["measuring"]:
-            sent["n"] += 1
+        if measuring.is_set():
+            sent.append(now)
 
     node.create_subscription(JointState, in_topic, on_reply, CONTROL_QOS, raw=True)
     node.create_timer(1.0 / rate_hz, tick)
@@ -157,89 +182,186 @@ def measure(out_topic: str, in_topic: str, rate_hz: float, duration_s: float, wa
         end = time.monotonic() + warmup_s
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.01)
-        sent["measuring"] = True
-        end = time.monotonic() + duration_s
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.01)
-        sent["measuring"] = False
+        measuring.set()
+        if schedule is None:
+            end = time.monotonic() + duration_s
+            while time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.01)
+        else:
+            failure: list[BaseException] = []
+            thread = threading.Thread(target=_catching(schedule, failure), name="schedule")
+            thread.start()
+            while thread.is_alive():
+                executor.spin_once(timeout_sec=0.01)
+            if failure:
+                raise failure[0]
+        measuring.clear()
     finally:
         gc.unfreeze()
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
-    lat = np.array(list(first_reply.values()))
-    period = 1.0 / rate_hz
-    if len(lat) == 0:
-        return {"rate_hz": rate_hz, "sent": sent["n"], "received": 0}
-    return {"rate_hz": rate_hz, "sent": sent["n"], "received": len(lat),
-            "lost_pct": round(100.0 * max(sent["n"] - len(lat), 0) / max(sent["n"], 1), 3),
-            "p50_ms": round(float(np.percentile(lat, 50)) * 1e3, 3),
-            "p99_ms": round(float(np.percentile(lat, 99)) * 1e3, 3),
-            "max_ms": round(float(lat.max()) * 1e3, 3),
-            "late_pct": round(100.0 * float(np.mean(lat > period)), 3), "_latencies": lat}
+    row = _stats(np.array(list(first_reply.values())), len(sent), rate_hz)
+    if schedule is not None:
+        row.update(_sent=np.array(sent), _stamps=np.array(list(first_reply)))
+    return row
 
 
-def _wait_for_recorder(topic: str, timeout_s: float = 30.0) -> None:
-    """Until a node named ``recorder*`` subscribes ``topic`` (RuntimeError after ``timeout_s``)."""
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context)  # not sys.argv, where a NAME:=VALUE reads as a remap rule
-    node = rclpy.create_node("bench_probe", context=context)
-    try:
-        deadline = time.monotonic() + timeout_s
-        while not recorder_subscribes(node, topic):
-            if time.monotonic() > deadline:
-                raise RuntimeError(f"the recorder did not subscribe {topic} within {timeout_s:.0f} s")
-            time.sleep(0.1)
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+def _catching(fn: Callable[[], object], failure: list[BaseException]) -> Callable[[], None]:
+    def target() -> None:
+        try:
+            fn()
+        except BaseException as err:  # handed to the measuring thread, which raises it
+            failure.append(err)
+    return target
+
+
+def _wait_for_recorder(topic: str, timeout_s: float = 30.0, node=None) -> None:
+    """Until a node named ``recorder*`` subscribes ``topic`` (RuntimeError after ``timeout_s``), as
+    ``node`` sees the graph (default: a probe node of its own)."""
+    if node is None:
+        context = rclpy.Context()
+        rclpy.init(args=[], context=context)  # not sys.argv, where a NAME:=VALUE reads as a remap rule
+        probe = rclpy.create_node("bench_probe", context=context)
+        try:
+            return _wait_for_recorder(topic, timeout_s, probe)
+        finally:
+            probe.destroy_node()
+            rclpy.try_shutdown(context=context)
+    deadline = time.monotonic() + timeout_s
+    while not recorder_subscribes(node, topic):
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"the recorder did not subscribe {topic} within {timeout_s:.0f} s")
+        time.sleep(0.1)
+
+
+def _graph_procs(mode: str) -> tuple[list[subprocess.Popen], tuple[str, str]]:
+    """Start ``mode``'s processes (the relays, or ``walker graph``); (them, (bridge out, bridge in))."""
+    if mode == "floor":
+        return ([_start([sys.executable, "-c", RELAY, "/bench/a", "/bench/b", "relay_a"]),
+                 _start([sys.executable, "-c", RELAY, "/bench/b", "/bench/c", "relay_b"])],
+                ("/bench/a", "/bench/c"))
+    cmd = [sys.executable, "-m", "trials.cli", "graph"]
+    if mode.startswith("composed"):
+        cmd.append("--composed")
+    if mode == "composed_dds":
+        cmd.append("--no-intra-process")
+    if mode.endswith("_rt"):
+        cmd += ["--ros-args", *(a for opt in RT_OPTIONS for a in ("-p", opt))]
+    return [_start(cmd)], (JOINT_STATES, JOINT_COMMANDS)
+
+
+def _tapped(mode: str) -> bool:
+    """Whether ``mode``'s graph is recorded through its tap (msgs_py.tap) rather than directly."""
+    return mode.startswith("composed") and mode != "composed_dds"
+
+
+def _start_recorder(mode: str, recorder_params: tuple[str, ...], recorder_wrap: tuple[str, ...],
+                    null_recorder: bool) -> tuple[subprocess.Popen, Path | None]:
+    """Start the recorder (nodes.recorder, every default topic, as in a walker trial, into a temporary
+    bag) or the null recorder; (its process, the bag or None)."""
+    import tempfile
+
+    if null_recorder:
+        cmd, bag_dir = [sys.executable, "-c", NULL_RECORDER, *((TAP,) if _tapped(mode) else TAP_TOPICS)], None
+    else:
+        bag_dir = Path(tempfile.mkdtemp(prefix="bench_rec_")) / "bag"
+        cmd = [sys.executable, "-m", "nodes.recorder", "--ros-args", "-p", f"out:={bag_dir}",
+               *(a for param in recorder_params for a in ("-p", param))]
+    return _start([*recorder_wrap, *cmd]), bag_dir
+
+
+def _recorded_joint_states(bag_dir: Path | None) -> int | None:
+    """How many /joint_states the bag holds (None for the null recorder); the bag is removed."""
+    if bag_dir is None:
+        return None
+    import shutil
+
+    from trials.bag import read_bag
+
+    messages, _ = read_bag(bag_dir, ["/joint_states"])
+    shutil.rmtree(bag_dir.parent, ignore_errors=True)
+    return len(messages)
 
 
 def run(mode: str, rate_hz: float, duration_s: float, record: bool = False,
         recorder_params: tuple[str, ...] = (), recorder_wrap: tuple[str, ...] = (),
         null_recorder: bool = False) -> dict:
-    if mode == "floor":
-        procs = [_start([sys.executable, "-c", RELAY, "/bench/a", "/bench/b", "relay_a"]),
-                 _start([sys.executable, "-c", RELAY, "/bench/b", "/bench/c", "relay_b"])]
-        topics = ("/bench/a", "/bench/c")
-    else:
-        cmd = [sys.executable, "-m", "trials.cli", "graph"]
-        if mode.startswith("composed"):
-            cmd.append("--composed")
-        if mode == "composed_dds":
-            cmd.append("--no-intra-process")
-        if mode.endswith("_rt"):
-            cmd += ["--ros-args", *(a for opt in RT_OPTIONS for a in ("-p", opt))]
-        procs = [_start(cmd)]
-        topics = (JOINT_STATES, JOINT_COMMANDS)
+    procs, topics = _graph_procs(mode)
     bag_dir = None
-    tapped = mode.startswith("composed") and mode != "composed_dds"
-    if record:  # the recorder (nodes.recorder) on every default topic, as in a walker trial
-        import tempfile
-
-        if null_recorder:
-            cmd = [sys.executable, "-c", NULL_RECORDER, *((TAP,) if tapped else TAP_TOPICS)]
-        else:
-            bag_dir = Path(tempfile.mkdtemp(prefix="bench_rec_")) / "bag"
-            cmd = [sys.executable, "-m", "nodes.recorder", "--ros-args", "-p", f"out:={bag_dir}",
-                   *(a for param in recorder_params for a in ("-p", param))]
-        procs.append(_start([*recorder_wrap, *cmd]))
     try:
+        if record:
+            recorder, bag_dir = _start_recorder(mode, recorder_params, recorder_wrap, null_recorder)
+            procs.append(recorder)
         time.sleep(4.0)  # let the processes start and discover each other
         if record:  # and the recorder take its control-rate topics: its start-up is not recording's cost
-            _wait_for_recorder(TAP if tapped else JOINT_STATES)
+            _wait_for_recorder(TAP if _tapped(mode) else JOINT_STATES)
         row = {"mode": mode + ("+record" if record else ""), **measure(*topics, rate_hz, duration_s)}
     finally:
         _stop(procs)
-    if bag_dir is not None:
-        import shutil
-
-        from trials.bag import read_bag
-
-        messages, _ = read_bag(bag_dir, ["/joint_states"])
-        row["recorded_joint_states"] = len(messages)
-        shutil.rmtree(bag_dir.parent, ignore_errors=True)
+    kept = _recorded_joint_states(bag_dir)
+    if kept is not None:
+        row["recorded_joint_states"] = kept
     return row
+
+
+def run_interleaved(mode: str, rate_hz: float, window_s: float, pairs: int,
+                    recorder_params: tuple[str, ...] = (), recorder_wrap: tuple[str, ...] = (),
+                    null_recorder: bool = False, settle_s: float = SETTLE_S) -> list[tuple[dict, dict]]:
+    """``pairs`` (plain, recorded) windows of ``window_s`` in one run of ``mode``'s graph and one fake
+    bridge, the recorder started before and stopped after each stretch of recorded windows, in the order
+    P R R P P R R P ...; each window begins ``settle_s`` after the recorder has subscribed or exited, so
+    its start-up and the closing of its bag are not in any window. One graph and one bridge for all the
+    windows: the run-to-run differences of separate runs (where the processes land, how quickly they
+    discover each other) are not in the comparison."""
+    procs, topics = _graph_procs(mode)
+    order = [(False, True), (True, False)] * pairs
+    windows: list[tuple[bool, int, int, int | None]] = []  # (recorded, start ns, end ns, kept)
+
+    def schedule() -> None:
+        context = rclpy.Context()
+        rclpy.init(args=[], context=context)
+        probe = rclpy.create_node("bench_probe", context=context)
+        recorder, bag_dir, first = None, None, len(windows)
+        try:
+            for recorded in [w for pair in order[:pairs] for w in pair]:
+                if recorded and recorder is None:
+                    recorder, bag_dir = _start_recorder(mode, recorder_params, recorder_wrap, null_recorder)
+                    first = len(windows)
+                    _wait_for_recorder(TAP if _tapped(mode) else JOINT_STATES, node=probe)
+                    time.sleep(settle_s)
+                elif not recorded and recorder is not None:
+                    _stop([recorder])
+                    kept, recorder = _recorded_joint_states(bag_dir), None
+                    windows[first:] = [w[:3] + (kept,) for w in windows[first:]]
+                    time.sleep(settle_s)
+                start = time.time_ns()
+                time.sleep(window_s)
+                windows.append((recorded, start, time.time_ns(), None))
+        finally:
+            if recorder is not None:
+                _stop([recorder])
+                kept = _recorded_joint_states(bag_dir)
+                windows[first:] = [w[:3] + (kept,) for w in windows[first:]]
+            probe.destroy_node()
+            rclpy.try_shutdown(context=context)
+
+    try:
+        time.sleep(4.0)  # let the graph start and discover the bridge
+        whole = measure(*topics, rate_hz, 0.0, schedule=schedule)
+    finally:
+        _stop(procs)
+    rows = []
+    for recorded, start, end, kept in windows:
+        sent = int(np.count_nonzero((whole["_sent"] >= start) & (whole["_sent"] < end)))
+        inside = (whole["_stamps"] >= start) & (whole["_stamps"] < end)
+        row = {"mode": mode + ("+record" if recorded else ""), "window_s": window_s,
+               **_stats(whole["_latencies"][inside], sent, rate_hz)}
+        if kept is not None:
+            row["recorded_joint_states"] = kept  # over the recorder's whole run, its windows and settling
+        rows.append(row)
+    return [(rows[i], rows[i + 1]) if not windows[i][0] else (rows[i + 1], rows[i])
+            for i in range(0, len(rows) - 1, 2)]
 
 
 def _cost_summary(mode: str, rate: float, pairs: list[tuple[dict, dict]]) -> dict:
@@ -292,6 +414,10 @@ def main() -> None:
     ap.add_argument("--null-recorder", action="store_true",
                     help="with --record: in place of the recorder, a node that subscribes what it would at "
                          "the control rate (the tap, or the topics) and drops what it takes")
+    ap.add_argument("--interleave", action="store_true",
+                    help="with --record: the pairs as windows of --duration in one run of each graph and "
+                         "one fake bridge, the recorder started and stopped between them (P R R P ...; "
+                         f"{SETTLE_S:.0f} s of settling after each start or stop)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     recorder = {"recorder_params": tuple(args.recorder_param),
@@ -303,6 +429,18 @@ def main() -> None:
         floor = None
         for mode in args.modes:
             record_pairs = args.record and mode != "floor"
+            if record_pairs and args.interleave:
+                pairs = run_interleaved(mode, rate, args.duration, max(args.pairs, 1), **recorder)
+                for row in (row for pair in pairs for row in pair):
+                    rows.append(row)
+                    if not args.json:
+                        print(" ".join(f"{k}={v}" for k, v in row.items() if not k.startswith("_")),
+                              flush=True)
+                costs.append({**_cost_summary(mode, rate, pairs), "recorder": recorder_label,
+                              "design": "interleaved"})
+                if not args.json:
+                    print("recording cost: " + " ".join(f"{k}={v}" for k, v in costs[-1].items()), flush=True)
+                continue
             variants = (False, True) * max(args.pairs, 1) if record_pairs else (False,)
             plain, pairs = None, []
             for record in variants:
@@ -321,7 +459,8 @@ def main() -> None:
                 if not args.json:
                     print(" ".join(f"{k}={v}" for k, v in row.items() if not k.startswith("_")), flush=True)
             if pairs:
-                costs.append({**_cost_summary(mode, rate, pairs), "recorder": recorder_label})
+                costs.append({**_cost_summary(mode, rate, pairs), "recorder": recorder_label,
+                              "design": "runs"})
                 if not args.json:
                     print("recording cost: " + " ".join(f"{k}={v}" for k, v in costs[-1].items()), flush=True)
     if args.json:
