@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 from gait.params import ParamError, spec
 
-__all__ = ["RealtimeParams", "apply_realtime", "set_niceness"]
+__all__ = ["RealtimeParams", "apply_realtime", "set_niceness", "set_sched_idle"]
 
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
 
@@ -65,6 +65,14 @@ def set_niceness(nice: int) -> None:
     CAP_SYS_NICE)."""
     for tid in _threads():
         os.setpriority(os.PRIO_PROCESS, tid, nice)
+
+
+def set_sched_idle() -> None:
+    """Put every thread of the process under Linux SCHED_IDLE: it runs only on a CPU that nothing else
+    wants, so it never delays another process's thread (a nice-19 thread still takes its time slices
+    beside one); threads made later inherit it. Raises OSError where the OS refuses it."""
+    for tid in _threads():
+        os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
 
 
 def apply_realtime(rt: RealtimeParams, warn: Callable[[str], None]) -> list[str]:

@@ -18,6 +18,13 @@ loop about a quarter of its p99 latency. The bag is the same. A topic the record
 the tap appeared is unsubscribed at the tap's first batch, and the tap's copies of what it had already
 recorded are left out. The other topics are recorded directly as before.
 
+Scheduling: every thread of the recorder runs under Linux SCHED_IDLE (``sched_idle``), so it takes only
+CPU time that nothing else wants and never delays the control loop beside it; it catches up from its
+queues. A recorder that falls further behind than its queues hold loses messages: a gap in a topic's
+publication sequence numbers (one publisher, batched intake) is counted per topic (``lost <topic>`` on
+``/diagnostics``, and a warning at once and when the bag closes). Beside a lockstep graph, which keeps
+every CPU busy, run it with ``sched_idle:=false`` and a niceness (``walker trial`` does).
+
 Crash safety: SIGINT/SIGTERM close the bag (``metadata.yaml`` written); the pending chunk is flushed every
 ``flush_interval_s``, so after a SIGKILL everything but the last interval is readable (trials.bag).
 
@@ -38,7 +45,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from gait.params import ParamError, spec
 from msgs_py.tap import TAP, TAP_TOPICS, TapError, unpack
 from nodes._base import WalkerNode, run_node
-from nodes._realtime import set_niceness
+from nodes._realtime import set_niceness, set_sched_idle
 from trials.bag import TRIAL_INFO_KEY, TRIAL_INFO_TOPIC, BagWriter, qos_of
 
 DEFAULT_TOPICS = ("/joint_states", "/joint_commands", "/walker/state", "/walker/phase", "/walker/plan",
@@ -60,9 +67,13 @@ class RecorderParams:
     discovery_period_s: float = spec(0.5, "s", "how often the graph is looked up for new topics", lo=0.05)
     take_period_s: float = spec(0.01, "s", "messages are taken from the subscriptions in batches this often "
                                 "(no executor wake-up per message); 0 = one callback per message", lo=0.0)
-    nice: int = spec(19, "", "scheduling niceness of the recorder process: 19 yields the CPU to a real-time "
-                     "control loop and catches up from its queues; below 0 (privileged) it keeps up with a "
-                     "lockstep graph on a loaded machine (walker trial sets -5 there)", lo=-20, hi=19)
+    sched_idle: bool = spec(True, "", "run every thread of the recorder under Linux SCHED_IDLE: it takes "
+                            "only CPU time nothing else wants, so it does not delay the control loop, and "
+                            "catches up from its queues; false: normal scheduling at nice (for a lockstep "
+                            "graph, which keeps every CPU busy: walker trial sets false and nice -5)")
+    nice: int = spec(19, "", "scheduling niceness of the recorder process with sched_idle false: 19 "
+                     "yields the CPU to the control loop; below 0 (privileged) it keeps up with a lockstep "
+                     "graph on a loaded machine", lo=-20, hi=19)
 
     def __post_init__(self) -> None:
         for t in self.topic_list:
@@ -88,18 +99,16 @@ class Recorder(WalkerNode):
     def __init__(self, **kwargs):
         super().__init__("recorder", (RecorderParams,), **kwargs)
         p: RecorderParams = self.config[0]
-        if p.nice:
-            try:
-                set_niceness(p.nice)  # every thread: the DDS receive threads are already running
-            except OSError as err:
-                self.get_logger().warning(f"nice {p.nice} refused by the OS ({err.strerror}); recording at "
-                                          "the niceness it was started with")
+        self._schedule(p)
         out = p.out or time.strftime("bags/walker_%Y%m%d_%H%M%S")
         try:
             self.bag = BagWriter(out, split_size_mb=p.split_size_mb, split_duration_s=p.split_duration_s)
         except FileExistsError as err:
             raise ParamError(f"out: {err}") from err
         self.recorded: dict[str, int] = {}
+        self.lost: dict[str, int] = {}  # per topic, messages its publisher sent that never reached the bag
+        self._seq: dict[str, int] = {}  # per topic, the publication sequence number last taken
+        self._shared: set[str] = set()  # topics with several publishers, whose numbers interleave
         self._subs = {}
         self._writers = {}
         self._last_ns: dict[str, int] = {}  # per topic, the time of the last message recorded directly
@@ -116,7 +125,26 @@ class Recorder(WalkerNode):
             self.create_timer(p.take_period_s, self._take_all)
         self.create_timer(p.flush_interval_s, self.bag.flush)
 
+    def _schedule(self, p: RecorderParams) -> None:
+        """SCHED_IDLE or the niceness, on every thread: the DDS receive threads are already running."""
+        if p.sched_idle:
+            try:
+                set_sched_idle()
+                return
+            except OSError as err:
+                self.get_logger().warning(f"sched_idle refused by the OS ({err.strerror}); recording at "
+                                          f"nice {p.nice}")
+        if p.nice:
+            try:
+                set_niceness(p.nice)
+            except OSError as err:
+                self.get_logger().warning(f"nice {p.nice} refused by the OS ({err.strerror}); recording at "
+                                          "the niceness it was started with")
+
     def _discover(self) -> None:
+        for topic in [t for t in self._shared if self.count_publishers(t) == 1]:
+            self._shared.discard(topic)  # one publisher again: its numbers count from the next message
+            self._seq.pop(topic, None)
         types = dict(self.get_topic_names_and_types())
         if TAP not in self._subs and TAP in types and self.get_publishers_info_by_topic(TAP):
             self._take_from_tap()
@@ -189,7 +217,26 @@ class Recorder(WalkerNode):
             with sub.handle:
                 while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
                     data, info = taken
+                    seq = info.get("publication_sequence_number")
+                    if seq:
+                        self._count_lost(topic, seq)
                     write(data, info.get("received_timestamp") or self.get_clock().now().nanoseconds)
+
+    def _count_lost(self, topic: str, seq: int) -> None:
+        """Count a gap in a topic's publication sequence numbers as messages lost: its queue (or the
+        publisher's history, for the tap) overflowed while the recorder had no CPU. A gap counts only
+        while the topic has one publisher (with several, their numbers interleave); a number that goes
+        back is a restarted publisher."""
+        last, self._seq[topic] = self._seq.get(topic), seq
+        if last is None or seq <= last + 1 or topic in self._shared:
+            return
+        if self.count_publishers(topic) != 1:
+            self._shared.add(topic)
+            return
+        self.lost[topic] = self.lost.get(topic, 0) + seq - last - 1
+        self.get_logger().warning(
+            f"{topic}: {seq - last - 1} messages lost: the recorder fell behind its queue; give it more CPU "
+            "(-p sched_idle:=false, a lower nice) or a deeper queue_depth", throttle_duration_sec=5.0)
 
     def _writer_for(self, topic: str):
         def on_message(data: bytes, t_ns: int | None = None) -> None:
@@ -209,6 +256,7 @@ class Recorder(WalkerNode):
         values = {"bag": str(self.bag.paths[-1]), "messages": str(self.bag.messages),
                   "from the tap": ", ".join(sorted(self._tapped)) or "none"}
         values.update({f"recorded {t}": str(n) for t, n in sorted(self.recorded.items())})
+        values.update({f"lost {t}": str(n) for t, n in sorted(self.lost.items())})
         return values
 
     def destroy_node(self) -> None:
@@ -218,6 +266,9 @@ class Recorder(WalkerNode):
             self._intake.destroy_node()
         self.bag.close()
         self.get_logger().info(f"closed {', '.join(map(str, self.bag.paths))}: {self.bag.messages} messages")
+        if self.lost:
+            self.get_logger().warning("lost while recording (the recorder fell behind): "
+                                      + ", ".join(f"{t} {n}" for t, n in sorted(self.lost.items())))
         super().destroy_node()
 
 

@@ -2,6 +2,7 @@
 
 import gc
 import json
+import os
 import subprocess
 import sys
 import time
@@ -59,6 +60,31 @@ print(json.dumps({"before": before, "nices": nices}))
     assert out.returncode == 0, out.stderr
     got = json.loads(out.stdout)
     assert got["nices"] == [got["before"] + 3], got
+
+
+def test_sched_idle_reaches_every_thread():
+    """The recorder's SCHED_IDLE: Linux keeps a policy per thread, and the DDS threads run before it is
+    set; a thread made later inherits it."""
+    code = """
+import json, os, threading
+from nodes._realtime import set_sched_idle
+stop = threading.Event()
+worker = threading.Thread(target=stop.wait)
+worker.start()
+before = os.sched_getscheduler(0)
+set_sched_idle()
+policies = sorted({os.sched_getscheduler(int(t)) for t in os.listdir('/proc/self/task')})
+later = threading.Thread(target=lambda: policies.append(os.sched_getscheduler(0)))
+later.start()
+later.join()
+stop.set()
+worker.join()
+print(json.dumps({"before": before, "policies": policies}))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout)
+    assert got["before"] != os.SCHED_IDLE and got["policies"] == [os.SCHED_IDLE] * 2, got
 
 
 def test_gc_freeze():

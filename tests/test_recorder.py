@@ -2,6 +2,8 @@
 closes it cleanly on SIGINT, and leaves a readable file after SIGKILL."""
 
 import json
+import os
+import re
 import signal
 import subprocess
 import sys
@@ -62,6 +64,9 @@ def test_a_recording_opens_with_rosbags_and_mcap(repo_root, tmp_path, stream):
     proc = start_recorder(repo_root, out)
     try:
         assert wait_for_recorder(), "the recorder did not subscribe"
+        # by default every thread of the recorder (its DDS threads too) runs under SCHED_IDLE
+        threads = os.listdir(f"/proc/{proc.pid}/task")
+        assert {os.sched_getscheduler(int(t)) for t in threads} == {os.SCHED_IDLE}
         publish(300)
         ros.spin_until(lambda: False, timeout=0.5)
         proc.send_signal(signal.SIGINT)
@@ -116,6 +121,35 @@ def test_sigkill_leaves_a_readable_bag(repo_root, tmp_path, stream):
     js = [(m.msg.header.stamp.sec, m.msg.header.stamp.nanosec) for m in messages
           if m.topic == "/joint_states"]
     assert js == sent["js"]  # everything up to the last flush, which came after the last message
+
+
+def test_a_recorder_that_falls_behind_counts_what_it_lost(repo_root, tmp_path, stream):
+    """Frozen for longer than its queue holds (SIGSTOP; queue_depth 5), the recorder loses messages, and
+    counts them from the gaps in the publisher's sequence numbers: recorded + lost = sent, exactly."""
+    wait_for_recorder, publish, sent, ros = stream
+    out = tmp_path / "behind"
+    proc = start_recorder(repo_root, out, "-p", "queue_depth:=5")
+    try:
+        assert wait_for_recorder(), "the recorder did not subscribe"
+        publish(20)
+        ros.spin_until(lambda: False, timeout=0.5)  # taken: the count starts from a message it has
+        proc.send_signal(signal.SIGSTOP)
+        publish(300, rate_hz=1000.0)  # the publisher keeps 100 of them, the recorder's queue 5
+        proc.send_signal(signal.SIGCONT)
+        ros.spin_until(lambda: False, timeout=1.0)
+        publish(20)
+        ros.spin_until(lambda: False, timeout=0.5)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGCONT)
+        stop_process(proc)
+    assert proc.returncode == 0, err
+    recorded = sum(m.topic == "/joint_states" for m in read_bag(out)[0])
+    found = re.search(r"lost while recording .*?/joint_states (\d+)", err)
+    assert found, err
+    assert recorded < len(sent["js"]) and recorded + int(found.group(1)) == len(sent["js"]), err
 
 
 def test_bad_topic_parameter_is_refused(repo_root, tmp_path):

@@ -268,10 +268,10 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
         if cfg.record is not None:  # stopped last (see finally), so it has everything
             # lockstep: the graph waits for nothing but the bridge, so the recorder runs ahead of it in the
             # scheduler (OBSERVER_NICE) and keeps every sample; wall-paced, it yields the CPU to the control
-            # loop (its default niceness)
-            nice = [] if cfg.realtime else ["-p", f"nice:={OBSERVER_NICE}"]
+            # loop (its default, SCHED_IDLE)
+            sched = [] if cfg.realtime else ["-p", "sched_idle:=false", "-p", f"nice:={OBSERVER_NICE}"]
             recorder = subprocess.Popen([sys.executable, "-m", "nodes.recorder", "--ros-args", "-p",
-                                         f"out:={cfg.record}", *nice], cwd=ROOT, env=_env(),
+                                         f"out:={cfg.record}", *sched], cwd=ROOT, env=_env(),
                                         start_new_session=True)
         # The bridge starts paused and answers sample 0 until the graph is up; unpause once this monitor
         # hears every stream, so the summary has the trial from its first sample.
