@@ -13,7 +13,7 @@ median and p99 of the per-sample time in µs (``time.perf_counter`` around each 
   every publish is also a delivery into that process;
 - ``tap``: a process subscribes ``/walker/tap`` only (the recorder of a composed graph): the loop keeps
   the messages and publishes a batch every 10 ms (msgs_py.tap). The flush runs in the loop thread too,
-  timed with the sample it follows.
+  at the end of a sample's chain, timed with that sample.
 
 The listener processes take nothing (they only subscribe), so their own CPU is not in the figures. A
 figure, not a pass/fail test.
@@ -43,7 +43,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_graph_latency import STANDING  # noqa: E402
 
 from msgs_py.joints import JointSample, encode_joint_state  # noqa: E402
-from msgs_py.tap import TAP, TAP_TOPICS  # noqa: E402
+from msgs_py.tap import TAP, TAP_PERIOD_S, TAP_TOPICS  # noqa: E402
 from nodes._intra import IntraProcess, Tap  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -67,6 +67,7 @@ except BaseException:
     pass
 """
 CASES = {"none": (), "direct": tuple(TAP_TOPICS), "tap": (TAP,)}
+FLUSH_EVERY = round(TAP_PERIOD_S * 1000)  # samples of 1 kHz per tap period
 
 
 def _nodes(bus):
@@ -107,8 +108,8 @@ def run_case(case: str, samples: int) -> dict:
         for k, msg in enumerate(data):
             t0 = time.perf_counter()
             on_joint_states(msg)
-            if k % 10 == 9:  # the tap's flush every 10 ms of 1 kHz samples (its timer needs an executor)
-                tap.flush()
+            if k % FLUSH_EVERY == FLUSH_EVERY - 1:  # the tap's flush, every period of 1 kHz samples (in
+                tap.flush()  # the graph it is due by wall time; this loop runs faster than 1 kHz)
             dt = time.perf_counter() - t0
             if k >= 1000:
                 times[k - 1000] = dt

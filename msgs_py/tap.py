@@ -5,9 +5,9 @@ delivery, into shared memory and a wake-up of that process: at 1 kHz this cost t
 about a quarter of its p99 latency, whether or not the recorder did anything with the messages
 (bench/bench_graph_latency.py --record). So the composed graph keeps, as it goes, the serialized bytes
 of :data:`TAP_TOPICS` it takes and makes -- with the time it took or made each, in system time as the
-rmw stamps a message's reception -- and publishes them every 10 ms as one message; the recorder
-(nodes.recorder) writes each back under its own topic and type, and does not subscribe those topics
-itself. The bag is the one a direct
+rmw stamps a message's reception -- and publishes them every 10 ms as one message, at the end of a
+sample's chain; the recorder (nodes.recorder) writes each back under its own topic and type, and does
+not subscribe those topics itself. The bag is the one a direct
 recording gives: the same topics, types and bytes.
 
 The topics themselves are still published as always (``ros2 topic echo``, ``ros2 bag record`` and a

@@ -88,6 +88,8 @@ class IntraProcess:
         held, self._held = self._held, []
         for publisher, payload in held:
             publisher.publish(payload)
+        if self.tap is not None:
+            self.tap.flush_if_due()  # the chain is done: the loop is idle until the next sample
 
 
 class RecordPublisher:
@@ -121,9 +123,14 @@ class TappedPublisher:
 class Tap:
     """The composed graph's side of msgs_py.tap: keeps the messages of TAP_TOPICS with their system time
     (as the rmw stamps a message's reception, so they sit with the directly recorded topics) and
-    publishes them every ``period_s`` of wall time while someone subscribes ``/walker/tap``, else drops
-    them. It keeps them whether or not anyone listens (a list append per message), so a recorder's
-    first batch also holds the period before the graph saw its subscription."""
+    publishes them about every ``period_s`` of wall time while someone subscribes ``/walker/tap``, else
+    drops them. It keeps them whether or not anyone listens (a list append per message), so a recorder's
+    first batch also holds the period before the graph saw its subscription.
+
+    The batch goes out at the end of a sample's chain (:meth:`flush_if_due`, called by the bus once the
+    chain's held publishes are sent): then the commands are out and the loop waits for the next sample,
+    so packing and sending the batch never holds up a sample that has come in. A timer is the fallback
+    when no chain has run for a period (the stream stopped): what was kept still goes out."""
 
     def __init__(self, node, period_s: float = TAP_PERIOD_S):
         from rclpy.clock import Clock, ClockType
@@ -133,7 +140,9 @@ class Tap:
         self._topics = list(TAP_TOPICS.items())
         self._index = {topic: k for k, (topic, _) in enumerate(self._topics)}
         self._entries: list[tuple[int, int, bytes]] = []
-        node.create_timer(period_s, self.flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._period_ns = round(period_s * 1e9)
+        self._due_ns = time.monotonic_ns() + self._period_ns
+        node.create_timer(period_s, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     @classmethod
     def start(cls, bus: IntraProcess, node, period_s: float = TAP_PERIOD_S) -> Tap:
@@ -146,8 +155,18 @@ class Tap:
         if k is not None:
             self._entries.append((k, time.time_ns(), data))
 
+    def flush_if_due(self) -> None:
+        """:meth:`flush` if a period has passed since the last flush."""
+        if time.monotonic_ns() >= self._due_ns:
+            self.flush()
+
+    def _on_timer(self) -> None:
+        if time.monotonic_ns() >= self._due_ns + self._period_ns:  # no chain has flushed for a period
+            self.flush()
+
     def flush(self) -> None:
-        """Publish what has been kept, if anyone listens."""
+        """Publish what has been kept, if anyone listens; the next flush is due a period from now."""
+        self._due_ns = time.monotonic_ns() + self._period_ns
         entries, self._entries = self._entries, []
         if entries and self._pub.get_subscription_count() > 0:
             self._pub.publish(pack(self._topics, entries))

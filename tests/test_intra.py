@@ -92,3 +92,31 @@ def test_topics_are_kept_apart():
     bus.subscribe("/walker/phase", heard.append, pytest.fail)
     RecordPublisher(FakeDds("/walker/state", []), "/walker/state", bus).publish(_state())
     assert heard == []
+
+
+class FakeTap:
+    """A Tap that logs when the bus asks it to flush."""
+
+    def __init__(self, log):
+        self.log = log
+
+    def add(self, topic, data):
+        self.log.append(("tap add", topic))
+
+    def flush_if_due(self):
+        self.log.append(("tap flush?",))
+
+
+def test_the_tap_is_offered_its_flush_once_per_chain_after_the_records_went_out():
+    """The recording tap's batch goes out when the chain is done: after the commands and the held DDS
+    publishes, once per sample (not per record), while the loop waits for the next sample."""
+    bus, log = IntraProcess(), []
+    bus.tap = FakeTap(log)
+    state_pub = RecordPublisher(FakeDds("/walker/state", log), "/walker/state", bus)
+    phase_pub = RecordPublisher(FakeDds("/walker/phase", log), "/walker/phase", bus)
+    bus.subscribe("/walker/state", lambda s: phase_pub.publish(
+        WalkerPhase(stamp_sec=s.stamp_sec, stamp_nanosec=s.stamp_nanosec, phase=1)), pytest.fail)
+    bus.subscribe("/walker/phase", lambda p: log.append(("command",)), pytest.fail)
+    state_pub.publish(_state())
+    assert [e[:2] for e in log] == [("tap add", "/walker/state"), ("tap add", "/walker/phase"), ("command",),
+                                    ("dds", "/walker/state"), ("dds", "/walker/phase"), ("tap flush?",)]

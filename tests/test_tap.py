@@ -91,3 +91,28 @@ def test_the_recorder_takes_the_tap_and_records_each_message_once(repo_root, tmp
     assert [m.msgtype for m in tapped] == ["std_msgs/msg/Float64MultiArray"] * 20
     assert [m.msg.layout.dim[0].label for m in tapped] == ["walker_state/2"] * 20
     assert [float(m.msg.data[3]) for m in tapped] == [s.x_p_m for s in states]  # x_p_m, the 4th field
+
+
+def test_the_graph_side_sends_a_batch_when_due_and_after_the_stream_stops(ros):
+    """nodes._intra.Tap: a batch is sent only once a period has passed since the last (the bus offers it
+    at the end of every chain), and what was kept when the stream stopped still goes out, by the timer."""
+    from nodes._intra import Tap
+
+    probe, period = ros.node, 0.5  # long beside a busy machine's stalls
+    tap = Tap(probe, period_s=period)
+    got = []
+    probe.create_subscription(UInt8MultiArray, TAP, lambda data: got.append(unpack(data)[1]), TAP_QOS,
+                              raw=True)
+    assert ros.spin_until(lambda: probe.count_subscribers(TAP) > 0, timeout=10)
+    tap.flush()  # an empty flush: nothing sent, the next one due a period from now
+    tap.add("/joint_states", b"one")
+    tap.flush_if_due()
+    ros.spin_until(lambda: False, timeout=0.05)
+    assert got == []  # not due yet
+    assert ros.spin_until(lambda: False, timeout=period) is False
+    tap.flush_if_due()  # a chain ends after the period: the batch goes
+    assert ros.spin_until(lambda: len(got) == 1, timeout=5)
+    tap.add("/walker/state", b"two")  # the last message before the stream stopped: no chain flushes it
+    assert ros.spin_until(lambda: len(got) == 2, timeout=5 * period)
+    assert [[(topic, data) for topic, _, data in batch] for batch in got] == [[("/joint_states", b"one")],
+                                                                               [("/walker/state", b"two")]]
