@@ -19,11 +19,12 @@ the tap appeared is unsubscribed at the tap's first batch, and the tap's copies 
 recorded are left out. The other topics are recorded directly as before.
 
 Scheduling: every thread of the recorder runs under Linux SCHED_IDLE (``sched_idle``), so it takes only
-CPU time that nothing else wants and never delays the control loop beside it; it catches up from its
-queues. A recorder that falls further behind than its queues hold loses messages: a gap in a topic's
-publication sequence numbers (one publisher, batched intake) is counted per topic (``lost <topic>`` on
-``/diagnostics``, and a warning at once and when the bag closes). Beside a lockstep graph, which keeps
-every CPU busy, run it with ``sched_idle:=false`` and a niceness (``walker trial`` does).
+CPU time that nothing else wants (the scheduler runs the control loop first, the moment it wakes) and
+catches up from its queues. A recorder that falls further behind than its queues hold loses messages: a
+gap in a topic's publication sequence numbers (one publisher, batched intake) is counted per topic
+(``lost <topic>`` on ``/diagnostics``, and a warning at once and when the bag closes). Beside a lockstep
+graph, which keeps every CPU busy, run it with ``sched_idle:=false`` and a niceness (``walker trial``
+does).
 
 Crash safety: SIGINT/SIGTERM close the bag (``metadata.yaml`` written); the pending chunk is flushed every
 ``flush_interval_s``, so after a SIGKILL everything but the last interval is readable (trials.bag).
@@ -36,6 +37,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import signal
 import time
 from dataclasses import dataclass
 
@@ -68,8 +70,8 @@ class RecorderParams:
     take_period_s: float = spec(0.01, "s", "messages are taken from the subscriptions in batches this often "
                                 "(no executor wake-up per message); 0 = one callback per message", lo=0.0)
     sched_idle: bool = spec(True, "", "run every thread of the recorder under Linux SCHED_IDLE: it takes "
-                            "only CPU time nothing else wants, so it does not delay the control loop, and "
-                            "catches up from its queues; false: normal scheduling at nice (for a lockstep "
+                            "only CPU time nothing else wants (the control loop runs first) and catches up "
+                            "from its queues; false: normal scheduling at nice (for a lockstep "
                             "graph, which keeps every CPU busy: walker trial sets false and nice -5)")
     nice: int = spec(19, "", "scheduling niceness of the recorder process with sched_idle false: 19 "
                      "yields the CPU to the control loop; below 0 (privileged) it keeps up with a lockstep "
@@ -272,8 +274,30 @@ class Recorder(WalkerNode):
         super().destroy_node()
 
 
+@contextlib.contextmanager
+def sigint_between_writes():
+    """Ctrl-C (SIGINT) ends the recording between two writes, never inside one.
+
+    rclpy's signal handler shuts the context down, which ends the spin at the next callback boundary,
+    and then calls the handler it found: Python's default for SIGINT, which raises KeyboardInterrupt
+    wherever the main thread is. Inside a bag write that leaves a partial record in the MCAP chunk, and
+    the close writes the chunk out whole: a bag rosbags cannot read (once in about a hundred stops under
+    bench/bench_graph_latency.py --interleave: a stray record opcode). Here, while recording, Python's
+    handler does nothing, so rclpy's shutdown is all a SIGINT does. (SIGTERM never raised.)"""
+    previous = signal.getsignal(signal.SIGINT)
+    quiet = previous is signal.default_int_handler
+    if quiet:
+        signal.signal(signal.SIGINT, lambda *_: None)
+    try:
+        yield
+    finally:
+        if quiet:
+            signal.signal(signal.SIGINT, previous)
+
+
 def main(args: list[str] | None = None) -> int:
-    return run_node(Recorder, args)
+    with sigint_between_writes():  # before rclpy.init, so that rclpy's handler calls this one
+        return run_node(Recorder, args)
 
 
 if __name__ == "__main__":

@@ -152,6 +152,32 @@ def test_a_recorder_that_falls_behind_counts_what_it_lost(repo_root, tmp_path, s
     assert recorded < len(sent["js"]) and recorded + int(found.group(1)) == len(sent["js"]), err
 
 
+def test_sigint_does_not_raise_inside_a_write():
+    """While recording, SIGINT raises no KeyboardInterrupt (which could land inside a bag write and leave
+    a partial record): it only shuts rclpy's context down, and the recorder stops between writes (the
+    SIGINT stops in the tests above still close whole bags)."""
+    code = """
+import json, os, signal
+from nodes.recorder import sigint_between_writes
+raised = []
+with sigint_between_writes():
+    try:
+        os.kill(os.getpid(), signal.SIGINT)
+        sum(range(100000))  # Python runs the handler here, between bytecodes
+    except KeyboardInterrupt:
+        raised.append("inside")
+try:
+    os.kill(os.getpid(), signal.SIGINT)
+    sum(range(100000))
+except KeyboardInterrupt:
+    raised.append("after")
+print(json.dumps(raised))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout) == ["after"]  # Python's own handler is back once recording is over
+
+
 def test_bad_topic_parameter_is_refused(repo_root, tmp_path):
     proc = start_recorder(repo_root, tmp_path / "x", "-p", "topics:=joint_states")
     try:
