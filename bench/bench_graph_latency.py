@@ -272,14 +272,20 @@ def _start_recorder(mode: str, recorder_params: tuple[str, ...], recorder_wrap: 
 
 
 def _recorded_joint_states(bag_dir: Path | None) -> int | None:
-    """How many /joint_states the bag holds (None for the null recorder); the bag is removed."""
+    """How many /joint_states the bag holds (None for the null recorder); the bag is removed. A bag that
+    cannot be read is kept, named on stderr, and counts -1."""
     if bag_dir is None:
         return None
     import shutil
 
     from trials.bag import read_bag
 
-    messages, _ = read_bag(bag_dir, ["/joint_states"])
+    try:
+        messages, _ = read_bag(bag_dir, ["/joint_states"])
+    except Exception as err:  # a finding, not a reason to lose the run's measurements
+        print(f"bench: the recorder's bag {bag_dir} cannot be read ({type(err).__name__}: {err}); kept",
+              file=sys.stderr, flush=True)
+        return -1
     shutil.rmtree(bag_dir.parent, ignore_errors=True)
     return len(messages)
 
