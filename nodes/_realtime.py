@@ -69,8 +69,9 @@ def set_niceness(nice: int) -> None:
 
 def set_sched_idle() -> None:
     """Put every thread of the process under Linux SCHED_IDLE: it runs only on a CPU that nothing else
-    wants, so it never delays another process's thread (a nice-19 thread still takes its time slices
-    beside one); threads made later inherit it. Raises OSError where the OS refuses it."""
+    wants, and any other thread that wakes takes the CPU from it at once (a nice-19 thread still gets
+    its time slices beside a busy one); threads made later inherit it. Raises OSError where the OS
+    refuses it."""
     for tid in _threads():
         os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
 
