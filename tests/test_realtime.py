@@ -14,6 +14,14 @@ from gait.params import ParamError, from_mapping
 from nodes._realtime import RealtimeParams, apply_realtime
 
 
+def _run_json(code: str):
+    """Run ``code`` in a fresh interpreter (its own process, threads and scheduling) and return the JSON it
+    prints."""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout)
+
+
 def test_refusals_are_named_and_harmless():
     warnings = []
     applied = apply_realtime(RealtimeParams(cpu_affinity="4095"), warnings.append)
@@ -35,9 +43,7 @@ stop.set()
 worker.join()
 print(json.dumps({"applied": applied, "masks": masks, "cpu": cpu}))
 """
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
-    assert out.returncode == 0, out.stderr
-    got = json.loads(out.stdout)
+    got = _run_json(code)
     assert got["applied"] == [f"cpu_affinity={got['cpu']}"] and got["masks"] == [[got["cpu"]]], got
 
 
@@ -56,9 +62,7 @@ stop.set()
 worker.join()
 print(json.dumps({"before": before, "nices": nices}))
 """
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
-    assert out.returncode == 0, out.stderr
-    got = json.loads(out.stdout)
+    got = _run_json(code)
     assert got["nices"] == [got["before"] + 3], got
 
 
@@ -81,9 +85,7 @@ stop.set()
 worker.join()
 print(json.dumps({"before": before, "policies": policies}))
 """
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
-    assert out.returncode == 0, out.stderr
-    got = json.loads(out.stdout)
+    got = _run_json(code)
     assert got["before"] != os.SCHED_IDLE and got["policies"] == [os.SCHED_IDLE] * 2, got
 
 
