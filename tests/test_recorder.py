@@ -159,6 +159,9 @@ def test_sigint_does_not_raise_inside_a_write():
     code = """
 import json, os, signal
 from nodes.recorder import sigint_between_writes
+# Python's own handler, as a terminal's Ctrl-C finds it (a process started in the background of a shell
+# without job control, as CI may be, inherits SIGINT ignored)
+signal.signal(signal.SIGINT, signal.default_int_handler)
 raised = []
 with sigint_between_writes():
     try:
