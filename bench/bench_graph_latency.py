@@ -328,27 +328,31 @@ def run_interleaved(mode: str, rate_hz: float, window_s: float, pairs: int,
         context = rclpy.Context()
         rclpy.init(args=[], context=context)
         probe = rclpy.create_node("bench_probe", context=context)
-        recorder, bag_dir, first = None, None, len(windows)
+        running = None  # (the recorder's process, its bag, the index of its first window)
+
+        def stop_recorder() -> None:  # and give its windows the count its bag kept
+            recorder, bag_dir, first = running
+            _stop([recorder])
+            kept = _recorded_joint_states(bag_dir)
+            windows[first:] = [w[:3] + (kept,) for w in windows[first:]]
+
         try:
             for recorded in [w for pair in order[:pairs] for w in pair]:
-                if recorded and recorder is None:
-                    recorder, bag_dir = _start_recorder(mode, recorder_params, recorder_wrap, null_recorder)
-                    first = len(windows)
+                if recorded and running is None:
+                    running = (*_start_recorder(mode, recorder_params, recorder_wrap, null_recorder),
+                               len(windows))
                     _wait_for_recorder(TAP if _tapped(mode) else JOINT_STATES, node=probe)
                     time.sleep(settle_s)
-                elif not recorded and recorder is not None:
-                    _stop([recorder])
-                    kept, recorder = _recorded_joint_states(bag_dir), None
-                    windows[first:] = [w[:3] + (kept,) for w in windows[first:]]
+                elif not recorded and running is not None:
+                    stop_recorder()
+                    running = None
                     time.sleep(settle_s)
                 start = time.time_ns()
                 time.sleep(window_s)
                 windows.append((recorded, start, time.time_ns(), None))
         finally:
-            if recorder is not None:
-                _stop([recorder])
-                kept = _recorded_joint_states(bag_dir)
-                windows[first:] = [w[:3] + (kept,) for w in windows[first:]]
+            if running is not None:
+                stop_recorder()
             probe.destroy_node()
             rclpy.try_shutdown(context=context)
 

@@ -98,3 +98,14 @@ def stop_process(proc, timeout: float = 20.0) -> None:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+
+
+def run_python_json(code: str):
+    """Run ``code`` in a fresh interpreter (its own process, threads, scheduling and signal handlers) and
+    return the JSON it prints; the assertion shows its stderr if it fails."""
+    import json
+    import subprocess
+
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout)

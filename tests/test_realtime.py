@@ -1,25 +1,16 @@
 """Real-time options: applied at start-up, each refusal one named warning, the node runs on."""
 
 import gc
-import json
 import os
 import subprocess
 import sys
 import time
 
 import pytest
-from conftest import stop_process
+from conftest import run_python_json, stop_process
 
 from gait.params import ParamError, from_mapping
 from nodes._realtime import RealtimeParams, apply_realtime
-
-
-def _run_json(code: str):
-    """Run ``code`` in a fresh interpreter (its own process, threads and scheduling) and return the JSON it
-    prints."""
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
-    assert out.returncode == 0, out.stderr
-    return json.loads(out.stdout)
 
 
 def test_refusals_are_named_and_harmless():
@@ -43,7 +34,7 @@ stop.set()
 worker.join()
 print(json.dumps({"applied": applied, "masks": masks, "cpu": cpu}))
 """
-    got = _run_json(code)
+    got = run_python_json(code)
     assert got["applied"] == [f"cpu_affinity={got['cpu']}"] and got["masks"] == [[got["cpu"]]], got
 
 
@@ -62,7 +53,7 @@ stop.set()
 worker.join()
 print(json.dumps({"before": before, "nices": nices}))
 """
-    got = _run_json(code)
+    got = run_python_json(code)
     assert got["nices"] == [got["before"] + 3], got
 
 
@@ -85,7 +76,7 @@ stop.set()
 worker.join()
 print(json.dumps({"before": before, "policies": policies}))
 """
-    got = _run_json(code)
+    got = run_python_json(code)
     assert got["before"] != os.SCHED_IDLE and got["policies"] == [os.SCHED_IDLE] * 2, got
 
 

@@ -10,7 +10,7 @@ import sys
 
 import pytest
 import yaml
-from conftest import stop_process
+from conftest import run_python_json, stop_process
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
@@ -176,9 +176,7 @@ except KeyboardInterrupt:
     raised.append("after")
 print(json.dumps(raised))
 """
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
-    assert out.returncode == 0, out.stderr
-    assert json.loads(out.stdout) == ["after"]  # Python's own handler is back once recording is over
+    assert run_python_json(code) == ["after"]  # Python's own handler is back once recording is over
 
 
 def test_bad_topic_parameter_is_refused(repo_root, tmp_path):
