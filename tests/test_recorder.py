@@ -138,7 +138,7 @@ def test_a_recorder_that_falls_behind_counts_what_it_lost(repo_root, tmp_path, s
         proc.send_signal(signal.SIGCONT)
         ros.spin_until(lambda: False, timeout=1.0)
         publish(20)
-        ros.spin_until(lambda: False, timeout=0.5)
+        ros.spin_until(lambda: False, timeout=2.0)  # time to take them all before the stop
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=30)
     finally:
