@@ -152,6 +152,25 @@ def test_a_recorder_that_falls_behind_counts_what_it_lost(repo_root, tmp_path, s
     assert recorded < len(sent["js"]) and recorded + int(found.group(1)) == len(sent["js"]), err
 
 
+def test_what_is_queued_at_sigint_is_recorded(repo_root, tmp_path, stream):
+    """Messages that have reached the recorder's queues but not yet been taken when SIGINT comes are
+    written before the bag closes (the last take runs after rclpy's context is down)."""
+    wait_for_recorder, publish, sent, ros = stream
+    out = tmp_path / "queued"
+    proc = start_recorder(repo_root, out, "-p", "take_period_s:=60.0")  # only the last take takes them
+    try:
+        assert wait_for_recorder(), "the recorder did not subscribe"
+        publish(100, rate_hz=1000.0)
+        ros.spin_until(lambda: False, timeout=1.0)  # delivered into the queues (depth 1000)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
+    finally:
+        stop_process(proc)
+    js = [(m.msg.header.stamp.sec, m.msg.header.stamp.nanosec) for m in read_bag(out)[0]
+          if m.topic == "/joint_states"]
+    assert js == sent["js"]
+
+
 def test_sigint_does_not_raise_inside_a_write():
     """While recording, SIGINT raises no KeyboardInterrupt (which could land inside a bag write and leave
     a partial record): it only shuts rclpy's context down, and the recorder stops between writes (the
