@@ -125,6 +125,7 @@ class RobotEmulator:
         self._thread.start()
 
     def stop(self) -> None:
+        """End the thread once it has taken what was sent to the drives before this call."""
         self._running = False
         if self._thread is not None:
             self._thread.join(timeout=2.0)
@@ -317,6 +318,8 @@ class RobotEmulator:
                     self._motor_frame(motor_sides[0], frame)
             elif not got:
                 time.sleep(IDLE_WAIT_S)
+        for side in motor_sides:  # what was sent before stop() reaches the drives (the bridge's disables)
+            self._drain(side)
 
     def _recv(self, side: _BusSide, timeout: float) -> can.Message | None:
         now = time.monotonic()
