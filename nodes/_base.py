@@ -9,7 +9,9 @@ refuses -- wrong type, out of range, a stride longer than two legs -- is refused
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
 import sys
 from collections import Counter
 from collections.abc import Callable, Sequence
@@ -30,7 +32,8 @@ from msgs_py.topics import DIAGNOSTICS, DIAGNOSTICS_QOS, PHASE, PLAN, PLAN_QOS, 
 from nodes._convert import PlanGate, StampPairs, step_plan
 from nodes._intra import IntraProcess, RecordPublisher, TappedPublisher
 
-__all__ = ["WalkerNode", "executor_kind", "make_executor", "run_node", "spin_until_shutdown"]
+__all__ = ["WalkerNode", "ctrl_c_between_callbacks", "executor_kind", "make_executor", "run_node",
+           "spin_until_shutdown"]
 
 _BIG = 1e300  # ROS ranges need both ends
 
@@ -257,45 +260,71 @@ def spin_until_shutdown(executor: Executor, context=None) -> None:
         executor.spin_once(timeout_sec=0.1)
 
 
+@contextlib.contextmanager
+def ctrl_c_between_callbacks():
+    """Ctrl-C (SIGINT) stops a node between two callbacks, never inside one, and never cuts its stop
+    short. Enter it before ``rclpy.init``.
+
+    rclpy's signal handler shuts the context down, which ends the spin at the next callback boundary
+    (and every node's own loop, which checks ``rclpy.ok()``), and then calls the handler it found:
+    Python's default for SIGINT, which raises KeyboardInterrupt wherever the main thread is. Inside a
+    bag write that left a partial record in the MCAP chunk, a file rosbags cannot read (once in about a
+    hundred recorder stops under bench/bench_graph_latency.py --interleave); a second Ctrl-C inside a
+    bridge's ``destroy_node`` would skip the disable frames of the motors not yet sent. Here Python's
+    handler does nothing until the node has stopped, so rclpy's shutdown is all a SIGINT does; Python's
+    own is put back afterwards. (A process started with SIGINT ignored keeps it ignored; SIGTERM, whose
+    Python default is not a Python handler, never raised.)"""
+    previous = signal.getsignal(signal.SIGINT)
+    quiet = previous is signal.default_int_handler
+    if quiet:
+        signal.signal(signal.SIGINT, lambda *_: None)
+    try:
+        yield
+    finally:
+        if quiet:
+            signal.signal(signal.SIGINT, previous)
+
+
 def run_node(factory: Callable[[], Node], args: list[str] | None = None,
              spin: Callable[[Node, Executor], None] | None = None) -> int:
     """Jazzy ``main()``: init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown; returns the
     exit status (2 for a parameter error, named). ``spin(node, executor)`` replaces ``executor.spin()``
-    for a node that runs its own loop (the sim bridge's lockstep).
+    for a node that runs its own loop (the bridges' lockstep). Ctrl-C: :func:`ctrl_c_between_callbacks`.
 
     Executor: :func:`make_executor` (the EventsExecutor unless ``WALKER_EXECUTOR=single``), spun by
     :func:`spin_until_shutdown`.
     """
-    rclpy.init(args=args)
-    node = None
-    try:
+    with ctrl_c_between_callbacks():  # before rclpy.init, so that rclpy's handler calls its handler
+        rclpy.init(args=args)
+        node = None
         try:
-            node = factory()
-        except ParamError as err:
-            print(f"parameter error: {err}", file=sys.stderr)
-            return 2
-        if isinstance(node, WalkerNode):
-            node.apply_realtime()
-        try:
-            executor = make_executor()
-        except ValueError as err:
-            print(f"environment error: {err}", file=sys.stderr)
-            return 2
-        executor.add_node(node)
-        if spin is None:
-            spin_until_shutdown(executor)
-        else:
-            spin(node, executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # rclpy 7.1.6 can fail to take a message that arrives while SIGINT shuts the context down
-        # ("Unable to convert call argument"), and a node's own loop can meet the context shut down
-        # between rclpy.ok() and the executor's wait; only then is it part of a clean stop
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+            try:
+                node = factory()
+            except ParamError as err:
+                print(f"parameter error: {err}", file=sys.stderr)
+                return 2
+            if isinstance(node, WalkerNode):
+                node.apply_realtime()
+            try:
+                executor = make_executor()
+            except ValueError as err:
+                print(f"environment error: {err}", file=sys.stderr)
+                return 2
+            executor.add_node(node)
+            if spin is None:
+                spin_until_shutdown(executor)
+            else:
+                spin(node, executor)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        except RuntimeError:
+            # rclpy 7.1.6 can fail to take a message that arrives while SIGINT shuts the context down
+            # ("Unable to convert call argument"), and a node's own loop can meet the context shut down
+            # between rclpy.ok() and the executor's wait; only then is it part of a clean stop
+            if rclpy.ok():
+                raise
+        finally:
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+        return 0

@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import contextlib
 import importlib
-import signal
 import time
 from dataclasses import dataclass
 
@@ -274,30 +273,8 @@ class Recorder(WalkerNode):
         super().destroy_node()
 
 
-@contextlib.contextmanager
-def sigint_between_writes():
-    """Ctrl-C (SIGINT) ends the recording between two writes, never inside one.
-
-    rclpy's signal handler shuts the context down, which ends the spin at the next callback boundary,
-    and then calls the handler it found: Python's default for SIGINT, which raises KeyboardInterrupt
-    wherever the main thread is. Inside a bag write that leaves a partial record in the MCAP chunk, and
-    the close writes the chunk out whole: a bag rosbags cannot read (once in about a hundred stops under
-    bench/bench_graph_latency.py --interleave: a stray record opcode). Here, while recording, Python's
-    handler does nothing, so rclpy's shutdown is all a SIGINT does. (SIGTERM never raised.)"""
-    previous = signal.getsignal(signal.SIGINT)
-    quiet = previous is signal.default_int_handler
-    if quiet:
-        signal.signal(signal.SIGINT, lambda *_: None)
-    try:
-        yield
-    finally:
-        if quiet:
-            signal.signal(signal.SIGINT, previous)
-
-
 def main(args: list[str] | None = None) -> int:
-    with sigint_between_writes():  # before rclpy.init, so that rclpy's handler calls this one
-        return run_node(Recorder, args)
+    return run_node(Recorder, args)  # Ctrl-C stops it between two writes (ctrl_c_between_callbacks)
 
 
 if __name__ == "__main__":

@@ -134,3 +134,54 @@ def test_a_bus_that_does_not_open_is_named_with_the_fix(repo_root, tmp_path):
                            f"can_config:={cfg}"], cwd=repo_root, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 1, proc.stderr
     assert "bus can0" in proc.stderr and "wtestnone0" in proc.stderr and "ip link set" in proc.stderr
+
+
+CTRL_C_WHILE_ARMED = """
+import json, os, signal
+signal.signal(signal.SIGINT, signal.default_int_handler)  # as a terminal's Ctrl-C finds it
+from rclpy.parameter import Parameter
+from hardware_bridge.bridge_node import HardwareBridge
+from hardware_bridge.safety import ENERGIZED
+from nodes._base import own_loop, run_node
+
+seen = {}
+
+class Probe(HardwareBridge):
+    def __init__(self):
+        values = {"emulate": True, "mode": "lockstep", "arm_ramp_s": 0.0, "control_period_s": 0.001,
+                  "lockstep_timeout_s": 0.01}
+        super().__init__(parameter_overrides=[Parameter(k, value=v) for k, v in values.items()])
+        seen["bridge"] = self
+        self.create_timer(0.02, self.watch)
+
+    def enabled(self):
+        return sorted(n for n, d in self.emulator.devices.items() if d.enabled)
+
+    def watch(self):
+        if self.core.state not in ENERGIZED:
+            self.core.arm()
+        elif self.enabled() == sorted(self.emulator.devices) and "stopped at" not in seen:
+            seen["stopped at"] = self.enabled()
+            os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C with every motor enabled
+
+    def destroy_node(self):
+        os.kill(os.getpid(), signal.SIGINT)  # and again, while the bridge disables them
+        super().destroy_node()
+
+status = run_node(Probe, [], spin=own_loop)
+print(json.dumps({"status": status, "enabled at the Ctrl-C": seen.get("stopped at"),
+                  "enabled after": seen["bridge"].enabled()}))
+"""
+
+
+def test_a_second_ctrl_c_still_disables_every_motor():
+    """Ctrl-C with the robot armed, and Ctrl-C again while the bridge stops: every motor still gets its
+    disable frames (a KeyboardInterrupt inside destroy_node would skip them and leave the drives on)."""
+    from conftest import run_python_json
+
+    from hardware_bridge.config import load_can_config
+
+    result = run_python_json(CTRL_C_WHILE_ARMED)
+    assert result["status"] == 0
+    assert result["enabled at the Ctrl-C"] == sorted(load_can_config().joints)
+    assert result["enabled after"] == []

@@ -10,7 +10,7 @@ import sys
 
 import pytest
 import yaml
-from conftest import run_python_json, stop_process
+from conftest import stop_process
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
@@ -169,33 +169,6 @@ def test_what_is_queued_at_sigint_is_recorded(repo_root, tmp_path, stream):
     js = [(m.msg.header.stamp.sec, m.msg.header.stamp.nanosec) for m in read_bag(out)[0]
           if m.topic == "/joint_states"]
     assert js == sent["js"]
-
-
-def test_sigint_does_not_raise_inside_a_write():
-    """While recording, SIGINT raises no KeyboardInterrupt (which could land inside a bag write and leave
-    a partial record): it only shuts rclpy's context down, and the recorder stops between writes (the
-    SIGINT stops in the tests above still close whole bags)."""
-    code = """
-import json, os, signal
-from nodes.recorder import sigint_between_writes
-# Python's own handler, as a terminal's Ctrl-C finds it (a process started in the background of a shell
-# without job control, as CI may be, inherits SIGINT ignored)
-signal.signal(signal.SIGINT, signal.default_int_handler)
-raised = []
-with sigint_between_writes():
-    try:
-        os.kill(os.getpid(), signal.SIGINT)
-        sum(range(100000))  # Python runs the handler here, between bytecodes
-    except KeyboardInterrupt:
-        raised.append("inside")
-try:
-    os.kill(os.getpid(), signal.SIGINT)
-    sum(range(100000))
-except KeyboardInterrupt:
-    raised.append("after")
-print(json.dumps(raised))
-"""
-    assert run_python_json(code) == ["after"]  # Python's own handler is back once recording is over
 
 
 def test_bad_topic_parameter_is_refused(repo_root, tmp_path):

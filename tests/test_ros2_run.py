@@ -6,6 +6,7 @@ import subprocess
 import time
 
 import pytest
+from conftest import run_python_json
 
 rclpy = pytest.importorskip("rclpy")
 from ament_index_python.packages import get_package_prefix, get_package_share_directory  # noqa: E402
@@ -61,6 +62,55 @@ def test_node_runs_with_params_files_and_stops_cleanly(repo_root, stop_signal, e
         executor.shutdown()
         probe.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+CTRL_C_PROBE = """
+import json, os, signal, threading, time
+# Python's own SIGINT handler, as a terminal's Ctrl-C finds it (CI may start us with SIGINT ignored)
+signal.signal(signal.SIGINT, signal.default_int_handler)
+from rclpy.node import Node
+from nodes._base import run_node
+
+done = []
+
+def busy(seconds):
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        sum(range(1000))  # bytecodes: where Python runs a pending signal handler
+
+class Probe(Node):
+    def __init__(self):
+        super().__init__("ctrl_c_probe")
+        self.create_timer(0.05, self.tick)
+
+    def tick(self):
+        if not done:
+            threading.Timer(0.1, os.kill, (os.getpid(), signal.SIGINT)).start()  # Ctrl-C, mid-callback
+            busy(0.5)
+            done.append("callback")
+
+    def destroy_node(self):
+        os.kill(os.getpid(), signal.SIGINT)  # a second Ctrl-C while stopping
+        busy(0.3)
+        done.append("destroy_node")
+        super().destroy_node()
+
+status = run_node(Probe, [])
+try:
+    os.kill(os.getpid(), signal.SIGINT)
+    busy(0.1)
+except KeyboardInterrupt:
+    done.append("KeyboardInterrupt after")
+print(json.dumps({"status": status, "done": done}))
+"""
+
+
+def test_ctrl_c_ends_a_node_between_callbacks_and_never_cuts_its_stop_short():
+    """A Ctrl-C ends the spin at a callback's end (rclpy shuts the context down; no KeyboardInterrupt in
+    the middle of the callback), a second Ctrl-C while the node stops (a bridge disabling its motors, the
+    recorder closing its bag) does not cut destroy_node short, and Python's own handler is back after."""
+    assert run_python_json(CTRL_C_PROBE) == {
+        "status": 0, "done": ["callback", "destroy_node", "KeyboardInterrupt after"]}
 
 
 def _run_to_exit(args, env=None) -> tuple[int, str]:

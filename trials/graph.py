@@ -100,7 +100,7 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
     from rclpy.executors import ExternalShutdownException
 
     from gait.params import ParamError
-    from nodes._base import executor_kind, make_executor, spin_until_shutdown
+    from nodes._base import ctrl_c_between_callbacks, executor_kind, make_executor, spin_until_shutdown
     from nodes._intra import IntraProcess, Tap
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -115,27 +115,28 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
     except ValueError as err:
         print(f"walker graph: environment error: {err}", file=sys.stderr)
         return 2
-    rclpy.init(args=argv + list(ros_args))
-    created = []
-    bus = IntraProcess() if intra_process else None
-    try:
-        executor = make_executor()
-        for name in nodes:
-            module, cls = factories[name]
-            node = getattr(importlib.import_module(module), cls)(intra_process=bus)
-            created.append(node)
-            executor.add_node(node)
-        if bus is not None:  # the recording tap's batches (a stop loses the last, at most 10 ms)
-            Tap.start(bus, created[0])
-        created[0].apply_realtime()  # one process: the first node's real-time options serve them all
-        spin_until_shutdown(executor)
-    except ParamError as err:
-        print(f"walker graph: parameter error: {err}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        for node in created:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    with ctrl_c_between_callbacks():  # nodes._base.run_node's Ctrl-C, for the process of five nodes
+        rclpy.init(args=argv + list(ros_args))
+        created = []
+        bus = IntraProcess() if intra_process else None
+        try:
+            executor = make_executor()
+            for name in nodes:
+                module, cls = factories[name]
+                node = getattr(importlib.import_module(module), cls)(intra_process=bus)
+                created.append(node)
+                executor.add_node(node)
+            if bus is not None:  # the recording tap's batches (a stop loses the last, at most 10 ms)
+                Tap.start(bus, created[0])
+            created[0].apply_realtime()  # one process: the first node's real-time options serve them all
+            spin_until_shutdown(executor)
+        except ParamError as err:
+            print(f"walker graph: parameter error: {err}", file=sys.stderr)
+            return 2
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        finally:
+            for node in created:
+                node.destroy_node()
+            rclpy.try_shutdown()
+        return 0
