@@ -369,7 +369,14 @@ class HardwareBridge(WalkerNode):
     def destroy_node(self) -> None:
         """Disable every motor and close the buses (and the emulator) before the node goes."""
         try:
-            self.core.close()
+            failed = self.core.close()
+            if failed:
+                self.get_logger().error(
+                    f"stopped, but the disable frames of {', '.join(failed)} did not go out (bus errors "
+                    "above): only the drives' own CAN timeouts stop those motors; check them now")
+            else:
+                self.get_logger().info(f"stopped: disable frames sent to every motor "
+                                       f"({', '.join(self.core.config.joints)}); buses closed")
         finally:
             if self.emulator is not None:
                 self.emulator.stop()

@@ -182,9 +182,11 @@ def _enable(s: _Session, args) -> tuple[dict, int]:
 
 def _disable(s: _Session, args) -> tuple[dict, int]:
     s.cycles(2)
-    s.core.disable_all()
+    failed = s.core.disable_all()
     s.cycles(2)
-    return {"disabled": list(s.config.joints)}, 0
+    if failed:
+        _log(f"disable frames did not go out to {', '.join(failed)} (bus errors above)")
+    return {"disabled": [n for n in s.config.joints if n not in failed], "failed": failed}, 1 if failed else 0
 
 
 def _check_joint(s: _Session, joint: str) -> None:

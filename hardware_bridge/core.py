@@ -109,15 +109,17 @@ class BridgeCore:
         self.opened_at = time.monotonic()
         self.safety.configure()
 
-    def disable_all(self) -> None:
-        """Send every motor its disable frames now, whatever the safety machine's state (best effort)."""
-        for n, j in self.config.joints.items():
-            self.buses.send(j.bus, self.drivers[n].disable(j.motor_id))
+    def disable_all(self) -> list[str]:
+        """Send every motor its disable frames now, whatever the safety machine's state (best effort: a
+        failed send is counted and logged, and the rest still go). Returns the joints of which a disable
+        frame did not go out (their drives' own CAN timeouts must stop them)."""
+        return [n for n, j in self.config.joints.items()
+                if self.buses.send(j.bus, self.drivers[n].disable(j.motor_id))]
 
-    def close(self) -> None:
-        """Disable every motor (best effort), then close the buses."""
+    def close(self) -> list[str]:
+        """Disable every motor (best effort), then close the buses; the joints not disabled (disable_all)."""
         try:
-            self.disable_all()
+            return self.disable_all()
         finally:
             self.buses.close()
 

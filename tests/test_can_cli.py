@@ -80,3 +80,11 @@ def test_enable_holds_then_disables(repo_root):
     assert rc == 0, err
     report = json.loads(out)
     assert report["state_while_held"] in ("armed", "active") and "disarmed" in err
+
+
+def test_disable_sends_every_motor_its_disable_frames(repo_root):
+    rc, out, err = walker_can(repo_root, "--emulate", "--json", "disable")
+    assert rc == 0, err
+    report = json.loads(out)
+    assert sorted(report["disabled"]) == ["left_hip", "left_leg", "right_hip", "right_leg"]
+    assert report["failed"] == []

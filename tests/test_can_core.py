@@ -605,3 +605,23 @@ def test_arming_again_after_damping_restores_the_odrive_velocity_gain(rig):
     r.arm()
     r.run(2, command={"position": {"left_leg": 0.0}})
     assert leg.vel_gain == pytest.approx(r.config.joints["left_leg"].odrive_vel_gain)
+
+
+def test_disable_all_names_the_joints_whose_disable_frames_did_not_go_out(rig, monkeypatch):
+    """A bus that refuses to send (a full transmit queue, a bus gone): the other motors still get their
+    disable frames, and the joints on that bus are named (the bridge's stop logs them as not disabled)."""
+    r = rig()
+    r.run(3)
+    r.arm()
+    r.run(3)
+    bus = r.config.joints["left_hip"].bus
+    on_bus = [n for n in r.config.joints if n in r.config.joints_on(bus)]
+
+    def refuse(msg, timeout=None):
+        raise can.CanError("Transmit buffer full")
+
+    monkeypatch.setattr(r.core.buses._buses[bus].bus, "send", refuse)
+    assert r.core.disable_all() == on_bus
+    monkeypatch.undo()
+    assert r.run_until(lambda: not any(r.energized(j) for j in JOINTS if j not in on_bus), 50)
+    assert r.core.disable_all() == []
