@@ -1,11 +1,13 @@
 """The hardware bridge node (hardware_bridge.bridge_node) with the emulated robot: the sim bridge's topic
-surface, arm required, e-stop, and the command allowlist (a rogue publisher moves nothing)."""
+surface, arm required, e-stop, the command allowlist (a rogue publisher moves nothing), and a stop that a
+second Ctrl-C does not cut short."""
 
 from __future__ import annotations
 
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
+from conftest import run_python_json  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Bool  # noqa: E402
@@ -13,6 +15,7 @@ from std_srvs.srv import Trigger  # noqa: E402
 
 from gait.params import ParamError  # noqa: E402
 from hardware_bridge.bridge_node import ESTOP, HardwareBridge  # noqa: E402
+from hardware_bridge.config import load_can_config  # noqa: E402
 from hardware_bridge.safety import State  # noqa: E402
 from msgs_py.joints import JOINT_NAMES, JointCommand, decode_joint_state, encode_joint_command  # noqa: E402
 from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, USER_QOS  # noqa: E402
@@ -177,10 +180,6 @@ print(json.dumps({"status": status, "enabled at the Ctrl-C": seen.get("stopped a
 def test_a_second_ctrl_c_still_disables_every_motor():
     """Ctrl-C with the robot armed, and Ctrl-C again while the bridge stops: every motor still gets its
     disable frames (a KeyboardInterrupt inside destroy_node would skip them and leave the drives on)."""
-    from conftest import run_python_json
-
-    from hardware_bridge.config import load_can_config
-
     result = run_python_json(CTRL_C_WHILE_ARMED)
     assert result["status"] == 0
     assert result["enabled at the Ctrl-C"] == sorted(load_can_config().joints)
