@@ -32,7 +32,7 @@ from msgs_py.topics import DIAGNOSTICS, DIAGNOSTICS_QOS, PHASE, PLAN, PLAN_QOS, 
 from nodes._convert import PlanGate, StampPairs, step_plan
 from nodes._intra import IntraProcess, RecordPublisher, TappedPublisher
 
-__all__ = ["WalkerNode", "ctrl_c_between_callbacks", "executor_kind", "make_executor", "run_node",
+__all__ = ["WalkerNode", "executor_kind", "make_executor", "rclpy_session", "run_node",
            "spin_until_shutdown"]
 
 _BIG = 1e300  # ROS ranges need both ends
@@ -261,26 +261,40 @@ def spin_until_shutdown(executor: Executor, context=None) -> None:
 
 
 @contextlib.contextmanager
-def ctrl_c_between_callbacks():
-    """Ctrl-C (SIGINT) stops a node between two callbacks, never inside one, and never cuts its stop
-    short. Enter it before ``rclpy.init``.
+def rclpy_session(args: list[str] | None = None):
+    """``rclpy.init(args)`` ... ``rclpy.try_shutdown()``, in which Ctrl-C (SIGINT) stops the process's
+    nodes between two callbacks, never inside one, and never cuts their stop short. Yields whether
+    start-up got as far as rclpy's signal handler (False: a Ctrl-C ended it before; return at once).
 
-    rclpy's signal handler shuts the context down, which ends the spin at the next callback boundary
-    (and every node's own loop, which checks ``rclpy.ok()``), and then calls the handler it found:
-    Python's default for SIGINT, which raises KeyboardInterrupt wherever the main thread is. Inside a
-    bag write that left a partial record in the MCAP chunk, a file rosbags cannot read (once in about a
-    hundred recorder stops under bench/bench_graph_latency.py --interleave); a second Ctrl-C inside a
-    bridge's ``destroy_node`` would skip the disable frames of the motors not yet sent. Here Python's
-    handler does nothing until the node has stopped, so rclpy's shutdown is all a SIGINT does; Python's
-    own is put back afterwards. (A process started with SIGINT ignored keeps it ignored; SIGTERM, whose
-    Python default is not a Python handler, never raised.)"""
+    rclpy's handler, in from the end of ``rclpy.init``, shuts the context down, which ends the spin at
+    the next callback boundary (and every node's own loop, which checks ``rclpy.ok()``), and then calls
+    the handler it found: Python's default for SIGINT, which raises KeyboardInterrupt wherever the main
+    thread is. Inside a bag write that left a partial record in the MCAP chunk, a file rosbags cannot
+    read (once in about a hundred recorder stops under bench/bench_graph_latency.py --interleave); a
+    second Ctrl-C inside a bridge's ``destroy_node`` would skip the disable frames of the motors not yet
+    sent. So from then on Python's handler does nothing, and rclpy's shutdown is all a SIGINT does.
+    Before it, while ``rcl_init`` runs, Python's handler still raises: that is the only thing a Ctrl-C
+    there can stop. Python's own is put back at the end. (A process started with SIGINT ignored keeps
+    it ignored; SIGTERM, whose Python default is not a Python handler, never raised.)"""
     previous = signal.getsignal(signal.SIGINT)
     quiet = previous is signal.default_int_handler
+    started = False
+
+    def on_sigint(signum, frame) -> None:
+        if not started:
+            previous(signum, frame)  # KeyboardInterrupt: start-up ends here
+
     if quiet:
-        signal.signal(signal.SIGINT, lambda *_: None)
+        signal.signal(signal.SIGINT, on_sigint)
     try:
-        yield
+        try:
+            rclpy.init(args=args)
+            started = True
+        except KeyboardInterrupt:
+            pass
+        yield started
     finally:
+        rclpy.try_shutdown()
         if quiet:
             signal.signal(signal.SIGINT, previous)
 
@@ -289,13 +303,14 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None,
              spin: Callable[[Node, Executor], None] | None = None) -> int:
     """Jazzy ``main()``: init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown; returns the
     exit status (2 for a parameter error, named). ``spin(node, executor)`` replaces ``executor.spin()``
-    for a node that runs its own loop (the bridges' lockstep). Ctrl-C: :func:`ctrl_c_between_callbacks`.
+    for a node that runs its own loop (the bridges' lockstep). Ctrl-C: :func:`rclpy_session`.
 
     Executor: :func:`make_executor` (the EventsExecutor unless ``WALKER_EXECUTOR=single``), spun by
     :func:`spin_until_shutdown`.
     """
-    with ctrl_c_between_callbacks():  # before rclpy.init, so that rclpy's handler calls its handler
-        rclpy.init(args=args)
+    with rclpy_session(args) as started:
+        if not started:
+            return 0
         node = None
         try:
             try:
@@ -326,5 +341,4 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None,
         finally:
             if node is not None:
                 node.destroy_node()
-            rclpy.try_shutdown()
         return 0

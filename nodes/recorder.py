@@ -274,7 +274,7 @@ class Recorder(WalkerNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(Recorder, args)  # Ctrl-C stops it between two writes (ctrl_c_between_callbacks)
+    return run_node(Recorder, args)  # Ctrl-C stops it between two writes (rclpy_session)
 
 
 if __name__ == "__main__":

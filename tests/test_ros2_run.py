@@ -113,6 +113,37 @@ def test_ctrl_c_ends_a_node_between_callbacks_and_never_cuts_its_stop_short():
         "status": 0, "done": ["callback", "destroy_node", "KeyboardInterrupt after"]}
 
 
+CTRL_C_AT_START_UP = """
+import json, os, signal
+signal.signal(signal.SIGINT, signal.default_int_handler)
+import rclpy
+from rclpy.node import Node
+from nodes._base import run_node
+
+real_init, made = rclpy.init, []
+
+def slow_init(*args, **kwargs):  # a Ctrl-C while rcl_init runs, before rclpy's handler is in
+    os.kill(os.getpid(), signal.SIGINT)
+    real_init(*args, **kwargs)
+
+rclpy.init = slow_init
+
+class Probe(Node):
+    def __init__(self):
+        super().__init__("start_up_probe")
+        made.append("node")
+        self.create_timer(2.0, rclpy.try_shutdown)  # were the Ctrl-C lost, the test still ends
+
+print(json.dumps({"status": run_node(Probe, []), "made": made}))
+"""
+
+
+def test_ctrl_c_during_start_up_ends_the_process():
+    """A Ctrl-C while ``rclpy.init`` runs (rclpy's handler not in yet) ends start-up at once, as it did
+    before the node's Ctrl-C guard: the node is never made."""
+    assert run_python_json(CTRL_C_AT_START_UP) == {"status": 0, "made": []}
+
+
 def _run_to_exit(args, env=None) -> tuple[int, str]:
     """Start the node, wait for it to exit (killed after 30 s); its exit status and stderr."""
     proc = _start(args, env)

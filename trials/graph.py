@@ -96,11 +96,10 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
     them on one nodes._intra.IntraProcess bus unless ``intra_process`` is false."""
     import importlib
 
-    import rclpy
     from rclpy.executors import ExternalShutdownException
 
     from gait.params import ParamError
-    from nodes._base import ctrl_c_between_callbacks, executor_kind, make_executor, spin_until_shutdown
+    from nodes._base import executor_kind, make_executor, rclpy_session, spin_until_shutdown
     from nodes._intra import IntraProcess, Tap
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -115,8 +114,9 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
     except ValueError as err:
         print(f"walker graph: environment error: {err}", file=sys.stderr)
         return 2
-    with ctrl_c_between_callbacks():  # nodes._base.run_node's Ctrl-C, for the process of five nodes
-        rclpy.init(args=argv + list(ros_args))
+    with rclpy_session(argv + list(ros_args)) as started:  # nodes._base.run_node's init, shutdown, Ctrl-C
+        if not started:
+            return 0
         created = []
         bus = IntraProcess() if intra_process else None
         try:
@@ -138,5 +138,4 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
         finally:
             for node in created:
                 node.destroy_node()
-            rclpy.try_shutdown()
         return 0
