@@ -109,3 +109,10 @@ def run_python_json(code: str):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout)
+
+
+def joint_state_stamps(messages) -> list[tuple[int, int]]:
+    """The header stamps (sec, nanosec) of the ``/joint_states`` among ``trials.bag.read_bag``'s
+    messages, in bag order."""
+    return [(m.msg.header.stamp.sec, m.msg.header.stamp.nanosec) for m in messages
+            if m.topic == "/joint_states"]

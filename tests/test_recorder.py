@@ -10,7 +10,7 @@ import sys
 
 import pytest
 import yaml
-from conftest import stop_process
+from conftest import joint_state_stamps, stop_process
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
@@ -118,9 +118,7 @@ def test_sigkill_leaves_a_readable_bag(repo_root, tmp_path, stream):
     assert not (out / "metadata.yaml").exists()
     messages, info = read_bag(out)
     assert info["recovered"] and info["trial"]["robot"] == "synthetic"
-    js = [(m.msg.header.stamp.sec, m.msg.header.stamp.nanosec) for m in messages
-          if m.topic == "/joint_states"]
-    assert js == sent["js"]  # everything up to the last flush, which came after the last message
+    assert joint_state_stamps(messages) == sent["js"]  # all up to the last flush, after the last message
 
 
 def test_a_recorder_that_falls_behind_counts_what_it_lost(repo_root, tmp_path, stream):
@@ -166,9 +164,7 @@ def test_what_is_queued_at_sigint_is_recorded(repo_root, tmp_path, stream):
         assert proc.wait(timeout=30) == 0
     finally:
         stop_process(proc)
-    js = [(m.msg.header.stamp.sec, m.msg.header.stamp.nanosec) for m in read_bag(out)[0]
-          if m.topic == "/joint_states"]
-    assert js == sent["js"]
+    assert joint_state_stamps(read_bag(out)[0]) == sent["js"]
 
 
 def test_bad_topic_parameter_is_refused(repo_root, tmp_path):

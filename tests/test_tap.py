@@ -6,7 +6,7 @@ import signal
 import time
 
 import pytest
-from conftest import stop_process
+from conftest import joint_state_stamps, stop_process
 from hypothesis import given
 from hypothesis import strategies as st
 from rclpy.serialization import deserialize_message
@@ -84,9 +84,7 @@ def test_the_recorder_takes_the_tap_and_records_each_message_once(repo_root, tmp
     finally:
         stop_process(proc)
     messages, _ = read_bag(out, ["/joint_states", "/walker/state"])
-    js = [(m.msg.header.stamp.sec, m.msg.header.stamp.nanosec) for m in messages
-          if m.topic == "/joint_states"]
-    assert js == [_js(k)[0] for k in range(150)]
+    assert joint_state_stamps(messages) == [_js(k)[0] for k in range(150)]
     tapped = [m for m in messages if m.topic == "/walker/state"]
     assert [m.msgtype for m in tapped] == ["std_msgs/msg/Float64MultiArray"] * 20
     assert [m.msg.layout.dim[0].label for m in tapped] == ["walker_state/2"] * 20
