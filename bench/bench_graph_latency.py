@@ -321,7 +321,7 @@ def run_interleaved(mode: str, rate_hz: float, window_s: float, pairs: int,
     windows: the run-to-run differences of separate runs (where the processes land, how quickly they
     discover each other) are not in the comparison."""
     procs, topics = _graph_procs(mode)
-    order = [(False, True), (True, False)] * pairs
+    order = [(False, True) if k % 2 == 0 else (True, False) for k in range(pairs)]  # P R, R P, P R, ...
     windows: list[tuple[bool, int, int, int | None]] = []  # (recorded, start ns, end ns, kept)
 
     def schedule() -> None:
@@ -337,7 +337,7 @@ def run_interleaved(mode: str, rate_hz: float, window_s: float, pairs: int,
             windows[first:] = [w[:3] + (kept,) for w in windows[first:]]
 
         try:
-            for recorded in [w for pair in order[:pairs] for w in pair]:
+            for recorded in [w for pair in order for w in pair]:
                 if recorded and running is None:
                     running = (*_start_recorder(mode, recorder_params, recorder_wrap, null_recorder),
                                len(windows))
