@@ -38,7 +38,7 @@ import numpy as np
 sys.path.append(str(Path(__file__).resolve().parents[1]))
 
 from hardware_bridge.cli import bus_load  # noqa: E402
-from hardware_bridge.config import CAN_CONFIG, CanConfig, load_can_config  # noqa: E402
+from hardware_bridge.config import CanConfig, load_can_config  # noqa: E402
 from hardware_bridge.core import BridgeCore  # noqa: E402
 from hardware_bridge.emulator import RobotEmulator  # noqa: E402
 
@@ -146,7 +146,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="measured seconds per rate (default: 10)")
     ap.add_argument("--rates", type=float, nargs="+", default=[500.0, 1000.0], help="Hz (default: 500 1000)")
-    ap.add_argument("--config", type=Path, default=CAN_CONFIG, help="default: params/can.yaml")
+    ap.add_argument("--config", type=Path, default=None, help="default: the installed params/can.yaml")
     ap.add_argument("--json", action="store_true", help="print only JSON on stdout")
     args = ap.parse_args()
     config = load_can_config(args.config)
@@ -158,7 +158,7 @@ def main() -> None:
         "machine": platform.machine(),
         "cpus": os.cpu_count(),
         "python": platform.python_version(),
-        "config": str(args.config),
+        "config": str(config.source),
         "buses": {bus: {"frames_per_cycle": c["frames_per_cycle"], "bits_per_cycle": c["bits_per_cycle"],
                         "bitrate": config.buses[bus].bitrate} for bus, c in computed.items()},
         "runs": runs,

@@ -1,6 +1,6 @@
 """Benchmark: what one sample costs the composed graph's loop thread, and what recording adds to it.
 
-The five nodes run in this process as ``walker graph --composed`` runs them (on one nodes._intra bus);
+The five nodes run in this process as ``walker graph --composed`` runs them (on one walker_ros.intra bus);
 each sample is the serialized ``/joint_states`` of the latency bench's standing robot, handed straight to
 the state estimator's subscription callback, so the whole chain -- both controllers' commands, then the
 held DDS publishes of the records -- runs in the calling thread: no executor wake-up, no bridge. Prints the
@@ -44,7 +44,7 @@ from bench_graph_latency import STANDING  # noqa: E402
 
 from msgs_py.joints import JointSample, encode_joint_state  # noqa: E402
 from msgs_py.tap import TAP, TAP_PERIOD_S, TAP_TOPICS  # noqa: E402
-from nodes._intra import IntraProcess, Tap  # noqa: E402
+from walker_ros.intra import IntraProcess, Tap  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 LISTENER = """
@@ -52,7 +52,7 @@ import sys, time, rclpy
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import UInt8MultiArray
 from msgs_py.tap import TAP, TAP_TOPICS
-from nodes.recorder import _msg_class
+from trials.recorder import _msg_class
 rclpy.init()
 node = rclpy.create_node("bench_listener")
 for topic in sys.argv[1:]:

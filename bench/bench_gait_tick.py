@@ -37,18 +37,10 @@ sys.path.append(str(REPO))
 from gait.contact import ContactMonitor, by_leg  # noqa: E402
 from gait.controller import KickCore, SwingCore, plan_from  # noqa: E402
 from gait.estimator import ModelState, StateEstimator  # noqa: E402
-from gait.params import (  # noqa: E402
-    ContactParams,
-    EstimatorParams,
-    GaitParams,
-    RobotParams,
-    SwingParams,
-    from_mapping,
-    param_specs,
-    unwrap_ros_params,
-)
+from gait.params import ContactParams, EstimatorParams, GaitParams, RobotParams, SwingParams  # noqa: E402
 from gait.phase import Phase, PhaseTracker  # noqa: E402
 from gait.planner import StepPlanner  # noqa: E402
+from walker_config import from_mapping, param_specs, unwrap_ros_params  # noqa: E402
 
 PARAM_FILES = [REPO / "params" / n for n in ("robot.yaml", "gait.yaml", "swing.yaml")]
 

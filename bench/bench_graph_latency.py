@@ -6,9 +6,9 @@ first ``/joint_commands`` message answering each sample against that sample's st
 hops: bridge -> state_estimator -> phase_detector -> kick_controller and swing_generator (each acts on a
 state together with its phase) -> bridge. The floor is three hops through two relay processes that only
 copy a ``JointState`` on (raw, no deserialisation). The fake bridge and the relays spin the nodes'
-executor (nodes._base.make_executor: the EventsExecutor, or ``WALKER_EXECUTOR=single``). Modes: the graph
-as separate processes, and ``--composed``, each also with the real-time options (``_rt``: SCHED_FIFO 20 on
-every thread, mlockall, gc.freeze).
+executor (walker_ros.runtime.make_executor: the EventsExecutor, or ``WALKER_EXECUTOR=single``). Modes:
+the graph as separate processes, and ``--composed``, each also with the real-time options (``_rt``:
+SCHED_FIFO 20 on every thread, mlockall, gc.freeze).
 
 Prints what it measured (p50 / p99 / max latency, late samples = latency over one period, samples lost);
 it is a figure, not a pass/fail test. Goals from issue 3: multi-process p99 <= one period at 500 Hz,
@@ -19,7 +19,7 @@ composed at 1 kHz with < 0.1 % late.
                                          [--recorder-param NAME:=VALUE ...] [--recorder-wrap CMD]
                                          [--null-recorder]] [--json]
 
-``--record`` runs each graph mode again with the recorder (nodes.recorder) taking every default topic
+``--record`` runs each graph mode again with the recorder (trials.recorder) taking every default topic
 into a bag, and prints the p99 cost of recording (issue 5 goal: < 5 %) and how many samples it kept;
 ``--pairs N`` alternates N such (plain, recorded) pairs per mode and prints the median cost and its range,
 and the cost on the pooled samples (every plain run's latencies against every recorded run's) with a 90 %
@@ -59,14 +59,14 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from msgs_py.joints import JointSample, encode_joint_state  # noqa: E402
 from msgs_py.tap import TAP, TAP_TOPICS  # noqa: E402
 from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES  # noqa: E402
-from nodes._base import make_executor  # noqa: E402
-from nodes.recorder import subscribes as recorder_subscribes  # noqa: E402
+from trials.recorder import subscribes as recorder_subscribes  # noqa: E402
+from walker_ros.runtime import make_executor  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 #: a JointState's header stamp in its CDR bytes: int32 sec, uint32 nanosec after the 4-byte encapsulation
 #: (little endian, as every publisher on this machine writes it)
 _STAMP = struct.Struct("<iI")
-#: the real-time options of the "_rt" modes (nodes/_realtime.py); refusals are logged by the nodes
+#: the real-time options of the "_rt" modes (walker_ros/realtime.py); refusals are logged by the nodes
 RT_OPTIONS = ("rt_priority:=20", "mlockall:=true", "gc_freeze:=true")
 MODES = ("floor", "separate", "separate_rt", "composed", "composed_rt")
 #: run only when named: the composed graph with its nodes exchanging the walker topics over DDS
@@ -89,7 +89,7 @@ RELAY = """
 import os, sys, rclpy
 from sensor_msgs.msg import JointState
 from msgs_py.topics import CONTROL_QOS
-from nodes._base import make_executor, spin_until_shutdown
+from walker_ros.runtime import make_executor, spin_until_shutdown
 rclpy.init()
 node = rclpy.create_node(sys.argv[3])
 pub = node.create_publisher(JointState, sys.argv[2], CONTROL_QOS)
@@ -104,8 +104,8 @@ import sys, rclpy
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import UInt8MultiArray
 from msgs_py.tap import TAP, TAP_QOS, TAP_TOPICS
-from nodes._base import make_executor, spin_until_shutdown
-from nodes.recorder import _msg_class
+from walker_ros.runtime import make_executor, spin_until_shutdown
+from trials.recorder import _msg_class
 rclpy.init()
 node = rclpy.create_node("recorder_null")
 deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -258,7 +258,7 @@ def _tapped(mode: str) -> bool:
 
 def _start_recorder(mode: str, recorder_params: tuple[str, ...], recorder_wrap: tuple[str, ...],
                     null_recorder: bool) -> tuple[subprocess.Popen, Path | None]:
-    """Start the recorder (nodes.recorder, every default topic, as in a walker trial, into a temporary
+    """Start the recorder (trials.recorder, every default topic, as in a walker trial, into a temporary
     bag) or the null recorder; (its process, the bag or None)."""
     import tempfile
 
@@ -266,7 +266,7 @@ def _start_recorder(mode: str, recorder_params: tuple[str, ...], recorder_wrap: 
         cmd, bag_dir = [sys.executable, "-c", NULL_RECORDER, *((TAP,) if _tapped(mode) else TAP_TOPICS)], None
     else:
         bag_dir = Path(tempfile.mkdtemp(prefix="bench_rec_")) / "bag"
-        cmd = [sys.executable, "-m", "nodes.recorder", "--ros-args", "-p", f"out:={bag_dir}",
+        cmd = [sys.executable, "-m", "trials.recorder", "--ros-args", "-p", f"out:={bag_dir}",
                *(a for param in recorder_params for a in ("-p", param))]
     return _start([*recorder_wrap, *cmd]), bag_dir
 

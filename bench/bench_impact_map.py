@@ -1,6 +1,6 @@
 """The touchdown impact map (gait.impact, seed 2 A.20) against the MuJoCo robot, over N steps of walking.
 
-The ROS-free controller (gait.controller, as sim_bridge.batch runs it) walks the MJCF robot. At each
+The ROS-free controller (gait.controller, as trials.batch runs it) walks the MJCF robot. At each
 touchdown -- the physics step at which the swing foot's contact with the floor appears -- the speeds just
 before it go through the impact map, with the series springs (the model of our robot) and with them
 locked (the rigid-legged impact); the prediction is compared with MuJoCo a few physics steps later: the
@@ -28,9 +28,10 @@ sys.path.insert(0, str(ROOT))
 
 from gait.controller import WalkerController  # noqa: E402
 from gait.impact import PlanarBiped  # noqa: E402
-from gait.params import GaitParams, RobotParams, SwingParams, load_yaml  # noqa: E402
-from sim_bridge.batch import START_PUSH_N, START_PUSH_S  # noqa: E402
+from gait.params import GaitParams, RobotParams, SwingParams  # noqa: E402
 from sim_bridge.sim import WalkerSim  # noqa: E402
+from trials.batch import START_PUSH_N, START_PUSH_S  # noqa: E402
+from walker_config import load_yaml  # noqa: E402
 
 SIDES = ("left", "right")
 

@@ -42,8 +42,9 @@ def raw(duration_s: float) -> dict:
 
 
 def batch(duration_s: float) -> dict:
-    from gait.params import GaitParams, RobotParams, SwingParams, load_yaml
-    from sim_bridge.batch import run_trial
+    from gait.params import GaitParams, RobotParams, SwingParams
+    from trials.batch import run_trial
+    from walker_config import load_yaml
 
     robot = load_yaml(RobotParams, ROOT / "params" / "robot.yaml")
     gait = load_yaml(GaitParams, ROOT / "params" / "gait.yaml")

@@ -16,8 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from gait.params import GaitParams, NumericalSimParams, RobotParams, load_yaml
+from gait.params import GaitParams, NumericalSimParams, RobotParams
 from gait.twomass import TwoMassSim
+from walker_config import load_yaml
 
 PARAMS = Path(__file__).resolve().parents[1] / "params"
 

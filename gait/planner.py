@@ -21,10 +21,12 @@ from enum import IntEnum
 
 import numpy as np
 
+from walker_config import ParamError
+
 from .energy import conserved_energy, midstance_leg_length
 from .fpe import FpeResult, StopEstimator, point_mass_energy
 from .kinematics import leg_com_distance, pendulum_distance, stance_leg_from_pendulum
-from .params import GaitParams, ParamError, RobotParams
+from .params import GaitParams, RobotParams
 from .planar import rotation
 from .terrain import Terrain
 from .trajectory import SwingEvents, seed1_events, solve_constraint

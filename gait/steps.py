@@ -12,7 +12,7 @@ A step runs from one touchdown (event iv) to the next. For each step:
 * ``kick_work_j``: the energy the kick added over the double support, ``E(lift-off) - E(touchdown)``;
 * ``terrain_height``: the ground height under the stance foot (stairs: the terrain hint).
 
-Fed by the batch runner (sim_bridge.batch) and by the trial monitor (trials.monitor) alike, so both
+Fed by the batch runner (trials.batch) and by the trial monitor (trials.monitor) alike, so both
 report the same numbers for the same run.
 """
 

@@ -12,7 +12,7 @@ import bisect
 import math
 from dataclasses import dataclass
 
-from .params import ParamError
+from walker_config.spec import ParamError
 
 __all__ = ["Terrain"]
 

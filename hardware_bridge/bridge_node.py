@@ -39,7 +39,6 @@ import sys
 import time
 from collections import Counter
 from dataclasses import dataclass
-from pathlib import Path
 
 import can
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -51,14 +50,15 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
-from gait.params import ParamError, spec
 from msgs_py.joints import JointSample, decode_joint_command, encode_joint_state
 from msgs_py.records import CodecError
 from msgs_py.topics import CLOCK, CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, TOPIC_QOS, USER_QOS
-from nodes._base import WalkerNode, own_loop, run_node
-from nodes._lockstep import CommandGate, ns
+from walker_config import ParamError, spec
+from walker_ros.lockstep import CommandGate, ns
+from walker_ros.node import WalkerNode
+from walker_ros.runtime import own_loop, run_node
 
-from .config import CAN_CONFIG, load_can_config
+from .config import load_can_config
 from .core import BridgeCore
 from .safety import CommandError, State
 
@@ -120,8 +120,7 @@ class HardwareBridge(WalkerNode):
     def __init__(self, **kwargs):
         super().__init__("hardware_bridge", (HardwareBridgeParams,), **kwargs)
         p = self.params
-        path = Path(p.can_config) if p.can_config else CAN_CONFIG
-        config = load_can_config(path)
+        config = load_can_config(p.can_config or None)
         if p.arm_ramp_s >= 0:
             config = dataclasses.replace(config, safety=dataclasses.replace(config.safety,
                                                                             arm_ramp_s=p.arm_ramp_s))
@@ -142,7 +141,7 @@ class HardwareBridge(WalkerNode):
             if self.emulator is not None:
                 self.emulator.stop()
             raise
-        self.get_logger().info(f"CAN configuration {path}; buses "
+        self.get_logger().info(f"CAN configuration {config.source}; buses "
                                + ", ".join(f"{n}: {b.interface} {b.channel}" for n, b in config.buses.items())
                                + ("; emulated robot (MuJoCo)" if self.emulator else ""))
         self._js_pub = self.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
@@ -171,7 +170,7 @@ class HardwareBridge(WalkerNode):
 
     @property
     def params(self) -> HardwareBridgeParams:
-        return self.config[0]
+        return self.config[HardwareBridgeParams]
 
     # -- input -----------------------------------------------------------------------------------------
     def _check_publishers(self) -> None:
@@ -384,8 +383,8 @@ class HardwareBridge(WalkerNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    """nodes._base.run_node with the bridge's loop; exit status 2 for a parameter error, 1 when a bus does
-    not open, both named."""
+    """walker_ros.runtime.run_node with the bridge's loop; exit status 2 for a parameter error, 1 when a bus
+    does not open, both named."""
     try:
         return run_node(HardwareBridge, args, spin=own_loop)
     except can.CanError as err:

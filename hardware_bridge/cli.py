@@ -70,10 +70,10 @@ class _Session:
     """The buses (and, with --emulate, the emulator) for one command; closing disables every motor."""
 
     def __init__(self, args):
-        from .config import CAN_CONFIG, load_can_config
+        from .config import load_can_config
         from .core import BridgeCore
 
-        config = load_can_config(args.config or CAN_CONFIG)
+        config = load_can_config(args.config)
         if args.emulate:
             config = config.with_interface("virtual")
         elif args.interface:
@@ -190,7 +190,7 @@ def _disable(s: _Session, args) -> tuple[dict, int]:
 
 
 def _check_joint(s: _Session, joint: str) -> None:
-    from gait.params import ParamError
+    from walker_config import ParamError
 
     if joint not in s.config.joints:
         raise ParamError(f"no joint {joint!r} in {s.config.source} (one of {', '.join(s.config.joints)})")
@@ -293,9 +293,9 @@ def bus_load(config, rates) -> dict:
 
 
 def _bus_load(args) -> tuple[dict, int]:
-    from .config import CAN_CONFIG, load_can_config
+    from .config import load_can_config
 
-    config = load_can_config(args.config or CAN_CONFIG)
+    config = load_can_config(args.config)
     out = {"computed": bus_load(config, args.rates)}
     if args.measure > 0:
         args.emulate = True
@@ -327,7 +327,7 @@ COMMANDS = {"scan": _scan, "status": _status, "enable": _enable, "disable": _dis
 def run(args) -> int:
     import can
 
-    from gait.params import ParamError
+    from walker_config import ParamError
 
     try:
         if args.can_command == "bus-load":

@@ -30,11 +30,10 @@ from typing import Any
 
 import numpy as np
 
-from gait.params import ParamError, from_mapping, spec
+from walker_config import ParamError, can_config, from_mapping, spec
 
 __all__ = ["BusConfig", "CanConfig", "JointConfig", "SafetyConfig", "SensorConfig", "load_can_config"]
 
-CAN_CONFIG = Path(__file__).resolve().parents[1] / "params" / "can.yaml"
 ACTUATED = ("left_hip", "left_leg", "right_hip", "right_leg")
 MAX_STD_ID = 0x7FF
 
@@ -261,11 +260,11 @@ def from_dict(data: Mapping[str, Any], source: str = "<mapping>") -> CanConfig:
     return CanConfig(buses, joints, sensors, safety, source)
 
 
-def load_can_config(path: str | Path = CAN_CONFIG) -> CanConfig:
-    """Read and validate a ``can.yaml``."""
+def load_can_config(path: str | Path | None = None) -> CanConfig:
+    """Read and validate a ``can.yaml`` (default: the installed ``params/can.yaml``, walker_config.data)."""
     import yaml
 
-    path = Path(path)
+    path = Path(path) if path else can_config()
     try:
         data = yaml.safe_load(path.read_text())
     except OSError as err:

@@ -6,7 +6,7 @@ about a quarter of its p99 latency, whether or not the recorder did anything wit
 (bench/bench_graph_latency.py --record). So the composed graph keeps, as it goes, the serialized bytes
 of :data:`TAP_TOPICS` it takes and makes -- with the time it took or made each, in system time as the
 rmw stamps a message's reception -- and publishes them every 10 ms as one message, at the end of a
-sample's chain; the recorder (nodes.recorder) writes each back under its own topic and type, and does
+sample's chain; the recorder (trials.recorder) writes each back under its own topic and type, and does
 not subscribe those topics itself. The bag is the one a direct
 recording gives: the same topics, types and bytes.
 

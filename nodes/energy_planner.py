@@ -27,13 +27,15 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 from gait.controller import GaitSequencer, plan_from
-from gait.params import GaitParams, ParamError, RobotParams
+from gait.params import GaitParams, RobotParams
 from gait.phase import Event, Phase
 from gait.planner import GaitMode, StepPlan, StepPlanner
 from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState
 from msgs_py.topics import CMD_VEL, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE, STEP_LENGTH, USER_QOS
-from nodes._base import WalkerNode, run_node
 from nodes._convert import StampPairs, model_state
+from walker_config import ParamError
+from walker_ros.node import WalkerNode
+from walker_ros.runtime import run_node
 
 MAX_SPEED_MPS = 2.0
 
@@ -56,10 +58,10 @@ class EnergyPlanner(WalkerNode):
     def __init__(self, **kwargs):
         super().__init__("energy_planner", (RobotParams, GaitParams), **kwargs)
         self._planner = self._make_planner(self.config)
-        self.target_speed = self.config[1].target_speed_mps
+        self.target_speed = self.config[GaitParams].target_speed_mps
         self.on_config(self._apply_config)
         self.state: WalkerState | None = None  # the latest
-        self.sequencer = GaitSequencer(self.config[1].start_standing)
+        self.sequencer = GaitSequencer(self.config[GaitParams].start_standing)
         self.step_index = 0
         self.plans_published = 0
         self._pub = self.create_record_publisher(PLAN, PLAN_QOS)
@@ -85,8 +87,8 @@ class EnergyPlanner(WalkerNode):
     def _apply_config(self, config: tuple) -> None:
         """A parameter change: new planner; a new ``target_speed_mps`` sets the target (as /cmd_vel does)."""
         self._planner = self._make_planner(config)
-        if config[1].target_speed_mps != self.config[1].target_speed_mps:
-            self.target_speed = config[1].target_speed_mps
+        if config[GaitParams].target_speed_mps != self.config[GaitParams].target_speed_mps:
+            self.target_speed = config[GaitParams].target_speed_mps
 
     @staticmethod
     def _make_planner(config: tuple) -> StepPlanner:
@@ -134,7 +136,7 @@ class EnergyPlanner(WalkerNode):
         return record
 
     def diagnostic_values(self) -> dict[str, str]:
-        stride = self.stride if self.stride is not None else self.config[1].la_iv_m
+        stride = self.stride if self.stride is not None else self.config[GaitParams].la_iv_m
         stop = "none" if self.last_stop_stride is None else f"{self.last_stop_stride:.3f}"
         return {"plans published": str(self.plans_published), "gait": self.sequencer.mode.name.lower(),
                 "target speed [m/s]": f"{self.target_speed:.3f}", "step length [m]": f"{stride:.3f}",

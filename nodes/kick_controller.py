@@ -23,16 +23,18 @@ from gait.phase import Event, Phase
 from msgs_py.joints import joint_command_cdr
 from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState
 from msgs_py.topics import CONTROL_QOS, ENERGY, JOINT_COMMANDS
-from nodes._base import WalkerNode, run_node
+from nodes._base import CommandNode
 from nodes._convert import joint_command, model_state
-from nodes._realtime import RealtimeParams
+from walker_ros.realtime import RealtimeParams
+from walker_ros.runtime import run_node
 
 
-class KickController(WalkerNode):
+class KickController(CommandNode):
     def __init__(self, **kwargs):
         super().__init__("kick_controller", (RobotParams, GaitParams, RealtimeParams), **kwargs)
-        self.core = KickCore(self.config[0], self.config[1])
-        self.on_config(lambda config: self.core.configure(config[1]))  # live gains; the law keeps its state
+        self.core = KickCore(self.config[RobotParams], self.config[GaitParams])
+        # live gains; the law keeps its state
+        self.on_config(lambda config: self.core.configure(config[GaitParams]))
         self.phase = Phase.DS
         self.step_index = 0
         self._last_t: float | None = None

@@ -27,17 +27,18 @@ from gait.phase import Event, PhaseTracker
 from gait.planner import GaitMode, StepPlanner
 from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState
 from msgs_py.topics import CONTROL_QOS, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
-from nodes._base import WalkerNode, run_node
-from nodes._realtime import RealtimeParams
+from walker_ros.node import WalkerNode
+from walker_ros.realtime import RealtimeParams
+from walker_ros.runtime import run_node
 
 
 class PhaseDetector(WalkerNode):
     def __init__(self, **kwargs):
         super().__init__("phase_detector", (RobotParams, GaitParams, RealtimeParams, ContactParams), **kwargs)
-        robot, gait = self.config[0], self.config[1]
+        robot, gait = self.config[RobotParams], self.config[GaitParams]
         theta_iii = float(StepPlanner(robot, gait).events(gait.target_speed_mps).theta_iii)
         self.tracker = PhaseTracker(theta_iii, gait.liftoff_lean_fraction, hold=True)  # until the first plan
-        self.contact = ContactMonitor(self.config[3])
+        self.contact = ContactMonitor(self.config[ContactParams])
         self.on_config(self._apply_config)
         self.events_seen = 0
         self._pub = self.create_record_publisher(PHASE, CONTROL_QOS)
@@ -45,8 +46,8 @@ class PhaseDetector(WalkerNode):
         self.subscribe_record(WalkerPlan, PLAN, PLAN_QOS, self._on_plan)
 
     def _apply_config(self, config: tuple) -> None:
-        self.tracker.liftoff_fraction = config[1].liftoff_lean_fraction
-        self.contact.params = config[3]
+        self.tracker.liftoff_fraction = config[GaitParams].liftoff_lean_fraction
+        self.contact.params = config[ContactParams]
 
     def _on_plan(self, plan: WalkerPlan) -> None:
         self.tracker.follow(plan.theta_iii_rad, plan.liftoff_lean_rad or None, plan.mode == GaitMode.STAND,

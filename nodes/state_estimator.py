@@ -17,8 +17,9 @@ from gait.params import EstimatorParams, RobotParams
 from msgs_py.joints import joint_state_from_cdr
 from msgs_py.records import WalkerState
 from msgs_py.topics import CONTROL_QOS, JOINT_STATES, SAMPLE_QOS, STATE
-from nodes._base import WalkerNode, run_node
-from nodes._realtime import RealtimeParams
+from walker_ros.node import WalkerNode
+from walker_ros.realtime import RealtimeParams
+from walker_ros.runtime import run_node
 
 
 class StateEstimatorNode(WalkerNode):
@@ -32,7 +33,7 @@ class StateEstimatorNode(WalkerNode):
 
     @staticmethod
     def _make(config: tuple) -> StateEstimator:
-        robot, est = config[0], config[1]
+        robot, est = config[RobotParams], config[EstimatorParams]
         return StateEstimator.from_params(robot, est)
 
     def _on_joint_states(self, data: bytes) -> None:

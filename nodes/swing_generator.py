@@ -21,16 +21,18 @@ from gait.phase import Phase
 from msgs_py.joints import joint_command_cdr
 from msgs_py.records import WalkerPhase, WalkerState
 from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS
-from nodes._base import WalkerNode, run_node
+from nodes._base import CommandNode
 from nodes._convert import joint_command, model_state
-from nodes._realtime import RealtimeParams
+from walker_ros.realtime import RealtimeParams
+from walker_ros.runtime import run_node
 
 
-class SwingGenerator(WalkerNode):
+class SwingGenerator(CommandNode):
     def __init__(self, **kwargs):
         super().__init__("swing_generator", (RobotParams, SwingParams, RealtimeParams), **kwargs)
-        self.core = SwingCore(self.config[0], self.config[1])
-        self.on_config(lambda config: setattr(self, "core", SwingCore(config[0], config[1])))
+        self.core = SwingCore(self.config[RobotParams], self.config[SwingParams])
+        self.on_config(lambda config: setattr(self, "core", SwingCore(config[RobotParams],
+                                                                      config[SwingParams])))
         self.phase = Phase.DS
         self.commands = 0
         self.clamped = 0

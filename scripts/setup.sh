@@ -28,7 +28,7 @@ pick_python() {
 # Which top-level packages exist now (so a new one triggers a reinstall of the editable finder).
 package_set() {
     local d
-    for d in gait trials msgs_py nodes sim_bridge hardware_bridge; do
+    for d in gait walker_config msgs_py walker_ros nodes sim_bridge hardware_bridge trials; do
         [[ -f "$REPO_ROOT/$d/__init__.py" ]] && printf '%s ' "$d"
     done
     printf '\n'

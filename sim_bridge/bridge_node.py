@@ -5,7 +5,7 @@ Publishes ``/joint_states`` (every sensor sample, stamped with the sim time), ``
 ``/diagnostics``; applies ``/joint_commands`` (by joint name, WalkerSim.command) and rejects malformed ones.
 
 Lockstep (``mode: lockstep``, the default; deterministic): the command computed from sample ``k`` acts
-during control period ``k + 1`` -- the one-period actuation delay of sim_bridge.batch. Each period:
+during control period ``k + 1`` -- the one-period actuation delay of trials.batch. Each period:
 
 1. publish sample ``k`` (stamp ``t_k``);
 2. wait until every node of ``lockstep_sources`` (the ``header.frame_id`` of its commands) has sent a
@@ -45,13 +45,14 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
-from gait.params import ParamError, spec
 from gait.terrain import Terrain
 from msgs_py.joints import JointSample, decode_joint_command, encode_joint_state
 from msgs_py.records import CodecError
 from msgs_py.topics import CLOCK, CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, TOPIC_QOS
-from nodes._base import WalkerNode, own_loop, run_node
-from nodes._lockstep import CommandGate, ns
+from walker_config import ParamError, spec
+from walker_ros.lockstep import CommandGate, ns
+from walker_ros.node import WalkerNode
+from walker_ros.runtime import own_loop, run_node
 
 from .falls import FallMonitor
 from .sim import HIPS, LEGS, SensorModel, SimCommandError, WalkerSim
@@ -161,7 +162,7 @@ class SimBridge(WalkerNode):
 
     @property
     def params(self) -> SimBridgeParams:
-        return self.config[0]
+        return self.config[SimBridgeParams]
 
     # -- state -----------------------------------------------------------------------------------------
     def _reset_state(self) -> None:
@@ -177,7 +178,7 @@ class SimBridge(WalkerNode):
         self._waiting_logged_at = -math.inf
 
     def _apply_config(self, config: tuple) -> None:
-        new, old = config[0], self.params
+        new, old = config[SimBridgeParams], self.params
         if (new.mode, new.control_period_s, new.speed_factor) != (old.mode, old.control_period_s,
                                                                    old.speed_factor):
             self._make_timer(new)
@@ -388,7 +389,7 @@ def push(sim: WalkerSim, params) -> str:
 
 
 def main(args: list[str] | None = None) -> int:
-    """nodes._base.run_node with the bridge's own loop (SimBridge.spin_once: executor.spin_once + the
+    """walker_ros.runtime.run_node with the bridge's own loop (SimBridge.spin_once: executor.spin_once + the
     lockstep); exit status 2 for a parameter error, named."""
     return run_node(SimBridge, args, spin=own_loop)
 

@@ -26,7 +26,8 @@ os.environ["MPLBACKEND"] = "Agg"
 # from a checkout whose new top-level package is not yet known to the editable finder).
 if any(
     (REPO_ROOT / pkg / "__init__.py").is_file() and importlib.util.find_spec(pkg) is None
-    for pkg in ("gait", "trials", "msgs_py", "nodes", "sim_bridge", "hardware_bridge")
+    for pkg in ("gait", "walker_config", "msgs_py", "walker_ros", "nodes", "sim_bridge", "hardware_bridge",
+                "trials")
 ):
     sys.path.insert(0, str(REPO_ROOT))
 

@@ -9,10 +9,10 @@ import yaml
 from hypothesis import given
 from hypothesis import strategies as st
 
-from gait.params import ParamError
-from hardware_bridge.config import CAN_CONFIG, JointConfig, from_dict, load_can_config
+from hardware_bridge.config import JointConfig, from_dict, load_can_config
+from walker_config import ParamError, can_config
 
-RAW = yaml.safe_load(CAN_CONFIG.read_text())
+RAW = yaml.safe_load(can_config().read_text())
 
 
 def test_the_shipped_file_loads():

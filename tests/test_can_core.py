@@ -526,7 +526,8 @@ def test_a_late_reply_does_not_pass_for_the_next_periods(rig):
 
 def test_walks_with_the_can_bus_in_the_loop(rig, repo_root):
     from gait.controller import WalkerController
-    from gait.params import GaitParams, RobotParams, SwingParams, load_yaml
+    from gait.params import GaitParams, RobotParams, SwingParams
+    from walker_config import load_yaml
 
     params = repo_root / "params"
     robot = load_yaml(RobotParams, params / "robot.yaml")

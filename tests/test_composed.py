@@ -1,4 +1,4 @@
-"""The five nodes composed in one process on one in-process bus (nodes._intra), as ``walker graph
+"""The five nodes composed in one process on one in-process bus (walker_ros.intra), as ``walker graph
 --composed`` runs them: the commands are those of the same nodes exchanging the walker topics over DDS,
 sample for sample, and every walker topic still reaches other subscribers over DDS."""
 
@@ -20,12 +20,12 @@ from msgs_py.topics import (
     SAMPLE_QOS,
     STATE,
 )
-from nodes._intra import IntraProcess
 from nodes.energy_planner import EnergyPlanner
 from nodes.kick_controller import KickController
 from nodes.phase_detector import PhaseDetector
 from nodes.state_estimator import StateEstimatorNode
 from nodes.swing_generator import SwingGenerator
+from walker_ros.intra import IntraProcess
 
 RECORDS = {STATE: WalkerState, PHASE: WalkerPhase, PLAN: WalkerPlan, ENERGY: EnergyStatus}
 

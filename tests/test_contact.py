@@ -13,16 +13,9 @@ from hypothesis import strategies as st
 from gait.contact import ContactKind, ContactMonitor, by_leg, leg_force, to_leg_frame, to_world
 from gait.estimator import StateEstimator
 from gait.kinematics import leg_com_distance
-from gait.params import (
-    ContactParams,
-    EstimatorParams,
-    GaitParams,
-    ParamError,
-    RobotParams,
-    from_mapping,
-    load_yaml,
-)
+from gait.params import ContactParams, EstimatorParams, GaitParams, RobotParams
 from gait.phase import Phase
+from walker_config import ParamError, from_mapping, load_yaml
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 ROBOT = load_yaml(RobotParams, ROOT / "params" / "robot.yaml")
@@ -135,8 +128,8 @@ def test_by_leg_puts_the_stance_foot_on_its_side():
 
 # --------------------------------------------------------------------------------------------- MuJoCo
 mujoco = pytest.importorskip("mujoco")
-from sim_bridge.batch import run_trial  # noqa: E402
 from sim_bridge.sim import WalkerSim  # noqa: E402
+from trials.batch import run_trial  # noqa: E402
 
 
 def test_the_feet_carry_the_robot_and_floor_friction_is_set():
@@ -232,7 +225,7 @@ def test_on_a_marginal_floor_the_slips_are_named_where_the_feet_slide():
 
 
 def test_a_hard_push_lifts_the_stance_foot_and_the_fall_is_named():
-    from sim_bridge.batch import Push
+    from trials.batch import Push
 
     result = run_trial(ROBOT, GAIT, duration_s=3.0, pushes=[Push(-150.0, 0.3, t_s=1.5)])
     assert result.fell and "torso" in result.fall_reason

@@ -10,9 +10,10 @@ from hypothesis import strategies as st
 from gait.controller import GaitSequencer
 from gait.energy import midstance_leg_length
 from gait.fpe import StopEstimator, point_mass_energy, rigid_margin
-from gait.params import GaitParams, RobotParams, load_yaml
+from gait.params import GaitParams, RobotParams
 from gait.phase import Event, Phase, PhaseTracker
 from gait.planner import GaitMode, StepPlanner
+from walker_config import load_yaml
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 ROBOT = load_yaml(RobotParams, ROOT / "params" / "robot.yaml")
@@ -156,7 +157,7 @@ def test_the_last_steps_touchdown_holds_before_the_standing_plan_comes():
 
 
 def test_the_schedule_hands_out_the_start_and_the_stop_once_in_order():
-    from sim_bridge.batch import TrialSchedule
+    from trials.batch import TrialSchedule
 
     s = TrialSchedule(start="standing", start_at_s=0.5, stop_at_s=3.0)
     assert s.requests_due(0.4) == [] and s.requests_due(0.5) == ["start"] and s.requests_due(10.0) == ["stop"]

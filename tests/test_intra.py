@@ -1,4 +1,4 @@
-"""nodes._intra: the composed graph's in-process delivery of the record topics.
+"""walker_ros.intra: the composed graph's in-process delivery of the record topics.
 
 What a node hears through the bus is what it would hear through DDS (the same codec, the same
 rejections), and every record still goes out on DDS -- after the sample's chain has run, in the order
@@ -10,7 +10,7 @@ import math
 import pytest
 
 from msgs_py.records import CodecError, WalkerPhase, WalkerState, from_cdr, to_cdr
-from nodes._intra import IntraProcess, RecordPublisher
+from walker_ros.intra import IntraProcess, RecordPublisher
 
 
 class FakeDds:

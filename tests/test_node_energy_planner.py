@@ -7,6 +7,7 @@ from geometry_msgs.msg import Twist
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
+from gait.params import GaitParams
 from gait.phase import Event, Phase
 from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, decode, encode
 from msgs_py.topics import CMD_VEL, CONTROL_QOS, PHASE, PLAN, PLAN_QOS, STATE, USER_QOS
@@ -69,13 +70,13 @@ def test_nan_state_is_rejected_and_never_planned_from(graph):
 def test_parameters_are_validated_on_set(graph):
     planner, *_ = graph
     ok = planner.set_parameters([Parameter("target_speed_mps", value=0.25)])[0]
-    assert ok.successful and planner.config[1].target_speed_mps == 0.25
+    assert ok.successful and planner.config[GaitParams].target_speed_mps == 0.25
     assert planner.target_speed == 0.25  # takes effect for the next plan
     res = planner.set_parameters([Parameter("la_iv_m", value=2.0)])[0]
     assert not res.successful and "la_iv_m: stride 2.0 m is longer than two legs" in res.reason
     res = planner.set_parameters([Parameter("kp", value=-1.0)])[0]
     assert not res.successful
-    assert planner.config[1].la_iv_m == 0.30 and planner.config[1].kp == 0.6
+    assert planner.config[GaitParams].la_iv_m == 0.30 and planner.config[GaitParams].kp == 0.6
 
 
 def test_a_step_length_command_sets_the_next_plans_stride_and_a_bad_one_is_refused(graph, ros):
@@ -157,4 +158,4 @@ def test_walker_stop_and_start_drive_the_gait_modes(graph):
     assert rc == 0 and answer["success"]
     sample(3, Event.NONE)
     assert spin_until(lambda: plans[-1].stamp_sec == 23) and plans[-1].mode == GaitMode.START
-    assert plans[-1].liftoff_lean_rad == pytest.approx(planner.config[1].start_liftoff_lean_rad)
+    assert plans[-1].liftoff_lean_rad == pytest.approx(planner.config[GaitParams].start_liftoff_lean_rad)

@@ -7,6 +7,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from gait.params import RobotParams
 from gait.phase import Phase
 from gait.swing import swing_target
 from msgs_py.joints import decode_joint_command
@@ -47,7 +48,7 @@ def test_single_support_commands_the_swing_leg(graph):
     assert set(cmd.position) == {"right_leg"} == set(cmd.velocity)
     assert set(cmd.effort) == {"left_hip", "right_hip"}
     assert (cmd.stamp_sec, cmd.stamp_nanosec, cmd.source) == (9, 5, "swing_generator")
-    robot = node.config[0]
+    robot = node.config[RobotParams]
     C, B = (np.array(m) for m in PLAN_MSG.constraint(2))
     t = swing_target(robot, C, B, np.array([0.05, 0.48]), np.array([0.3, 0.0]))
     assert cmd.position["right_leg"] == pytest.approx(t.length_m - robot.l0_m)

@@ -4,15 +4,8 @@ import dataclasses
 
 import pytest
 
-from gait.params import (
-    GaitParams,
-    NumericalSimParams,
-    ParamError,
-    RobotParams,
-    from_mapping,
-    load_yaml,
-    param_specs,
-)
+from gait.params import GaitParams, NumericalSimParams, RobotParams
+from walker_config import ParamError, from_mapping, load_yaml, param_specs
 
 
 @pytest.mark.parametrize("cls,name", [(RobotParams, "robot"), (GaitParams, "gait"),

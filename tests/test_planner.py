@@ -76,8 +76,9 @@ def test_robot_events_reduce_to_13abc_with_the_mass_at_the_foot():
 
 
 def test_a_step_length_command_rescales_the_events_and_refuses_what_the_leg_cannot_take():
-    from gait.params import GaitParams, ParamError, RobotParams
+    from gait.params import GaitParams, RobotParams
     from gait.planner import StepPlanner
+    from walker_config import ParamError
 
     planner = StepPlanner(RobotParams(), GaitParams())
     g = planner.stride_gait(0.35)

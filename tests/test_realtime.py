@@ -9,8 +9,8 @@ import time
 import pytest
 from conftest import run_python_json, stop_process
 
-from gait.params import ParamError, from_mapping
-from nodes._realtime import RealtimeParams, apply_realtime
+from walker_config import ParamError, from_mapping
+from walker_ros.realtime import RealtimeParams, apply_realtime
 
 
 def test_refusals_are_named_and_harmless():
@@ -23,7 +23,7 @@ def test_affinity_reaches_threads_started_before_it():
     """The DDS threads exist before the options are applied: every thread of the process is pinned."""
     code = """
 import json, os, threading
-from nodes._realtime import RealtimeParams, apply_realtime
+from walker_ros.realtime import RealtimeParams, apply_realtime
 stop = threading.Event()
 worker = threading.Thread(target=stop.wait)
 worker.start()
@@ -42,7 +42,7 @@ def test_niceness_reaches_every_thread():
     """The recorder's niceness: Linux keeps one per thread, and the DDS threads run before it is set."""
     code = """
 import json, os, threading
-from nodes._realtime import set_niceness
+from walker_ros.realtime import set_niceness
 stop = threading.Event()
 worker = threading.Thread(target=stop.wait)
 worker.start()
@@ -62,7 +62,7 @@ def test_sched_idle_reaches_every_thread():
     set; a thread made later inherits it."""
     code = """
 import json, os, threading
-from nodes._realtime import set_sched_idle
+from walker_ros.realtime import set_sched_idle
 stop = threading.Event()
 worker = threading.Thread(target=stop.wait)
 worker.start()

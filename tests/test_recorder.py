@@ -18,8 +18,8 @@ from std_msgs.msg import Float64MultiArray, String
 from msgs_py.joints import JointSample, encode_joint_state
 from msgs_py.records import WalkerState, encode
 from msgs_py.topics import CONTROL_QOS, STATE
-from nodes.recorder import subscribes as recorder_subscribes
 from trials.bag import TRIAL_INFO_TOPIC, read_bag
+from trials.recorder import subscribes as recorder_subscribes
 
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -27,7 +27,7 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 
 
 def start_recorder(repo_root, out, *extra):
-    return subprocess.Popen([sys.executable, "-m", "nodes.recorder", "--ros-args", "-p", f"out:={out}",
+    return subprocess.Popen([sys.executable, "-m", "trials.recorder", "--ros-args", "-p", f"out:={out}",
                              *extra], cwd=repo_root, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             text=True)
 

@@ -37,7 +37,7 @@ def _start(args, env=None):
 @pytest.mark.parametrize("executor_kind", ["events", "single"])
 @pytest.mark.parametrize("stop_signal", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_node_runs_with_params_files_and_stops_cleanly(repo_root, stop_signal, executor_kind):
-    """On either executor (nodes._base.make_executor), Ctrl-C and SIGTERM end the node with status 0:
+    """On either executor (walker_ros.runtime.make_executor), Ctrl-C and SIGTERM end the node with status 0:
     rclpy 7.1.6's EventsExecutor.spin() would not return, the spin_once loop does."""
     params = ["--ros-args", "--params-file", str(repo_root / "params/robot.yaml"),
               "--params-file", str(repo_root / "params/gait.yaml"), "-p", "target_speed_mps:=0.35"]
@@ -69,7 +69,7 @@ import json, os, signal, threading, time
 # Python's own SIGINT handler, as a terminal's Ctrl-C finds it (CI may start us with SIGINT ignored)
 signal.signal(signal.SIGINT, signal.default_int_handler)
 from rclpy.node import Node
-from nodes._base import run_node
+from walker_ros.runtime import run_node
 
 done = []
 
@@ -118,7 +118,7 @@ import json, os, signal
 signal.signal(signal.SIGINT, signal.default_int_handler)
 import rclpy
 from rclpy.node import Node
-from nodes._base import run_node
+from walker_ros.runtime import run_node
 
 real_init, made = rclpy.init, []
 

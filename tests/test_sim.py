@@ -112,9 +112,10 @@ def test_sensor_model_noise_and_delay_are_seeded():
 
 
 def test_the_controller_walks_with_sensor_noise_and_delay():
-    from gait.params import GaitParams, RobotParams, load_yaml
-    from sim_bridge.batch import run_trial
+    from gait.params import GaitParams, RobotParams
     from sim_bridge.sim import SensorModel
+    from trials.batch import run_trial
+    from walker_config import load_yaml
 
     root = __import__("pathlib").Path(__file__).resolve().parents[1] / "params"
     sim = WalkerSim(keyframe="ready", sensor_model=SensorModel(2e-4, 2e-3, delay_samples=1, seed=1))

@@ -17,8 +17,8 @@ from test_recorder import RELIABLE, start_recorder
 from msgs_py.joints import joint_state_cdr
 from msgs_py.records import WalkerState, to_cdr
 from msgs_py.tap import TAP, TAP_QOS, TAP_TOPICS, TapError, pack, unpack
-from nodes.recorder import subscribes as recorder_subscribes
 from trials.bag import read_bag
+from trials.recorder import subscribes as recorder_subscribes
 
 TOPICS = list(TAP_TOPICS.items())
 entries = st.lists(st.tuples(st.integers(0, len(TOPICS) - 1), st.integers(-2**63, 2**63 - 1),
@@ -92,9 +92,9 @@ def test_the_recorder_takes_the_tap_and_records_each_message_once(repo_root, tmp
 
 
 def test_the_graph_side_sends_a_batch_when_due_and_after_the_stream_stops(ros):
-    """nodes._intra.Tap: a batch is sent only once a period has passed since the last (the bus offers it
+    """walker_ros.intra.Tap: a batch is sent only once a period has passed since the last (the bus offers it
     at the end of every chain), and what was kept when the stream stopped still goes out, by the timer."""
-    from nodes._intra import Tap
+    from walker_ros.intra import Tap
 
     probe, period = ros.node, 0.5  # long beside a busy machine's stalls
     tap = Tap(probe, period_s=period)

@@ -8,9 +8,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gait.params import GaitParams, ParamError, RobotParams, load_yaml
+from gait.params import GaitParams, RobotParams
 from gait.planner import StepPlanner, TerrainStep, robot_events, stair_events
 from gait.terrain import Terrain
+from walker_config import ParamError, load_yaml
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 ROBOT = load_yaml(RobotParams, ROOT / "params" / "robot.yaml")
@@ -93,7 +94,7 @@ def test_the_stride_moves_a_foothold_off_an_edge():
 @pytest.mark.parametrize("height", [0.03, 0.05])
 def test_the_robot_walks_up_and_down_five_steps(height):
     """Issue 7 item 5 (ROS-free, the nodes' code): 5 steps up, the landing, 5 down, no fall."""
-    from sim_bridge.batch import run_trial
+    from trials.batch import run_trial
 
     gait = GAIT.__class__(**{**GAIT.__dict__, "terrain": f"stairs:{height}:5"})
     result = run_trial(ROBOT, gait, duration_s=17.0)
@@ -112,7 +113,7 @@ def test_the_flat_floor_has_no_treads():
 def test_a_stop_on_the_stairs_stands_with_the_feet_on_two_treads():
     """A stop while climbing: the last step lands on the higher tread with its leg short by the rise, and
     standing keeps it so (extending it would push the robot back down the stairs)."""
-    from sim_bridge.batch import run_trial
+    from trials.batch import run_trial
 
     gait = GaitParams(**{**GAIT.__dict__, "terrain": "stairs:0.03:5"})
     result = run_trial(ROBOT, gait, duration_s=8.0, stop_at_s=4.0)

@@ -64,7 +64,7 @@ def test_the_robot_walks_through_the_multiprocess_graph(repo_root, tmp_path):
 
 
 def test_a_composed_trial_walks_as_the_separate_graph_and_records_through_the_tap(repo_root, tmp_path):
-    """``--composed``: the nodes on one in-process bus (nodes._intra) take the very steps of the separate
+    """``--composed``: the nodes on one in-process bus (walker_ros.intra) take the very steps of the separate
     graph, and the recorder gets the control-rate topics from the graph's /walker/tap batches -- every
     sample, under the topics' own names and types."""
     report = trial(repo_root, 3, "--composed", "--out", str(tmp_path / "t"))

@@ -5,10 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from gait.params import GaitParams, NumericalSimParams, RobotParams, load_yaml
+from gait.params import GaitParams, NumericalSimParams, RobotParams
 from gait.reproduce import energy_experiment
 from gait.twomass import TwoMassSim
 from trials.cli import main
+from walker_config import load_yaml
 
 
 @pytest.fixture(scope="module")

@@ -8,11 +8,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gait.energy import catch_up_velocity
-from gait.params import GaitParams, RobotParams, load_yaml
+from gait.params import GaitParams, RobotParams
 from gait.phase import Phase
 from gait.planar import cross
 from gait.steps import StepLog
-from sim_bridge.batch import Push, parse_push, run_trial
+from trials.batch import Push, parse_push, run_trial
+from walker_config import load_yaml
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 ROBOT = load_yaml(RobotParams, ROOT / "params" / "robot.yaml")

@@ -26,11 +26,10 @@ import sys
 import time
 from pathlib import Path
 
-from gait.params import GaitParams, NumericalSimParams, ParamError, RobotParams, load_yaml
+from gait.params import GaitParams, NumericalSimParams, RobotParams
 from gait.steps import mean_sd, steady_speeds
 from gait.trajectory import METHODS
-
-PARAMS_DIR = Path(os.environ.get("WALKER_PARAMS_DIR", Path(__file__).resolve().parents[1] / "params"))
+from walker_config import DEFAULT_PARAMS, ParamError, load_yaml, params_file
 
 
 def _log(msg: str) -> None:
@@ -91,11 +90,11 @@ def build_parser() -> argparse.ArgumentParser:
     rsub = rep.add_subparsers(dest="experiment", required=True)
 
     def common(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--robot-params", type=Path, default=PARAMS_DIR / "numerical_robot.yaml",
+        p.add_argument("--robot-params", type=Path, default=params_file("numerical_robot.yaml"),
                        help="robot YAML (default: %(default)s)")
-        p.add_argument("--gait-params", type=Path, default=PARAMS_DIR / "numerical_gait.yaml",
+        p.add_argument("--gait-params", type=Path, default=params_file("numerical_gait.yaml"),
                        help="gait YAML (default: %(default)s)")
-        p.add_argument("--sim-params", type=Path, default=PARAMS_DIR / "numerical_sim.yaml",
+        p.add_argument("--sim-params", type=Path, default=params_file("numerical_sim.yaml"),
                        help="simulation YAML (default: %(default)s)")
         p.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS),
                        help="trajectory methods to run (default: all five)")
@@ -121,7 +120,7 @@ def build_parser() -> argparse.ArgumentParser:
     gr.add_argument("--composed", action="store_true", help="all nodes in one process, one executor")
     gr.add_argument("--no-intra-process", dest="intra_process", action="store_false",
                     help="with --composed: the nodes exchange the walker topics over DDS, as separate "
-                         "processes do, instead of in-process (nodes/_intra.py)")
+                         "processes do, instead of in-process (walker_ros/intra.py)")
     gr.add_argument("--params-file", dest="params_files", type=Path, action="append",
                     help="ROS params file, repeatable (default: params/robot.yaml, gait.yaml, swing.yaml)")
     gr.epilog = "Everything after --ros-args goes to every node, e.g. --ros-args -p use_sim_time:=true"
@@ -222,7 +221,7 @@ def _speed(text: str) -> float:
 
 
 def _push(text: str):
-    from sim_bridge.batch import parse_push
+    from trials.batch import parse_push
 
     try:
         return parse_push(text)
@@ -251,7 +250,7 @@ def _speed_at(text: str) -> tuple[float, float]:
 def _walking_params(args):
     from gait.params import ContactParams, SwingParams
 
-    files = args.params_files or [PARAMS_DIR / n for n in ("robot.yaml", "gait.yaml", "swing.yaml")]
+    files = args.params_files or [params_file(n) for n in DEFAULT_PARAMS]
     for f in files:
         if not f.is_file():
             raise ParamError(f"params file {f} not found")
@@ -270,7 +269,7 @@ def _merge(current, path: Path):
 
     import yaml
 
-    from gait.params import from_mapping, param_specs, unwrap_ros_params
+    from walker_config import from_mapping, param_specs, unwrap_ros_params
 
     data = unwrap_ros_params(yaml.safe_load(path.read_text()) or {})
     names = set(param_specs(type(current)))
@@ -315,7 +314,7 @@ def _trial(args) -> dict:
         raise ParamError(f"--stop-at {args.stop_at}: not before the end of the trial (--duration "
                          f"{args.duration})")
     if args.batch:
-        from sim_bridge.batch import run_trial
+        from trials.batch import run_trial
 
         result = run_trial(robot, gait, swing, duration_s=args.duration, pushes=args.pushes,
                            speed_schedule=args.speed_schedule, stride_schedule=args.stride_schedule,
@@ -336,7 +335,7 @@ def _trial(args) -> dict:
                            "swing": dataclasses.asdict(swing)}}
         bag = args.out / "bag" if args.record else None
         cfg = GraphTrialConfig(args.speed, args.duration, args.pushes, args.speed_schedule, args.composed,
-                               args.realtime, files, PARAMS_DIR / "sim.yaml", record=bag, info=info,
+                               args.realtime, files, params_file("sim.yaml"), record=bag, info=info,
                                robot=args.robot, floor_friction=args.floor_friction,
                                stride_schedule=args.stride_schedule, start=args.start,
                                stop_at_s=args.stop_at, terrain=args.terrain)
@@ -402,7 +401,7 @@ def _gait_request(args) -> int:
 
 
 def _record(args) -> int:
-    from nodes.recorder import main as recorder_main
+    from trials.recorder import main as recorder_main
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     ros = ["--ros-args"]
@@ -428,7 +427,7 @@ def _report(args) -> dict:
 
 
 def _sweep_one(job):
-    from sim_bridge.batch import run_trial
+    from trials.batch import run_trial
 
     robot, gait, swing, duration = job
     return run_trial(robot, gait, swing, duration_s=duration)
@@ -462,7 +461,7 @@ def _sweep(args) -> dict:
 def _graph(args) -> int:
     from trials.graph import run_composed, run_separate
 
-    files = args.params_files or [PARAMS_DIR / n for n in ("robot.yaml", "gait.yaml", "swing.yaml")]
+    files = args.params_files or [params_file(n) for n in DEFAULT_PARAMS]
     for f in files:
         if not f.is_file():
             print(f"walker graph: params file {f} not found", file=sys.stderr)

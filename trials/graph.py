@@ -4,7 +4,7 @@ Separate processes (the default) are started as ``python -m nodes.<name> --ros-a
 their output is prefixed with the node name. The graph stops as a whole: on Ctrl-C or SIGTERM every child
 gets SIGINT (then SIGTERM, then SIGKILL if it lingers), and when any child dies the others are stopped and
 the exit status names it. ``--composed`` runs all five in one process on one executor (the lowest latency),
-exchanging the walker topics in-process (nodes._intra; ``--no-intra-process``: over DDS).
+exchanging the walker topics in-process (walker_ros.intra; ``--no-intra-process``: over DDS).
 
 ROS discovery stays on this machine unless the caller chose otherwise: ``ROS_AUTOMATIC_DISCOVERY_RANGE``
 defaults to ``LOCALHOST`` for the children.
@@ -92,15 +92,15 @@ def run_separate(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
 
 def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nodes: Sequence[str] = NODES,
                  intra_process: bool = True) -> int:
-    """All nodes in this process on one executor (nodes._base.make_executor), the walker topics between
-    them on one nodes._intra.IntraProcess bus unless ``intra_process`` is false."""
+    """All nodes in this process on one executor (walker_ros.runtime.make_executor), the walker topics between
+    them on one walker_ros.intra.IntraProcess bus unless ``intra_process`` is false."""
     import importlib
 
     from rclpy.executors import ExternalShutdownException
 
-    from gait.params import ParamError
-    from nodes._base import executor_kind, make_executor, rclpy_session, spin_until_shutdown
-    from nodes._intra import IntraProcess, Tap
+    from walker_config import ParamError
+    from walker_ros.intra import IntraProcess, Tap
+    from walker_ros.runtime import executor_kind, make_executor, rclpy_session, spin_until_shutdown
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     factories = {"state_estimator": ("nodes.state_estimator", "StateEstimatorNode"),
@@ -114,7 +114,8 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
     except ValueError as err:
         print(f"walker graph: environment error: {err}", file=sys.stderr)
         return 2
-    with rclpy_session(argv + list(ros_args)) as started:  # nodes._base.run_node's init, shutdown, Ctrl-C
+    # walker_ros.runtime.run_node's init, shutdown and Ctrl-C
+    with rclpy_session(argv + list(ros_args)) as started:
         if not started:
             return 0
         created = []

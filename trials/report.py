@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gait.params import RobotParams, from_mapping
+from gait.params import RobotParams
 from gait.phase import Event, Phase
 from gait.planner import GaitMode
 from gait.steps import StopWatch, mean_sd, steady_speeds
@@ -44,6 +44,7 @@ from gait.terrain import Terrain
 from msgs_py.records import CodecError, EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, decode, stamp_ns
 from trials.bag import read_bag
 from trials.matcher import StepMatcher
+from walker_config import from_mapping
 
 __all__ = ["report", "summarize"]
 

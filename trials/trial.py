@@ -6,7 +6,7 @@ Processes: ``python -m sim_bridge.bridge_node`` and ``walker graph`` (five proce
 process) subscribes ``/walker/phase``, ``/walker/state``, ``/walker/energy``, ``/odom`` and ``/clock``
 with deep queues, so it misses nothing in lockstep, and feeds trials.matcher.StepMatcher -- the same
 per-step summary the ROS-free ``walker sweep`` writes and ``walker report`` computes from the bag. With
-``record``, a recorder process (nodes.recorder) writes the bag; the monitor publishes the trial metadata
+``record``, a recorder process (trials.recorder) writes the bag; the monitor publishes the trial metadata
 on ``/walker/trial_info`` first, and the sim only starts once the recorder listens to every stream.
 Pushes go through the bridge's ``~/push`` service (force and duration set as its parameters first), so
 their start lands within a few control periods of the asked time;
@@ -31,7 +31,7 @@ from gait.phase import Event, Phase
 from gait.planner import GaitMode
 from gait.steps import StopWatch
 from gait.terrain import Terrain
-from sim_bridge.batch import START_STANDING_AT_S, Push, TrialResult, TrialSchedule
+from trials.batch import START_STANDING_AT_S, Push, TrialResult, TrialSchedule
 from trials.matcher import StepMatcher
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -101,7 +101,7 @@ def _stop(procs: Sequence[subprocess.Popen]) -> None:
 
 def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
                     on_step: Callable | None = None) -> TrialResult:
-    """Run one trial through the graph; returns the same TrialResult as sim_bridge.batch.run_trial."""
+    """Run one trial through the graph; returns the same TrialResult as trials.batch.run_trial."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Twist
@@ -129,10 +129,10 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
         STEP_LENGTH,
         USER_QOS,
     )
-    from nodes._base import make_executor
-    from nodes._realtime import set_niceness
-    from nodes.recorder import subscribes as recorder_subscribes
     from trials.bag import TRIAL_INFO_TOPIC, trial_info
+    from trials.recorder import subscribes as recorder_subscribes
+    from walker_ros.realtime import set_niceness
+    from walker_ros.runtime import make_executor
 
     # this process joins the graph too (the monitor): keep DDS on this machine unless told otherwise
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -270,7 +270,7 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
             # scheduler (OBSERVER_NICE) and keeps every sample; wall-paced, it yields the CPU to the control
             # loop (its default, SCHED_IDLE)
             sched = [] if cfg.realtime else ["-p", "sched_idle:=false", "-p", f"nice:={OBSERVER_NICE}"]
-            recorder = subprocess.Popen([sys.executable, "-m", "nodes.recorder", "--ros-args", "-p",
+            recorder = subprocess.Popen([sys.executable, "-m", "trials.recorder", "--ros-args", "-p",
                                          f"out:={cfg.record}", *sched], cwd=ROOT, env=_env(),
                                         start_new_session=True)
         # The bridge starts paused and answers sample 0 until the graph is up; unpause once this monitor

@@ -43,11 +43,12 @@ from dataclasses import dataclass
 import rclpy
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from gait.params import ParamError, spec
 from msgs_py.tap import TAP, TAP_TOPICS, TapError, unpack
-from nodes._base import WalkerNode, run_node
-from nodes._realtime import set_niceness, set_sched_idle
 from trials.bag import TRIAL_INFO_KEY, TRIAL_INFO_TOPIC, BagWriter, qos_of
+from walker_config import ParamError, spec
+from walker_ros.node import WalkerNode
+from walker_ros.realtime import set_niceness, set_sched_idle
+from walker_ros.runtime import run_node
 
 DEFAULT_TOPICS = ("/joint_states", "/joint_commands", "/walker/state", "/walker/phase", "/walker/plan",
                   "/walker/energy", TRIAL_INFO_TOPIC, "/cmd_vel", "/walker/step_length", "/diagnostics",
@@ -99,7 +100,7 @@ def _msg_class(type_name: str):
 class Recorder(WalkerNode):
     def __init__(self, **kwargs):
         super().__init__("recorder", (RecorderParams,), **kwargs)
-        p: RecorderParams = self.config[0]
+        p: RecorderParams = self.config[RecorderParams]
         self._schedule(p)
         out = p.out or time.strftime("bags/walker_%Y%m%d_%H%M%S")
         try:
@@ -166,7 +167,7 @@ class Recorder(WalkerNode):
                 self.get_logger().warning(f"{topic}: not recorded ({err})")
                 self._subs[topic] = None
                 continue
-            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.config[0].queue_depth,
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.config[RecorderParams].queue_depth,
                              reliability=ReliabilityPolicy.BEST_EFFORT if best_effort
                              else ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
@@ -182,7 +183,7 @@ class Recorder(WalkerNode):
         are left out)."""
         from std_msgs.msg import UInt8MultiArray
 
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.config[0].queue_depth,
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.config[RecorderParams].queue_depth,
                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
         self._writers[TAP] = self._on_tap
         self._subs[TAP] = (self._intake or self).create_subscription(UInt8MultiArray, TAP, self._on_tap, qos,

@@ -26,9 +26,8 @@ from gait.phase import Phase
 from gait.planner import GaitMode
 from gait.steps import Step, StepLog, StopWatch
 from gait.terrain import Terrain
-
-from .falls import FallMonitor
-from .sim import WalkerSim
+from sim_bridge.falls import FallMonitor
+from sim_bridge.sim import WalkerSim
 
 __all__ = ["Push", "TrialResult", "TrialSchedule", "parse_push", "run_trial"]
 

@@ -21,7 +21,7 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from gait.params import ParamError, spec
+from walker_config import ParamError, spec
 
 __all__ = ["RealtimeParams", "apply_realtime", "set_niceness", "set_sched_idle"]
 
