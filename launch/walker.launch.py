@@ -19,9 +19,9 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-PACKAGE = "intermittent_walker"
-CONTROLLERS = ("state_estimator", "phase_detector", "energy_planner", "kick_controller", "swing_generator")
-CONTROLLER_PARAMS = ("robot.yaml", "gait.yaml", "swing.yaml")
+from msgs_py.topics import CONTROLLERS
+from walker_config import DEFAULT_PARAMS as CONTROLLER_PARAMS
+from walker_config import PACKAGE
 
 
 def _nodes(context):

@@ -19,6 +19,7 @@ from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
 
 from .records import CodecError, stamp_ns
+from .topics import JOINT_COMMANDS, JOINT_STATES
 
 __all__ = [
     "ACTUATED_JOINTS", "BOOM_JOINTS", "JOINT_NAMES", "SPRING_JOINTS", "JointCommand", "JointSample",
@@ -110,7 +111,7 @@ def _msg_columns(msg: JointState) -> tuple:
     return msg.position, msg.velocity, msg.effort
 
 
-def decode_joint_state(msg: JointState, topic: str = "/joint_states") -> JointSample:
+def decode_joint_state(msg: JointState, topic: str = JOINT_STATES) -> JointSample:
     return _joint_sample(msg.header.stamp.sec, msg.header.stamp.nanosec, list(msg.name), _msg_columns(msg),
                          topic)
 
@@ -148,7 +149,7 @@ def encode_joint_command(cmd: JointCommand) -> JointState:
     return msg
 
 
-def decode_joint_command(msg: JointState, topic: str = "/joint_commands") -> JointCommand:
+def decode_joint_command(msg: JointState, topic: str = JOINT_COMMANDS) -> JointCommand:
     cols = _columns(list(msg.name), _msg_columns(msg), topic, ACTUATED_JOINTS, nan_is_absent=True)
     return JointCommand(msg.header.stamp.sec, msg.header.stamp.nanosec, cols["position"], cols["velocity"],
                         cols["effort"], msg.header.frame_id)
@@ -242,7 +243,7 @@ def _read_cdr(data: bytes) -> tuple[int, int, str, list[str], tuple]:
     return sec, nanosec, frame_id, names, tuple(columns)
 
 
-def joint_state_from_cdr(data: bytes, topic: str = "/joint_states") -> JointSample:
+def joint_state_from_cdr(data: bytes, topic: str = JOINT_STATES) -> JointSample:
     """:func:`decode_joint_state` of a raw (serialized) message: the same checks, the same CodecError.
     Bytes this reader does not take (another byte order, a malformed message) go through rclpy's
     deserializer, which names what it cannot read."""

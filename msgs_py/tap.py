@@ -26,20 +26,16 @@ from __future__ import annotations
 
 import struct
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from msgs_py.topics import ENERGY, JOINT_COMMANDS, JOINT_STATES, PHASE, STATE, TAP, TAP_QOS
 
 __all__ = ["TAP", "TAP_PERIOD_S", "TAP_QOS", "TAP_TOPICS", "TapError", "pack", "unpack"]
 
-TAP = "/walker/tap"
 TAP_PERIOD_S = 0.01  # a batch every 10 ms (wall time): 10 samples at 1 kHz, about 30 kB
-#: reliable, so no batch is lost; 100 deep on a keep-last writer, so a slow recorder never blocks the loop
-TAP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.VOLATILE)
 JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"
 RECORD_TYPE = "std_msgs/msg/Float64MultiArray"
 #: topic -> type of what the tap carries
-TAP_TOPICS = {"/joint_states": JOINT_STATE_TYPE, "/joint_commands": JOINT_STATE_TYPE,
-              "/walker/state": RECORD_TYPE, "/walker/phase": RECORD_TYPE, "/walker/energy": RECORD_TYPE}
+TAP_TOPICS = {JOINT_STATES: JOINT_STATE_TYPE, JOINT_COMMANDS: JOINT_STATE_TYPE,
+              STATE: RECORD_TYPE, PHASE: RECORD_TYPE, ENERGY: RECORD_TYPE}
 
 _MAGIC = b"WTAP1"
 _ENTRY = struct.Struct("<BqI")

@@ -11,9 +11,11 @@ from __future__ import annotations
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 __all__ = [
-    "CLOCK", "CMD_VEL", "CONTROL_QOS", "DIAGNOSTICS", "DIAGNOSTICS_QOS", "ENERGY", "JOINT_COMMANDS",
-    "JOINT_STATES", "PHASE", "PLAN", "PLAN_QOS", "SAMPLE_QOS", "STATE", "STEP_LENGTH", "TOPIC_QOS",
-    "USER_QOS",
+    "CLOCK", "CMD_VEL", "COMMAND_SOURCES", "CONTROLLERS", "CONTROL_QOS", "DIAGNOSTICS", "DIAGNOSTICS_QOS",
+    "ENERGY", "ENERGY_PLANNER", "ESTOP", "JOINT_COMMANDS", "JOINT_STATES", "KICK_CONTROLLER", "ODOM",
+    "PHASE", "PHASE_DETECTOR", "PLAN", "PLAN_QOS", "RECORDED", "SAMPLE_QOS", "STATE", "STATE_ESTIMATOR",
+    "STEP_LENGTH", "SWING_GENERATOR", "TAP", "TAP_QOS", "TOPIC_QOS", "TRIAL_INFO", "TRIAL_INFO_QOS",
+    "TRIAL_OBSERVED", "USER_QOS",
 ]
 
 JOINT_STATES = "/joint_states"
@@ -26,6 +28,22 @@ CMD_VEL = "/cmd_vel"
 STEP_LENGTH = "/walker/step_length"  # std_msgs/Float64: the stride (m) of the steps planned from now on
 DIAGNOSTICS = "/diagnostics"
 CLOCK = "/clock"
+ODOM = "/odom"  # nav_msgs/Odometry: the sim's ground truth (the boom's encoders on the robot)
+ESTOP = "/walker/estop"  # std_msgs/Bool: true disables every motor of the hardware bridge (latched there)
+TAP = "/walker/tap"  # a composed graph's control-rate topics, batched for observers (msgs_py.tap)
+TRIAL_INFO = "/walker/trial_info"  # std_msgs/String JSON, transient local: survives a SIGKILL
+
+#: the controller nodes' names (also their executables' names)
+STATE_ESTIMATOR = "state_estimator"
+PHASE_DETECTOR = "phase_detector"
+ENERGY_PLANNER = "energy_planner"
+KICK_CONTROLLER = "kick_controller"
+SWING_GENERATOR = "swing_generator"
+#: the five controllers, in the order the graph starts them
+CONTROLLERS = (STATE_ESTIMATOR, PHASE_DETECTOR, ENERGY_PLANNER, KICK_CONTROLLER, SWING_GENERATOR)
+#: the nodes whose /joint_commands the bridges act on (header.frame_id): the sim's lockstep sources and
+#: the hardware bridge's allowlist
+COMMAND_SOURCES = (KICK_CONTROLLER, SWING_GENERATOR)
 
 CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
                          durability=DurabilityPolicy.VOLATILE)
@@ -40,11 +58,22 @@ PLAN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Reli
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                              reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 USER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: latched like the plan: a recorder that joins late (or a bag cut by a SIGKILL) still has the metadata
+TRIAL_INFO_QOS = PLAN_QOS
+#: reliable, so no batch is lost; 100 deep on a keep-last writer, so a slow recorder never blocks the loop
+TAP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
 
 #: topic -> QoS, for recorders and tests
 TOPIC_QOS = {
     JOINT_STATES: CONTROL_QOS, STATE: CONTROL_QOS, PHASE: CONTROL_QOS, ENERGY: CONTROL_QOS,
     JOINT_COMMANDS: CONTROL_QOS, PLAN: PLAN_QOS, DIAGNOSTICS: DIAGNOSTICS_QOS, CMD_VEL: USER_QOS,
     STEP_LENGTH: USER_QOS,
-    CLOCK: qos_profile_sensor_data,
+    CLOCK: qos_profile_sensor_data, ODOM: CONTROL_QOS, TRIAL_INFO: TRIAL_INFO_QOS,
 }
+
+#: what the recorder writes by default (a trial's bag)
+RECORDED = (JOINT_STATES, JOINT_COMMANDS, STATE, PHASE, PLAN, ENERGY, TRIAL_INFO, CMD_VEL, STEP_LENGTH,
+            DIAGNOSTICS, CLOCK, ODOM)
+#: what a graph trial's recorder must listen to before the sim runs
+TRIAL_OBSERVED = (JOINT_STATES, JOINT_COMMANDS, STATE, PHASE, ENERGY, ODOM, CLOCK, TRIAL_INFO)

@@ -31,7 +31,17 @@ from gait.params import GaitParams, RobotParams
 from gait.phase import Event, Phase
 from gait.planner import GaitMode, StepPlan, StepPlanner
 from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState
-from msgs_py.topics import CMD_VEL, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE, STEP_LENGTH, USER_QOS
+from msgs_py.topics import (
+    CMD_VEL,
+    ENERGY_PLANNER,
+    PHASE,
+    PLAN,
+    PLAN_QOS,
+    SAMPLE_QOS,
+    STATE,
+    STEP_LENGTH,
+    USER_QOS,
+)
 from nodes._convert import StampPairs, model_state
 from walker_config import ParamError
 from walker_ros.node import WalkerNode
@@ -56,7 +66,7 @@ def plan_record(plan: StepPlan, **meta) -> WalkerPlan:
 
 class EnergyPlanner(WalkerNode):
     def __init__(self, **kwargs):
-        super().__init__("energy_planner", (RobotParams, GaitParams), **kwargs)
+        super().__init__(ENERGY_PLANNER, (RobotParams, GaitParams), **kwargs)
         self._planner = self._make_planner(self.config)
         self.target_speed = self.config[GaitParams].target_speed_mps
         self.on_config(self._apply_config)

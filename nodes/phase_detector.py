@@ -26,7 +26,7 @@ from gait.params import ContactParams, GaitParams, RobotParams
 from gait.phase import Event, PhaseTracker
 from gait.planner import GaitMode, StepPlanner
 from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState
-from msgs_py.topics import CONTROL_QOS, PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
+from msgs_py.topics import CONTROL_QOS, PHASE, PHASE_DETECTOR, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
 from walker_ros.node import WalkerNode
 from walker_ros.realtime import RealtimeParams
 from walker_ros.runtime import run_node
@@ -34,7 +34,7 @@ from walker_ros.runtime import run_node
 
 class PhaseDetector(WalkerNode):
     def __init__(self, **kwargs):
-        super().__init__("phase_detector", (RobotParams, GaitParams, RealtimeParams, ContactParams), **kwargs)
+        super().__init__(PHASE_DETECTOR, (RobotParams, GaitParams, RealtimeParams, ContactParams), **kwargs)
         robot, gait = self.config[RobotParams], self.config[GaitParams]
         theta_iii = float(StepPlanner(robot, gait).events(gait.target_speed_mps).theta_iii)
         self.tracker = PhaseTracker(theta_iii, gait.liftoff_lean_fraction, hold=True)  # until the first plan

@@ -16,7 +16,7 @@ from gait.estimator import StateEstimator
 from gait.params import EstimatorParams, RobotParams
 from msgs_py.joints import joint_state_from_cdr
 from msgs_py.records import WalkerState
-from msgs_py.topics import CONTROL_QOS, JOINT_STATES, SAMPLE_QOS, STATE
+from msgs_py.topics import CONTROL_QOS, JOINT_STATES, SAMPLE_QOS, STATE, STATE_ESTIMATOR
 from walker_ros.node import WalkerNode
 from walker_ros.realtime import RealtimeParams
 from walker_ros.runtime import run_node
@@ -24,7 +24,7 @@ from walker_ros.runtime import run_node
 
 class StateEstimatorNode(WalkerNode):
     def __init__(self, **kwargs):
-        super().__init__("state_estimator", (RobotParams, EstimatorParams, RealtimeParams), **kwargs)
+        super().__init__(STATE_ESTIMATOR, (RobotParams, EstimatorParams, RealtimeParams), **kwargs)
         self._estimator = self._make(self.config)
         self.on_config(lambda cfg: setattr(self, "_estimator", self._make(cfg)))
         self.published = 0

@@ -27,12 +27,14 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from msgs_py.topics import TRIAL_INFO
+
 __all__ = ["TRIAL_INFO_KEY", "TRIAL_INFO_TOPIC", "TYPESTORE", "BagMessage", "BagWriter", "qos_of", "read_bag",
            "trial_info"]
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 TRIAL_INFO_KEY = "intermittent_walker.trial"  # custom_data key of the trial metadata (JSON)
-TRIAL_INFO_TOPIC = "/walker/trial_info"  # std_msgs/String JSON, transient local: survives a SIGKILL
+TRIAL_INFO_TOPIC = TRIAL_INFO  # std_msgs/String JSON, transient local: survives a SIGKILL
 _ZERO = QosTime(0, 0)
 
 

@@ -43,16 +43,15 @@ from dataclasses import dataclass
 import rclpy
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from msgs_py.tap import TAP, TAP_TOPICS, TapError, unpack
+from msgs_py.tap import TAP_TOPICS, TapError, unpack
+from msgs_py.topics import RECORDED, TAP
 from trials.bag import TRIAL_INFO_KEY, TRIAL_INFO_TOPIC, BagWriter, qos_of
 from walker_config import ParamError, spec
 from walker_ros.node import WalkerNode
 from walker_ros.realtime import set_niceness, set_sched_idle
 from walker_ros.runtime import run_node
 
-DEFAULT_TOPICS = ("/joint_states", "/joint_commands", "/walker/state", "/walker/phase", "/walker/plan",
-                  "/walker/energy", TRIAL_INFO_TOPIC, "/cmd_vel", "/walker/step_length", "/diagnostics",
-                  "/clock", "/odom")
+DEFAULT_TOPICS = RECORDED
 
 
 @dataclass(frozen=True)

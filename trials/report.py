@@ -42,31 +42,43 @@ from gait.planner import GaitMode
 from gait.steps import StopWatch, mean_sd, steady_speeds
 from gait.terrain import Terrain
 from msgs_py.records import CodecError, EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, decode, stamp_ns
+from msgs_py.topics import (
+    CMD_VEL,
+    DIAGNOSTICS,
+    ENERGY,
+    JOINT_COMMANDS,
+    JOINT_STATES,
+    ODOM,
+    PHASE,
+    PLAN,
+    STATE,
+    TRIAL_INFO,
+)
 from trials.bag import read_bag
 from trials.matcher import StepMatcher
 from walker_config import from_mapping
 
 __all__ = ["report", "summarize"]
 
-NEEDED = {"/walker/phase": "steps and phases", "/walker/state": "steps and trajectories",
-          "/odom": "midstance speeds", "/walker/energy": "energy and kick",
-          "/joint_states": "sample gaps", "/joint_commands": "latency", "/diagnostics": "falls",
-          "/walker/trial_info": "trial metadata (robot, target, pushes)"}
+NEEDED = {PHASE: "steps and phases", STATE: "steps and trajectories",
+          ODOM: "midstance speeds", ENERGY: "energy and kick",
+          JOINT_STATES: "sample gaps", JOINT_COMMANDS: "latency", DIAGNOSTICS: "falls",
+          TRIAL_INFO: "trial metadata (robot, target, pushes)"}
 def _decode_all(messages):
     """Typed records per topic; malformed ones counted."""
     out = defaultdict(list)
     bad = defaultdict(int)
     for m in messages:
         try:
-            if m.topic == "/walker/phase":
+            if m.topic == PHASE:
                 out["phase"].append((m.timestamp_ns, decode(WalkerPhase, m.msg, m.topic, older=True)))
-            elif m.topic == "/walker/state":
+            elif m.topic == STATE:
                 out["state"].append((m.timestamp_ns, decode(WalkerState, m.msg, m.topic, older=True)))
-            elif m.topic == "/walker/energy":
+            elif m.topic == ENERGY:
                 out["energy"].append((m.timestamp_ns, decode(EnergyStatus, m.msg, m.topic)))
-            elif m.topic == "/walker/plan":
+            elif m.topic == PLAN:
                 out["plan"].append((m.timestamp_ns, decode(WalkerPlan, m.msg, m.topic, older=True)))
-            elif m.topic in ("/odom", "/joint_states", "/joint_commands", "/diagnostics", "/cmd_vel"):
+            elif m.topic in (ODOM, JOINT_STATES, JOINT_COMMANDS, DIAGNOSTICS, CMD_VEL):
                 out[m.topic].append((m.timestamp_ns, m.msg))
         except CodecError:
             bad[m.topic] += 1
@@ -87,7 +99,7 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
         matcher.state(s)
     for _, e in rec["energy"]:
         matcher.energy(e)
-    for _, o in rec["/odom"]:
+    for _, o in rec[ODOM]:
         matcher.odom(o.header.stamp.sec, o.header.stamp.nanosec, float(o.twist.twist.linear.x))
     for _, ph in rec["phase"]:
         t = ph.stamp_sec + ph.stamp_nanosec * 1e-9
@@ -133,7 +145,7 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
     # sample gaps: missing /joint_states samples (by stamp period), and states missing for samples
     gaps = {}
     js = sorted({stamp_ns(m.header.stamp.sec, m.header.stamp.nanosec)
-                 for _, m in rec["/joint_states"]})
+                 for _, m in rec[JOINT_STATES]})
     if len(js) > 2:
         d = np.diff(js)
         d = d[d > 0]
@@ -152,7 +164,7 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
         latency = {"recorder_p50_ms": float(np.percentile(age_ms, 50)),
                    "recorder_p99_ms": float(np.percentile(age_ms, 99)), "commands": len(age_ms)}
     falls, bridge = [], {}
-    for _, d in rec["/diagnostics"]:
+    for _, d in rec[DIAGNOSTICS]:
         for st in d.status:
             level = st.level[0] if isinstance(st.level, (bytes, bytearray)) else int(st.level)
             if st.name.endswith(("sim_bridge", "hardware_bridge")):
@@ -200,7 +212,7 @@ def _stop(rec: dict, trial: dict) -> dict:
         return {}
     watch = StopWatch()
     watch.request(float(trial["stop_at"]))
-    odom = [(o.header.stamp.sec + o.header.stamp.nanosec * 1e-9, "odom", o) for _, o in rec["/odom"]]
+    odom = [(o.header.stamp.sec + o.header.stamp.nanosec * 1e-9, "odom", o) for _, o in rec[ODOM]]
     events = sorted([(p.stamp_s, "phase", p) for _, p in rec["phase"]]
                     + [(p.stamp_s, "plan", p) for _, p in rec["plan"]] + odom, key=lambda e: e[0])
     plan, vx = None, math.nan
@@ -257,10 +269,10 @@ def _command_ages_ms(rec: dict) -> list[float]:
     """Receive time of each command minus the receive time of the ``/joint_states`` sample it answers
     (same stamp), in ms: the sensor -> command latency at the recorder's clock."""
     sample_t = {}
-    for t, m in rec["/joint_states"]:
+    for t, m in rec[JOINT_STATES]:
         sample_t.setdefault(stamp_ns(m.header.stamp.sec, m.header.stamp.nanosec), t)
     ages = []
-    for t, m in rec["/joint_commands"]:
+    for t, m in rec[JOINT_COMMANDS]:
         t0 = sample_t.get(stamp_ns(m.header.stamp.sec, m.header.stamp.nanosec))
         if t0 is not None:
             ages.append((t - t0) * 1e-6)
@@ -410,9 +422,9 @@ def _plots(summary: dict, rec: dict, out: Path) -> list[Path]:
         ax.set(xlabel="x [m]", ylabel="z [m]", title=f"Stairs ({summary['terrain']}): where the feet landed")
         ax.legend()
         save(fig, "terrain.png")
-    if summary["stop"] and rec["/odom"]:
-        t = np.array([o.header.stamp.sec + o.header.stamp.nanosec * 1e-9 for _, o in rec["/odom"]])
-        v = np.array([o.twist.twist.linear.x for _, o in rec["/odom"]])
+    if summary["stop"] and rec[ODOM]:
+        t = np.array([o.header.stamp.sec + o.header.stamp.nanosec * 1e-9 for _, o in rec[ODOM]])
+        v = np.array([o.twist.twist.linear.x for _, o in rec[ODOM]])
         at = summary["stop"]["requested_at"]
         keep = t >= at - 2.0
         fig, ax = plt.subplots(figsize=(7, 3.0))
