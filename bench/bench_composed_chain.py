@@ -44,6 +44,7 @@ from bench_graph_latency import STANDING  # noqa: E402
 
 from msgs_py.joints import JointSample, encode_joint_state  # noqa: E402
 from msgs_py.tap import TAP, TAP_PERIOD_S, TAP_TOPICS  # noqa: E402
+from msgs_py.topics import JOINT_STATES  # noqa: E402
 from walker_ros.intra import IntraProcess, Tap  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -103,7 +104,7 @@ def run_case(case: str, samples: int) -> dict:
             t = 10.0 + k * 1e-3
             data.append(serialize_message(encode_joint_state(JointSample(
                 int(t), round((t % 1) * 1e9), STANDING, {j: 0.0 for j in STANDING}))))
-        on_joint_states = next(s.callback for s in nodes[0].subscriptions if s.topic_name == "/joint_states")
+        on_joint_states = next(s.callback for s in nodes[0].subscriptions if s.topic_name == JOINT_STATES)
         times = np.empty(samples)
         for k, msg in enumerate(data):
             t0 = time.perf_counter()

@@ -278,10 +278,11 @@ def _recorded_joint_states(bag_dir: Path | None) -> int | None:
         return None
     import shutil
 
+    from msgs_py.topics import JOINT_STATES
     from trials.bag import read_bag
 
     try:
-        messages, _ = read_bag(bag_dir, ["/joint_states"])
+        messages, _ = read_bag(bag_dir, [JOINT_STATES])
     except Exception as err:  # a finding, not a reason to lose the run's measurements
         print(f"bench: the recorder's bag {bag_dir} cannot be read ({type(err).__name__}: {err}); kept",
               file=sys.stderr, flush=True)

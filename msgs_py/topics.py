@@ -68,8 +68,8 @@ TAP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=Rel
 TOPIC_QOS = {
     JOINT_STATES: CONTROL_QOS, STATE: CONTROL_QOS, PHASE: CONTROL_QOS, ENERGY: CONTROL_QOS,
     JOINT_COMMANDS: CONTROL_QOS, PLAN: PLAN_QOS, DIAGNOSTICS: DIAGNOSTICS_QOS, CMD_VEL: USER_QOS,
-    STEP_LENGTH: USER_QOS,
-    CLOCK: qos_profile_sensor_data, ODOM: CONTROL_QOS, TRIAL_INFO: TRIAL_INFO_QOS,
+    STEP_LENGTH: USER_QOS, CLOCK: qos_profile_sensor_data, ODOM: CONTROL_QOS, TRIAL_INFO: TRIAL_INFO_QOS,
+    ESTOP: USER_QOS, TAP: TAP_QOS,
 }
 
 #: what the recorder writes by default (a trial's bag)

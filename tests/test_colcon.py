@@ -1,5 +1,6 @@
 """The package builds in a colcon workspace, as on a full ROS 2 Jazzy install, with the ros2 run layout."""
 
+import os
 import shutil
 import subprocess
 import sys
@@ -27,3 +28,18 @@ def test_colcon_build_installs_the_ros2_run_layout(repo_root, tmp_path):
     for node in ("state_estimator", "phase_detector", "energy_planner", "kick_controller", "swing_generator"):
         exe = prefix / "lib/intermittent_walker" / node
         assert exe.is_file() and exe.stat().st_mode & 0o111, node
+    # the colcon install finds its own params and CAN config from any directory, with no WALKER_PARAMS_DIR
+    # or AMENT_PREFIX_PATH: the installed modules first on the path, then the dev venv for the dependencies
+    site = next(prefix.glob("lib/python3*/site-packages"))
+    env = {k: v for k, v in os.environ.items() if k not in ("WALKER_PARAMS_DIR", "AMENT_PREFIX_PATH")}
+    env["PYTHONPATH"] = str(site)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    out = subprocess.run([sys.executable, "-c", "import walker_config, hardware_bridge.config as c; "
+                          "print(walker_config.__file__); print(walker_config.params_dir()); "
+                          "print(c.load_can_config().source)"],
+                         cwd=elsewhere, env=env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr[-3000:]
+    module, params, can = out.stdout.split()
+    share = prefix / "share" / "intermittent_walker" / "params"
+    assert module.startswith(str(site)) and params == str(share) and can == str(share / "can.yaml")
