@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import site
 import subprocess
 import venv
@@ -26,6 +27,13 @@ LENT = ("WALKER_PARAMS_DIR", "PYTHONPATH", "AMENT_PREFIX_PATH", "VIRTUAL_ENV")
 def installed(repo_root, tmp_path_factory):
     """(venv dir, env) of a non-editable install of the checkout, over the dev venv."""
     root = tmp_path_factory.mktemp("install")
+    # a copy of the tracked files, as a clean clone has them: pip builds in the source tree (build/)
+    files = subprocess.run(["git", "ls-files", "-z"], cwd=repo_root, capture_output=True, check=True).stdout
+    src = root / "src"
+    for rel in filter(None, files.decode().split("\0")):
+        if (repo_root / rel).is_file():
+            (src / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(repo_root / rel, src / rel)
     prefix = root / "venv"
     venv.create(prefix, with_pip=False)
     py = prefix / "bin" / "python"
@@ -36,7 +44,7 @@ def installed(repo_root, tmp_path_factory):
         "\n".join(site.getsitepackages()) + "\n")
     env = {k: v for k, v in os.environ.items() if k not in LENT}
     build = subprocess.run([py, "-m", "pip", "install", "--no-deps", "--no-build-isolation", "--no-index",
-                            "--quiet", str(repo_root)], cwd=root, env=env, capture_output=True, text=True,
+                            "--quiet", str(src)], cwd=root, env=env, capture_output=True, text=True,
                            timeout=600)
     assert build.returncode == 0, build.stdout[-3000:] + build.stderr[-3000:]
     return prefix, env, root
