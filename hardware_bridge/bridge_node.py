@@ -51,8 +51,9 @@ from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
 from msgs_py.joints import JointSample, decode_joint_command, encode_joint_state
+from msgs_py.odom import ground_truth
 from msgs_py.records import CodecError
-from msgs_py.topics import CLOCK, CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, TOPIC_QOS, USER_QOS
+from msgs_py.topics import CLOCK, CONTROL_QOS, ESTOP, JOINT_COMMANDS, JOINT_STATES, ODOM, TOPIC_QOS, USER_QOS
 from walker_config import ParamError, spec
 from walker_ros.lockstep import CommandGate, ns
 from walker_ros.node import WalkerNode
@@ -62,9 +63,8 @@ from .config import load_can_config
 from .core import BridgeCore
 from .safety import CommandError, State
 
-__all__ = ["ESTOP", "HardwareBridge", "HardwareBridgeParams", "main"]
+__all__ = ["HardwareBridge", "HardwareBridgeParams", "main"]
 
-ESTOP = "/walker/estop"
 #: two publishers send one message each per sample: depth 1 would drop one (as the sim bridge's)
 COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 REPUBLISH_S = 0.05  # paused: republish the latest sample this often (wall)
@@ -146,7 +146,7 @@ class HardwareBridge(WalkerNode):
                                + ("; emulated robot (MuJoCo)" if self.emulator else ""))
         self._js_pub = self.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
         self._clock_pub = self.create_publisher(ClockMsg, CLOCK, TOPIC_QOS[CLOCK]) if self.sim else None
-        self._odom_pub = self.create_publisher(Odometry, "/odom", CONTROL_QOS) if self.sim else None
+        self._odom_pub = self.create_publisher(Odometry, ODOM, CONTROL_QOS) if self.sim else None
         self._cmd_sub = self.create_subscription(JointState, JOINT_COMMANDS, self._on_command, COMMAND_QOS)
         self.create_subscription(Bool, ESTOP, self._on_estop, USER_QOS)
         for name, cb in (("~/arm", self._srv_arm), ("~/disarm", self._srv_disarm),
@@ -292,8 +292,6 @@ class HardwareBridge(WalkerNode):
         sec, nanosec = divmod(stamp, 1_000_000_000)
         self._js_pub.publish(encode_joint_state(JointSample(sec, nanosec, s.position, s.velocity, s.effort)))
         if self.sim is not None:
-            from sim_bridge.bridge_node import ground_truth
-
             clock, odom = ground_truth(self.sim, stamp)
             self._clock_pub.publish(clock)
             self._odom_pub.publish(odom)
@@ -359,9 +357,8 @@ class HardwareBridge(WalkerNode):
         return response
 
     def _srv_push(self, request, response):
-        from sim_bridge.bridge_node import push
-
-        response.success, response.message = True, push(self.sim, self.params)
+        p = self.params
+        response.success, response.message = True, self.sim.push(p.push_force_n, p.push_duration_s)
         self.get_logger().info(response.message)
         return response
 

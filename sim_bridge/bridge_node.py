@@ -47,8 +47,9 @@ from std_srvs.srv import SetBool, Trigger
 
 from gait.terrain import Terrain
 from msgs_py.joints import JointSample, decode_joint_command, encode_joint_state
+from msgs_py.odom import ground_truth
 from msgs_py.records import CodecError
-from msgs_py.topics import CLOCK, CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, TOPIC_QOS
+from msgs_py.topics import CLOCK, CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, ODOM, TOPIC_QOS
 from walker_config import ParamError, spec
 from walker_ros.lockstep import CommandGate, ns
 from walker_ros.node import WalkerNode
@@ -57,10 +58,9 @@ from walker_ros.runtime import own_loop, run_node
 from .falls import FallMonitor
 from .sim import HIPS, LEGS, SensorModel, SimCommandError, WalkerSim
 
-__all__ = ["COMMAND_QOS", "ODOM", "PHYSICS_STEP_S", "SimBridge", "SimBridgeParams", "main"]
+__all__ = ["COMMAND_QOS", "PHYSICS_STEP_S", "SimBridge", "SimBridgeParams", "main"]
 
 PHYSICS_STEP_S = 0.0005  # the model's <option timestep> (checked against the model at start-up)
-ODOM = "/odom"
 #: two publishers send one message each per sample: depth 1 would drop one
 COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 REPUBLISH_S = 0.05  # start-up: republish the current sample this often (wall)
@@ -359,33 +359,10 @@ class SimBridge(WalkerNode):
         return response
 
     def _srv_push(self, request, response):
-        response.success, response.message = True, push(self.sim, self.params)
+        p = self.params
+        response.success, response.message = True, self.sim.push(p.push_force_n, p.push_duration_s)
         self.get_logger().info(response.message)
         return response
-
-
-def ground_truth(sim: WalkerSim, stamp_ns: int, frame: str = "odom", child: str = "torso"
-                 ) -> tuple[ClockMsg, Odometry]:
-    """``/clock`` at ``stamp_ns`` and ``/odom``: the torso's pose, and its linear velocity in the world
-    frame (ground truth), not the child frame. Shared with the hardware bridge's emulated robot."""
-    clock = ClockMsg()
-    clock.clock.sec, clock.clock.nanosec = divmod(stamp_ns, 1_000_000_000)
-    pos, vel = sim.torso_pose()
-    odom = Odometry()
-    odom.header.stamp = clock.clock
-    odom.header.frame_id, odom.child_frame_id = frame, child
-    pp, q = odom.pose.pose.position, odom.pose.pose.orientation
-    pp.x, pp.y, pp.z = (float(v) for v in pos)
-    q.w, q.x, q.y, q.z = (float(v) for v in sim.torso_orientation())
-    lin = odom.twist.twist.linear
-    lin.x, lin.y, lin.z = (float(v) for v in vel)
-    return clock, odom
-
-
-def push(sim: WalkerSim, params) -> str:
-    """``~/push``: ``push_force_n`` on the torso for ``push_duration_s`` from now; says what it did."""
-    sim.push(params.push_force_n, params.push_duration_s)
-    return f"push {params.push_force_n} N for {params.push_duration_s} s at t = {sim.time_s:.4f} s"
 
 
 def main(args: list[str] | None = None) -> int:

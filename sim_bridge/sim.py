@@ -157,12 +157,14 @@ class WalkerSim:
         for joint, value in (velocity or {}).items():
             self._leg_rate[joint] = float(value)
 
-    def push(self, force_n: float, duration_s: float) -> None:
-        """Horizontal force on the torso (+ = forward) for ``duration_s`` from now (seed 1 Fig 8e: ±10 N)."""
+    def push(self, force_n: float, duration_s: float) -> str:
+        """Horizontal force on the torso (+ = forward) for ``duration_s`` from now (seed 1 Fig 8e: ±10 N);
+        returns what it did, e.g. ``push 10.0 N for 0.15 s at t = 1.2340 s`` (the bridges' ``~/push``)."""
         if not (math.isfinite(force_n) and math.isfinite(duration_s) and duration_s >= 0):
             raise SimCommandError(f"push: force {force_n} N for {duration_s} s")
         self._push_force_n = float(force_n)
         self._push_until_s = self.time_s + duration_s
+        return f"push {force_n} N for {duration_s} s at t = {self.time_s:.4f} s"
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps, integrating leg velocity commands and applying any push."""

@@ -23,8 +23,8 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
 from msgs_py.joints import JointCommand, decode_joint_state, encode_joint_command
-from msgs_py.topics import CLOCK, CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, TOPIC_QOS
-from sim_bridge.bridge_node import ODOM, SimBridge, SimBridgeParams
+from msgs_py.topics import CLOCK, CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, ODOM, TOPIC_QOS
+from sim_bridge.bridge_node import SimBridge, SimBridgeParams
 from walker_config import ParamError
 
 PERIOD = 0.001

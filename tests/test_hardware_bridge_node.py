@@ -13,11 +13,11 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Bool  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from hardware_bridge.bridge_node import ESTOP, HardwareBridge  # noqa: E402
+from hardware_bridge.bridge_node import HardwareBridge  # noqa: E402
 from hardware_bridge.config import load_can_config  # noqa: E402
 from hardware_bridge.safety import State  # noqa: E402
 from msgs_py.joints import JOINT_NAMES, JointCommand, decode_joint_state, encode_joint_command  # noqa: E402
-from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, USER_QOS  # noqa: E402
+from msgs_py.topics import CONTROL_QOS, ESTOP, JOINT_COMMANDS, JOINT_STATES, USER_QOS  # noqa: E402
 from walker_config import ParamError  # noqa: E402
 
 

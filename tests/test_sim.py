@@ -48,7 +48,7 @@ def test_hip_effort_is_clipped_and_moves_the_leg():
 
 def test_push_moves_the_torso_forward_while_it_lasts():
     sim = WalkerSim()
-    sim.push(10.0, 0.15)
+    assert sim.push(10.0, 0.15) == "push 10.0 N for 0.15 s at t = 0.0000 s"
     sim.step(300)  # 0.15 s
     _, v = sim.torso_pose()
     assert v[0] > 0.01
