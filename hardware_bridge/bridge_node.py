@@ -3,7 +3,8 @@
 The same topic surface as the sim bridge -- ``/joint_states`` out, ``/joint_commands`` in, ``/diagnostics``
 -- so the controllers cannot tell them apart. Every period (``control_period_s``, 500 Hz by default) the
 bridge runs one bus cycle: the safety machine (hardware_bridge.safety) decides what each motor gets, the
-frames go out, the replies come back, and the joint sample is published.
+frames go out, the replies come back, and the joint sample is published. The topic surface, the lockstep's
+wait and ``~/pause``, ``~/push`` are walker_ros.bridge.BridgeNode's; this module is the CAN backend.
 
 Safety (DESIGN §5): the bridge starts INACTIVE -- bus open, motors disabled, states read -- and energizes
 nothing until ``~/arm`` (std_srvs/Trigger) is called; ``~/disarm`` disables, ``~/estop`` (or ``true`` on
@@ -42,21 +43,14 @@ from dataclasses import dataclass
 
 import can
 from diagnostic_msgs.msg import DiagnosticStatus
-from nav_msgs.msg import Odometry
-from rclpy.clock import Clock, ClockType
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
-from std_srvs.srv import SetBool, Trigger
+from std_srvs.srv import Trigger
 
-from msgs_py.joints import JointSample, decode_joint_command, encode_joint_state
-from msgs_py.odom import ground_truth
-from msgs_py.records import CodecError
-from msgs_py.topics import CLOCK, CONTROL_QOS, ESTOP, JOINT_COMMANDS, JOINT_STATES, ODOM, TOPIC_QOS, USER_QOS
+from msgs_py.joints import JointCommand, JointSample
+from msgs_py.topics import ESTOP, JOINT_COMMANDS, JOINT_STATES, USER_QOS
 from walker_config import ParamError, spec
+from walker_ros.bridge import DEFAULT_SOURCES, BridgeNode, node_names
 from walker_ros.lockstep import CommandGate, ns
-from walker_ros.node import WalkerNode
 from walker_ros.runtime import own_loop, run_node
 
 from .config import load_can_config
@@ -65,9 +59,6 @@ from .safety import CommandError, State
 
 __all__ = ["HardwareBridge", "HardwareBridgeParams", "main"]
 
-#: two publishers send one message each per sample: depth 1 would drop one (as the sim bridge's)
-COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
-REPUBLISH_S = 0.05  # paused: republish the latest sample this often (wall)
 GRAPH_CHECK_S = 0.2  # wall: how often the bridge asks the graph who publishes /joint_commands
 UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw's name for an endpoint whose participant is not yet discovered
 UNNAMED_GRACE_S = 1.0
@@ -75,31 +66,19 @@ UNNAMED_GRACE_S = 1.0
 
 @dataclass(frozen=True)
 class HardwareBridgeParams:
-    """The hardware bridge node (hardware_bridge.bridge_node)."""
+    """The hardware bridge node (hardware_bridge.bridge_node); with walker_ros.bridge.BridgeParams."""
 
     can_config: str = spec("", "", "path of the CAN configuration ('' : the package's params/can.yaml)")
-    control_period_s: float = spec(0.002, "s", "one bus cycle and one /joint_states sample per period",
+    control_period_s: float = spec(0.002, "s", f"one bus cycle and one {JOINT_STATES} sample per period",
                                    lo=0.0005, hi=0.1)
     mode: str = spec("realtime", "", "realtime: a wall timer (the robot); lockstep: wait for the "
                      "controllers each period (emulate only)", choices=("realtime", "lockstep"))
     reply_timeout_s: float = spec(0.0, "s", "how long a cycle waits for the replies (0: 80 % of the period; "
                                   "lockstep: 0.2 s)", lo=0.0, hi=1.0)
-    command_allowlist: str = spec("kick_controller,swing_generator", "", "comma-separated node names whose "
-                                  "/joint_commands are taken (the lockstep waits for each)")
-    lockstep_timeout_s: float = spec(0.5, "s", "lockstep: wall time to wait for every allowlisted node "
-                                     "before cycling anyway (counted as missed periods by the watchdog)",
-                                     lo=0.0, lo_open=True)
+    command_allowlist: str = spec(DEFAULT_SOURCES, "", "comma-separated node names whose "
+                                  f"{JOINT_COMMANDS} are taken (the lockstep waits for each)")
     emulate: bool = spec(False, "", "virtual buses + the motor emulator with the MuJoCo biped in this "
                          "process (CAN-in-the-loop)")
-    keyframe: str = spec("ready", "", "emulate: the plant's start pose", choices=("ready", "standing"))
-    start_push_n: float = spec(60.0, "N", "emulate: forward push on the torso from the first step",
-                               lo=-1000.0, hi=1000.0)
-    start_push_s: float = spec(0.2, "s", "emulate: duration of the start push", lo=0.0, hi=10.0)
-    push_force_n: float = spec(10.0, "N", "emulate: ~/push force", lo=-1000.0, hi=1000.0)
-    push_duration_s: float = spec(0.15, "s", "emulate: ~/push duration", lo=0.0, hi=10.0)
-    start_paused: bool = spec(False, "", "emulate: start paused (the bus is polled until ~/pause false)")
-    floor_friction: float = spec(0.0, "1", "emulate: the floor's sliding friction (0: the model's, 1.0)",
-                                 lo=0.0, hi=10.0)
     arm_ramp_s: float = spec(-1.0, "s", "override of can.yaml safety.arm_ramp_s (< 0: as in the file)",
                              lo=-1.0, hi=60.0)
 
@@ -109,30 +88,31 @@ class HardwareBridgeParams:
 
     @property
     def allowlist(self) -> tuple[str, ...]:
-        return tuple(dict.fromkeys(s.strip() for s in self.command_allowlist.split(",") if s.strip()))
+        return node_names(self.command_allowlist)
 
 
-class HardwareBridge(WalkerNode):
+class HardwareBridge(BridgeNode):
     """The bridge node; drive it with :meth:`spin_once` (the bus cycle never runs inside a callback)."""
 
     HARDWARE_ID = "intermittent_walker/can"
+    COMMAND_ERROR = CommandError
 
     def __init__(self, **kwargs):
-        super().__init__("hardware_bridge", (HardwareBridgeParams,), **kwargs)
-        p = self.params
+        super().__init__("hardware_bridge", HardwareBridgeParams, **kwargs)
+        p, bp = self.params, self.bridge_params
         config = load_can_config(p.can_config or None)
         if p.arm_ramp_s >= 0:
             config = dataclasses.replace(config, safety=dataclasses.replace(config.safety,
                                                                             arm_ramp_s=p.arm_ramp_s))
-        self.sim = self.emulator = None
+        sim = self.emulator = None
         if p.emulate:
             from sim_bridge.sim import WalkerSim
 
             from .emulator import RobotEmulator
             config = config.with_interface("virtual")
-            self.sim = WalkerSim(keyframe=p.keyframe, floor_friction=p.floor_friction or None)
-            self.emulator = RobotEmulator(config, p.control_period_s, self.sim,
-                                          start_push=(p.start_push_n, p.start_push_s))
+            sim = WalkerSim(keyframe=bp.keyframe, floor_friction=bp.floor_friction or None)
+            self.emulator = RobotEmulator(config, p.control_period_s, sim,
+                                          start_push=(bp.start_push_n, bp.start_push_s))
             self.emulator.start()
         self.core = BridgeCore(config, p.control_period_s)
         try:
@@ -144,19 +124,12 @@ class HardwareBridge(WalkerNode):
         self.get_logger().info(f"CAN configuration {config.source}; buses "
                                + ", ".join(f"{n}: {b.interface} {b.channel}" for n, b in config.buses.items())
                                + ("; emulated robot (MuJoCo)" if self.emulator else ""))
-        self._js_pub = self.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
-        self._clock_pub = self.create_publisher(ClockMsg, CLOCK, TOPIC_QOS[CLOCK]) if self.sim else None
-        self._odom_pub = self.create_publisher(Odometry, ODOM, CONTROL_QOS) if self.sim else None
-        self._cmd_sub = self.create_subscription(JointState, JOINT_COMMANDS, self._on_command, COMMAND_QOS)
+        if sim is not None:
+            self.attach_plant(sim)
         self.create_subscription(Bool, ESTOP, self._on_estop, USER_QOS)
         for name, cb in (("~/arm", self._srv_arm), ("~/disarm", self._srv_disarm),
                          ("~/estop", self._srv_estop), ("~/clear", self._srv_clear)):
             self.create_service(Trigger, name, cb)
-        if self.sim is not None:
-            self.create_service(SetBool, "~/pause", self._srv_pause)
-            self.create_service(Trigger, "~/push", self._srv_push)
-        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self.paused = p.start_paused and self.sim is not None
         self.refused: Counter[str] = Counter()  # intruder(s) or source -> commands refused
         self.intruders: tuple[str, ...] = ()
         self._unnamed_since: float | None = None
@@ -166,7 +139,7 @@ class HardwareBridge(WalkerNode):
         self.gate = CommandGate(p.allowlist, ns(p.control_period_s))
         self.overruns = 0  # realtime: periods skipped because a cycle ended after the next one's start
         self._next_tick = time.monotonic()
-        self._cycle(math.inf)  # read every motor once: sample 0
+        self.advance(math.inf)  # read every motor once: sample 0
 
     @property
     def params(self) -> HardwareBridgeParams:
@@ -203,9 +176,10 @@ class HardwareBridge(WalkerNode):
             self.get_logger().warning(f"{JOINT_COMMANDS}: the intruder(s) left; taking commands again")
         self.intruders = intruders
 
-    def _on_command(self, msg: JointState) -> None:
+    def admits(self, source: str) -> bool:
+        """Only a command whose ``header.frame_id`` is on the allowlist, while no one else publishes
+        (refused ones counted and logged)."""
         allow = self.params.allowlist
-        source = msg.header.frame_id
         count = self._cmd_sub.get_publisher_count()
         if count != self._checked_count or count > self._trusted:
             self._check_publishers()  # a publisher came, went or is not yet named: look before acting
@@ -217,85 +191,49 @@ class HardwareBridge(WalkerNode):
             self.refused[who] += 1
             self.get_logger().error(f"refused {JOINT_COMMANDS} ({who}): not on command_allowlist "
                                     f"({', '.join(allow)})", throttle_duration_sec=1.0)
-            return
-        node = source  # on the allowlist, and no one else publishes
-        try:
-            cmd = decode_joint_command(msg, JOINT_COMMANDS)
-        except CodecError as err:
-            self.reject(JOINT_COMMANDS, err)
-            return
-        stamp = cmd.stamp_ns
-        if self.gate.receive(node, stamp):
-            self.gate.hold(stamp, cmd)
+            return False
+        return True
 
     def _on_estop(self, msg: Bool) -> None:
         if msg.data:
             self.core.safety.estop(f"e-stop on {ESTOP}")
             self.get_logger().error(f"E-STOP ({ESTOP}): every motor disabled, latched until ~/clear")
 
-    def _apply(self, upto_ns: float) -> None:
-        for cmd in self.gate.take(upto_ns):
-            try:
-                self.core.command(cmd.position, cmd.velocity, cmd.effort)
-            except CommandError as err:
-                self.reject(JOINT_COMMANDS, err)
+    def apply_command(self, cmd: JointCommand) -> None:
+        self.core.command(cmd.position, cmd.velocity, cmd.effort)
 
     # -- the loop --------------------------------------------------------------------------------------
-    def spin_once(self, executor, timeout_sec: float = 0.05) -> None:
-        wait = self.poll()
-        executor.spin_once(timeout_sec=max(0.0, min(wait, timeout_sec)))
-
     def poll(self) -> float:
         """Cycle once if it is time -- realtime: the period's start on a fixed grid of the wall clock;
         lockstep: every allowlisted node answered the previous sample (or the wait timed out) -- and return
         the wall time until the next deadline. The cycle (send, collect replies for up to 80 % of the
         period) runs here, in the node's loop, never inside a callback."""
         p = self.params
-        if p.mode == "realtime":
-            now = time.monotonic()
-            if now < self._next_tick:
-                return self._next_tick - now
-            self._cycle(math.inf)
-            self._next_tick += p.control_period_s
-            behind = time.monotonic() - self._next_tick
-            if behind > 0:  # this cycle ran past the next period's start: skip to the grid point ahead
-                skipped = math.ceil(behind / p.control_period_s)
-                self.overruns += skipped
-                self._next_tick += skipped * p.control_period_s
-            return 0.0
-        gate = self.gate
-        if self.paused:
-            if time.monotonic() - gate.published_at >= REPUBLISH_S:
-                self._publish()
-            return REPUBLISH_S
-        wait = gate.due(p.lockstep_timeout_s)
-        if wait > 0:
-            return wait
-        if gate.timed_out:
-            self.get_logger().warning(f"lockstep: no command from {', '.join(gate.missing)} within "
-                                      f"{p.lockstep_timeout_s} s ({gate.timeouts} timeouts)",
-                                      throttle_duration_sec=1.0)
-        self._cycle(gate.prev_ns if gate.prev_ns is not None else -1)
+        if p.mode != "realtime":
+            return self.poll_lockstep()
+        now = time.monotonic()
+        if now < self._next_tick:
+            return self._next_tick - now
+        self.advance(math.inf)
+        self._next_tick += p.control_period_s
+        behind = time.monotonic() - self._next_tick
+        if behind > 0:  # this cycle ran past the next period's start: skip to the grid point ahead
+            skipped = math.ceil(behind / p.control_period_s)
+            self.overruns += skipped
+            self._next_tick += skipped * p.control_period_s
         return 0.0
 
-    def _cycle(self, upto_ns: float) -> None:
+    def run_cycle(self, upto_ns: float | None) -> None:
         p = self.params
-        self._apply(upto_ns)
+        self.apply_held(upto_ns)
         timeout = p.reply_timeout_s or (0.2 if p.mode == "lockstep" else None)
         self.core.cycle(timeout)
-        self.gate.stepped()
-        self._publish()
 
-    def _publish(self) -> None:
+    def read_sample(self) -> JointSample:
         s = self.core.sample()
         stamp = ns(self.sim.time_s) if self.sim is not None else self.get_clock().now().nanoseconds
         sec, nanosec = divmod(stamp, 1_000_000_000)
-        self._js_pub.publish(encode_joint_state(JointSample(sec, nanosec, s.position, s.velocity, s.effort)))
-        if self.sim is not None:
-            clock, odom = ground_truth(self.sim, stamp)
-            self._clock_pub.publish(clock)
-            self._odom_pub.publish(odom)
-        self.gate.published(stamp)
+        return JointSample(sec, nanosec, s.position, s.velocity, s.effort)
 
     # -- diagnostics -----------------------------------------------------------------------------------
     def diagnostic_values(self) -> dict[str, str]:
@@ -349,18 +287,6 @@ class HardwareBridge(WalkerNode):
 
     def _srv_clear(self, request, response):
         return self._answer(response, self.core.safety.clear())
-
-    def _srv_pause(self, request, response):
-        self.paused = bool(request.data)
-        self.gate.published_at = time.monotonic()  # the lockstep timeout counts from now
-        response.success, response.message = True, "paused" if self.paused else "running"
-        return response
-
-    def _srv_push(self, request, response):
-        p = self.params
-        response.success, response.message = True, self.sim.push(p.push_force_n, p.push_duration_s)
-        self.get_logger().info(response.message)
-        return response
 
     def destroy_node(self) -> None:
         """Disable every motor and close the buses (and the emulator) before the node goes."""

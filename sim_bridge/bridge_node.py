@@ -3,6 +3,8 @@
 Publishes ``/joint_states`` (every sensor sample, stamped with the sim time), ``/clock`` (the sim time),
 ``/odom`` (ground truth: torso position and orientation, and its linear velocity in the world frame) and
 ``/diagnostics``; applies ``/joint_commands`` (by joint name, WalkerSim.command) and rejects malformed ones.
+That surface, the lockstep's wait and ``~/pause`` and ``~/push`` are walker_ros.bridge.BridgeNode's (shared
+with the hardware bridge); this module is the MuJoCo backend.
 
 Lockstep (``mode: lockstep``, the default; deterministic): the command computed from sample ``k`` acts
 during control period ``k + 1`` -- the one-period actuation delay of trials.batch. Each period:
@@ -38,38 +40,28 @@ import time
 from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from nav_msgs.msg import Odometry
-from rclpy.clock import Clock, ClockType
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import JointState
-from std_srvs.srv import SetBool, Trigger
+from std_srvs.srv import Trigger
 
 from gait.terrain import Terrain
-from msgs_py.joints import JointSample, decode_joint_command, encode_joint_state
-from msgs_py.odom import ground_truth
-from msgs_py.records import CodecError
-from msgs_py.topics import CLOCK, CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, ODOM, TOPIC_QOS
+from msgs_py.joints import JointCommand, JointSample
+from msgs_py.topics import JOINT_COMMANDS, JOINT_STATES, ODOM
 from walker_config import ParamError, spec
+from walker_ros.bridge import DEFAULT_SOURCES, REPUBLISH_S, BridgeNode, node_names
 from walker_ros.lockstep import CommandGate, ns
-from walker_ros.node import WalkerNode
 from walker_ros.runtime import own_loop, run_node
 
 from .falls import FallMonitor
 from .sim import HIPS, LEGS, SensorModel, SimCommandError, WalkerSim
 
-__all__ = ["COMMAND_QOS", "PHYSICS_STEP_S", "SimBridge", "SimBridgeParams", "main"]
+__all__ = ["PHYSICS_STEP_S", "SimBridge", "SimBridgeParams", "main"]
 
 PHYSICS_STEP_S = 0.0005  # the model's <option timestep> (checked against the model at start-up)
-#: two publishers send one message each per sample: depth 1 would drop one
-COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
-REPUBLISH_S = 0.05  # start-up: republish the current sample this often (wall)
 WAITING_LOG_S = 2.0  # start-up: "waiting for ..." this often (wall)
 
 
 @dataclass(frozen=True)
 class SimBridgeParams:
-    """The sim bridge node (sim_bridge.bridge_node)."""
+    """The sim bridge node (sim_bridge.bridge_node); with walker_ros.bridge.BridgeParams."""
 
     control_period_s: float = spec(0.001, "s", "control period: one sample and one command per period; a "
                                    "multiple of the 0.5 ms physics step", lo=0.0, lo_open=True, hi=1.0)
@@ -77,21 +69,9 @@ class SimBridgeParams:
                      "(deterministic); realtime: a wall timer, no waiting", choices=("lockstep", "realtime"))
     speed_factor: float = spec(1.0, "1", "realtime mode: sim seconds per wall second", lo=0.0, lo_open=True,
                                hi=100.0)
-    lockstep_sources: str = spec("kick_controller,swing_generator", "", "comma-separated node names "
-                                 "(header.frame_id of /joint_commands) the lockstep waits for")
-    lockstep_timeout_s: float = spec(0.5, "s", "wall time the lockstep waits for every source before it "
-                                     "steps anyway", lo=0.0, lo_open=True)
-    keyframe: str = spec("ready", "", "model keyframe to start from and to reset to",
-                         choices=("ready", "standing"))
-    start_push_n: float = spec(60.0, "N", "forward push on the torso from the first physics step (0: none)",
-                               lo=-1000.0, hi=1000.0)
-    start_push_s: float = spec(0.2, "s", "duration of the start push", lo=0.0, hi=10.0)
-    push_force_n: float = spec(10.0, "N", "~/push: horizontal force on the torso (+ = forward)",
-                               lo=-1000.0, hi=1000.0)
-    push_duration_s: float = spec(0.15, "s", "~/push: duration", lo=0.0, hi=10.0)
+    lockstep_sources: str = spec(DEFAULT_SOURCES, "", "comma-separated node names "
+                                 f"(header.frame_id of {JOINT_COMMANDS}) the lockstep waits for")
     step_count: int = spec(1, "", "~/step: control periods to advance while paused", lo=1, hi=1_000_000)
-    start_paused: bool = spec(False, "", "start paused (sample 0 is still published and answered): a "
-                              "recorder or monitor unpauses with ~/pause false once it listens")
     fall_height_m: float = spec(0.35, "m", "the walker has fallen when the torso is lower", lo=0.0)
     slip_speed_mps: float = spec(0.5, "m/s", "the walker has fallen when a loaded foot slides faster",
                                  lo=0.0, lo_open=True)
@@ -99,15 +79,13 @@ class SimBridgeParams:
                                       lo=0.0, hi=0.1)
     sensor_velocity_std: float = spec(0.0, "m/s or rad/s", "white noise on every joint velocity "
                                       "(start-up only)", lo=0.0, hi=10.0)
-    sensor_delay_samples: int = spec(0, "", "transport delay of /joint_states in samples (start-up only)",
+    sensor_delay_samples: int = spec(0, "", f"transport delay of {JOINT_STATES} in samples (start-up only)",
                                      lo=0, hi=100)
     sensor_seed: int = spec(0, "", "seed of the sensor noise", lo=0)
-    floor_friction: float = spec(0.0, "1", "the floor's sliding friction (start-up; 0: the model's, 1.0)",
-                                 lo=0.0, hi=10.0)
     terrain: str = spec("flat", "", "the ground (start-up): flat, or stairs:H:N -- N steps of H m up, then "
                         "down, as the energy planner's terrain hint (gait.terrain)")
-    odom_frame: str = spec("odom", "", "/odom header.frame_id")
-    child_frame: str = spec("torso", "", "/odom child_frame_id")
+    odom_frame: str = spec("odom", "", f"{ODOM} header.frame_id")
+    child_frame: str = spec("torso", "", f"{ODOM} child_frame_id")
 
     def __post_init__(self) -> None:
         n = round(self.control_period_s / PHYSICS_STEP_S)
@@ -124,41 +102,34 @@ class SimBridgeParams:
 
     @property
     def sources(self) -> tuple[str, ...]:
-        return tuple(dict.fromkeys(s.strip() for s in self.lockstep_sources.split(",") if s.strip()))
+        return node_names(self.lockstep_sources)
 
     @property
     def substeps(self) -> int:
         return round(self.control_period_s / PHYSICS_STEP_S)
 
 
-class SimBridge(WalkerNode):
+class SimBridge(BridgeNode):
     """The sim bridge. Drive it with :meth:`spin_once` (lockstep runs there, never inside a callback)."""
 
+    COMMAND_ERROR = SimCommandError
+
     def __init__(self, **kwargs):
-        super().__init__("sim_bridge", (SimBridgeParams,), **kwargs)
-        p = self.params
-        self.sim = WalkerSim(keyframe=p.keyframe, sensor_model=SensorModel(
+        super().__init__("sim_bridge", SimBridgeParams, **kwargs)
+        p, bp = self.params, self.bridge_params
+        self.attach_plant(WalkerSim(keyframe=bp.keyframe, sensor_model=SensorModel(
             p.sensor_position_std, p.sensor_velocity_std, p.sensor_delay_samples, p.sensor_seed),
-            floor_friction=p.floor_friction or None, terrain=Terrain.parse(p.terrain))
+            floor_friction=bp.floor_friction or None, terrain=Terrain.parse(p.terrain)))
         self._measured = None
         if abs(self.sim.dt_s - PHYSICS_STEP_S) > 1e-12:
             raise RuntimeError(f"model timestep {self.sim.dt_s} s, expected {PHYSICS_STEP_S} s")
-        self._js_pub = self.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
-        self._clock_pub = self.create_publisher(ClockMsg, CLOCK, TOPIC_QOS[CLOCK])
-        self._odom_pub = self.create_publisher(Odometry, ODOM, CONTROL_QOS)
-        self.create_subscription(JointState, JOINT_COMMANDS, self._on_command, COMMAND_QOS)
         self.create_service(Trigger, "~/reset", self._srv_reset)
-        self.create_service(SetBool, "~/pause", self._srv_pause)
         self.create_service(Trigger, "~/step", self._srv_step)
-        self.create_service(Trigger, "~/push", self._srv_push)
-        self._wall = Clock(clock_type=ClockType.STEADY_TIME)  # timers never run on /clock (our own)
         self._timer = None
-        self.paused = p.start_paused
-        self._step_budget = 0
         self._reset_state()
         self.on_config(self._apply_config)
         self._make_timer(p)
-        self._publish_sample()
+        self.publish_sample()
 
     @property
     def params(self) -> SimBridgeParams:
@@ -192,101 +163,67 @@ class SimBridge(WalkerNode):
             self._timer = self.create_timer(p.control_period_s / p.speed_factor, self._on_realtime_tick,
                                             clock=self._wall)
 
-    # -- input -----------------------------------------------------------------------------------------
-    def _on_command(self, msg: JointState) -> None:
-        try:
-            cmd = decode_joint_command(msg, JOINT_COMMANDS)
-        except CodecError as err:
-            self.reject(JOINT_COMMANDS, err)
-            return
-        stamp = cmd.stamp_ns
-        if not self.gate.receive(cmd.source, stamp):  # counts for the lockstep wait, also after a fall
-            self.get_logger().warning(
-                f"dropped a command from {cmd.source or '?'} stamped {stamp * 1e-9:.4f} s, after the latest "
-                f"sample {self.gate.cur_ns * 1e-9:.4f} s", throttle_duration_sec=1.0)
-            return
+    # -- the backend -----------------------------------------------------------------------------------
+    def hold(self, cmd: JointCommand) -> None:
         if self.fell:
             self.ignored += 1
             return
-        self.gate.hold(stamp, cmd)
+        super().hold(cmd)
 
-    def _apply_commands(self, upto_ns: int | None) -> None:
-        """Apply, in arrival order, the held commands stamped ``<= upto_ns`` (all for ``math.inf``)."""
-        if upto_ns is None:
-            return
-        for cmd in self.gate.take(upto_ns):
-            try:
-                self.sim.command(cmd.position, cmd.velocity, cmd.effort)
-            except SimCommandError as err:
-                self.reject(JOINT_COMMANDS, err)
-                continue
-            self.applied += 1
-
-    # -- the loop --------------------------------------------------------------------------------------
-    def spin_once(self, executor, timeout_sec: float = 0.05) -> None:
-        """One turn of the node's main loop: advance the lockstep if it may, then let ``executor`` run
-        callbacks (waiting at most ``timeout_sec``, less when a deadline is nearer)."""
-        wait = self.poll()
-        executor.spin_once(timeout_sec=max(0.0, min(wait, timeout_sec)))
+    def apply_command(self, cmd: JointCommand) -> None:
+        self.sim.command(cmd.position, cmd.velocity, cmd.effort)
 
     def poll(self) -> float:
         """Lockstep: step once if the commands are in (or the wait timed out); never blocks. Returns the
         wall time (s) until the next deadline, 0 after a step."""
-        p = self.params
-        if p.mode != "lockstep":
+        if self.params.mode != "lockstep":
             return REPUBLISH_S
-        now = time.monotonic()
-        gate = self.gate
         if self.steps == 0:  # start-up: every source must be there
-            absent = gate.absent()
-            if absent:
-                gate.missing = tuple(absent)
-                if now - self._waiting_logged_at >= WAITING_LOG_S:
-                    self._waiting_logged_at = now
-                    self.get_logger().info(f"waiting for {JOINT_COMMANDS} from {', '.join(absent)}")
-                if now - gate.published_at >= REPUBLISH_S:
-                    self._publish_sample()
-                    return REPUBLISH_S
-                return gate.published_at + REPUBLISH_S - now
-        if self.paused and self._step_budget <= 0:
-            if now - gate.published_at >= REPUBLISH_S:  # late subscribers still get the sample
-                self._publish_sample()
+            wait = self._wait_for_sources()
+            if wait is not None:
+                return wait
+        return self.poll_lockstep()
+
+    def _wait_for_sources(self) -> float | None:
+        """Start-up: until every source has sent a command, republish sample 0; the wall time until the
+        next republish, or None once every source is there."""
+        gate = self.gate
+        absent = gate.absent()
+        if not absent:
+            return None
+        now = time.monotonic()
+        gate.missing = tuple(absent)
+        if now - self._waiting_logged_at >= WAITING_LOG_S:
+            self._waiting_logged_at = now
+            self.get_logger().info(f"waiting for {JOINT_COMMANDS} from {', '.join(absent)}")
+        if now - gate.published_at >= REPUBLISH_S:
+            self.publish_sample()
             return REPUBLISH_S
-        wait = gate.due(p.lockstep_timeout_s)
-        if wait > 0:
-            return wait
-        if gate.timed_out:
-            self.get_logger().warning(
-                f"lockstep: no command from {', '.join(gate.missing)} for the sample at "
-                f"{gate.prev_ns * 1e-9:.4f} s within {p.lockstep_timeout_s} s; stepping with the held "
-                f"commands ({gate.timeouts} timeouts)", throttle_duration_sec=1.0)
-        self._advance(gate.prev_ns)
-        return 0.0
+        return gate.published_at + REPUBLISH_S - now
 
     def _on_realtime_tick(self) -> None:
-        if self.params.mode != "realtime" or (self.paused and self._step_budget <= 0):
+        if self.params.mode != "realtime" or (self.paused and self.step_budget <= 0):
             return
-        self._advance(math.inf)
+        self.advance(math.inf)
 
-    def _advance(self, upto_ns) -> None:
-        """Apply the commands due, step one control period, check for a fall, publish the new sample."""
+    def run_cycle(self, upto_ns: float | None) -> None:
+        """Apply the commands due, step one control period, check for a fall."""
         p = self.params
         if self.paused:
-            self._step_budget -= 1
+            self.step_budget -= 1
         if not self.fell:
-            self._apply_commands(upto_ns)
+            self.apply_held(upto_ns)
         else:
             self.gate.clear()
         if self._push_armed:
             self._push_armed = False
-            if p.start_push_n:
-                self.sim.push(p.start_push_n, p.start_push_s)
+            bp = self.bridge_params
+            if bp.start_push_n:
+                self.sim.push(bp.start_push_n, bp.start_push_s)
         self.sim.step(p.substeps)
         self.steps += 1
         if not self.fell:
             self._check_fall(p)
-        self.gate.stepped()
-        self._publish_sample()
 
     def _check_fall(self, p: SimBridgeParams) -> None:
         self._falls.fall_height_m, self._falls.slip_speed_mps = p.fall_height_m, p.slip_speed_mps
@@ -297,22 +234,20 @@ class SimBridge(WalkerNode):
             self.sim.command(effort=dict.fromkeys(HIPS, 0.0), velocity=dict.fromkeys(LEGS, 0.0))
             self.get_logger().error(f"fell: {self.fell}; joints limp, commands ignored until ~/reset")
 
-    # -- output ----------------------------------------------------------------------------------------
-    def _publish_sample(self) -> None:
+    def read_sample(self) -> JointSample:
         # a new sample goes through the sensor model once; republishing (start-up, paused) sends it again,
         # so the noise and delay do not depend on how long the graph took to come up
         if self._measured is None or self._measured.time_s != self.sim.time_s:
             self._measured = self.sim.measure()
         s = self._measured
-        stamp = ns(s.time_s)
-        sec, nanosec = divmod(stamp, 1_000_000_000)
+        sec, nanosec = divmod(ns(s.time_s), 1_000_000_000)
         effort = {j: s.effort.get(j, 0.0) for j in s.position}  # passive joints: no actuator force
-        self._js_pub.publish(encode_joint_state(JointSample(sec, nanosec, s.position, s.velocity, effort)))
-        clock, odom = ground_truth(self.sim, stamp, self.params.odom_frame, self.params.child_frame)
-        self._clock_pub.publish(clock)
-        self._odom_pub.publish(odom)
-        self.gate.published(stamp)
+        return JointSample(sec, nanosec, s.position, s.velocity, effort)
 
+    def odom_frames(self) -> tuple[str, str]:
+        return self.params.odom_frame, self.params.child_frame
+
+    # -- diagnostics -----------------------------------------------------------------------------------
     def diagnostic_values(self) -> dict[str, str]:
         return {
             "mode": self.params.mode, "paused": str(self.paused), "sim time s": f"{self.sim.time_s:.4f}",
@@ -331,21 +266,15 @@ class SimBridge(WalkerNode):
                     f"{total} input message(s) rejected, {self.gate.timeouts} lockstep timeout(s)")
         return DiagnosticStatus.OK, "ok"
 
-    # -- services --------------------------------------------------------------------------------------
+    # -- services (~/pause and ~/push: walker_ros.bridge) ----------------------------------------------
     def _srv_reset(self, request, response):
-        self.sim.reset(self.params.keyframe)
-        self._step_budget = 0
+        keyframe = self.bridge_params.keyframe
+        self.sim.reset(keyframe)
+        self.step_budget = 0
         self._reset_state()
-        self._publish_sample()
-        response.success, response.message = True, f"reset to keyframe {self.params.keyframe!r}"
+        self.publish_sample()
+        response.success, response.message = True, f"reset to keyframe {keyframe!r}"
         self.get_logger().info(response.message)
-        return response
-
-    def _srv_pause(self, request, response):
-        self.paused = bool(request.data)
-        self._step_budget = 0
-        self.gate.published_at = time.monotonic()  # the lockstep timeout counts from now
-        response.success, response.message = True, "paused" if self.paused else "running"
         return response
 
     def _srv_step(self, request, response):
@@ -353,15 +282,9 @@ class SimBridge(WalkerNode):
             response.success, response.message = False, "not paused (call ~/pause true first)"
             return response
         n = self.params.step_count
-        self._step_budget += n
+        self.step_budget += n
         self.gate.published_at = time.monotonic()
         response.success, response.message = True, f"stepping {n} control period(s)"
-        return response
-
-    def _srv_push(self, request, response):
-        p = self.params
-        response.success, response.message = True, self.sim.push(p.push_force_n, p.push_duration_s)
-        self.get_logger().info(response.message)
         return response
 
 

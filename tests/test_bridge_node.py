@@ -24,8 +24,9 @@ from std_srvs.srv import SetBool, Trigger
 
 from msgs_py.joints import JointCommand, decode_joint_state, encode_joint_command
 from msgs_py.topics import CLOCK, CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, ODOM, TOPIC_QOS
-from sim_bridge.bridge_node import SimBridge, SimBridgeParams
+from sim_bridge.bridge_node import SimBridge
 from walker_config import ParamError
+from walker_ros.bridge import BridgeParams
 
 PERIOD = 0.001
 SOURCES = ("kick_controller", "swing_generator")
@@ -288,7 +289,7 @@ def test_keyframe_choices_are_the_models_keyframes():
 
     sim = WalkerSim()
     names = {mujoco.mj_id2name(sim.model, mujoco.mjtObj.mjOBJ_KEY, i) for i in range(sim.model.nkey)}
-    spec = {f.name: f for f in SimBridgeParams.__dataclass_fields__.values()}["keyframe"]
+    spec = {f.name: f for f in BridgeParams.__dataclass_fields__.values()}["keyframe"]
     assert set(spec.metadata["choices"]) == names
     assert sim.dt_s == PHYSICS_STEP_S
 

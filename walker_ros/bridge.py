@@ -1,0 +1,228 @@
+"""The bridges' common node: :class:`BridgeNode`, which the sim bridge (sim_bridge.bridge_node) and the
+hardware bridge (hardware_bridge.bridge_node) extend, so the controllers see one topic surface.
+
+The base owns that surface: ``/joint_states`` out, ``/joint_commands`` in (decoded, a malformed one
+rejected, the rest held in the lockstep's walker_ros.lockstep.CommandGate), the node's loop
+(:meth:`~BridgeNode.spin_once`), the lockstep tail of ``poll`` and, with a simulated plant
+(:meth:`~BridgeNode.attach_plant`), ``/clock``, ``/odom``, ``~/pause`` and ``~/push``. A backend supplies:
+
+* ``poll()`` -- its own scheduling (start-up, realtime), ending in :meth:`~BridgeNode.poll_lockstep`;
+* ``read_sample()`` -- the stamped joint sample to publish now;
+* ``apply_command(cmd)`` -- act on one decoded command, raising ``COMMAND_ERROR`` to have it rejected;
+* ``run_cycle(upto_ns)`` -- one control period: :meth:`~BridgeNode.apply_held`, then step the physics or
+  run the bus cycle;
+
+and may override ``admits`` (whose commands are decoded at all), ``hold`` (keep or ignore one in time)
+and ``odom_frames``.
+"""
+
+from __future__ import annotations
+
+import abc
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
+
+from msgs_py.joints import JointCommand, JointSample, decode_joint_command, encode_joint_state
+from msgs_py.odom import ground_truth
+from msgs_py.records import CodecError, stamp_ns
+from msgs_py.topics import CLOCK, COMMAND_SOURCES, CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, ODOM, TOPIC_QOS
+from walker_config import spec
+
+from .lockstep import CommandGate
+from .node import WalkerNode
+
+__all__ = ["COMMAND_QOS", "DEFAULT_SOURCES", "REPUBLISH_S", "BridgeNode", "BridgeParams", "node_names"]
+
+#: two publishers send one message each per sample: depth 1 would drop one
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+REPUBLISH_S = 0.05  # waiting or paused: republish the latest sample this often (wall)
+#: the default of the command-source lists (the sim's lockstep_sources, the hardware's command_allowlist)
+DEFAULT_SOURCES = ",".join(COMMAND_SOURCES)
+
+
+@dataclass(frozen=True)
+class BridgeParams:
+    """Both bridges' parameters (walker_ros.bridge). The plant's (keyframe, pushes, start_paused,
+    floor_friction) act in the hardware bridge only with ``emulate: true``."""
+
+    lockstep_timeout_s: float = spec(0.5, "s", "lockstep: wall time to wait for every command source before "
+                                     "the period runs anyway (a timeout, counted)", lo=0.0, lo_open=True)
+    keyframe: str = spec("ready", "", "model keyframe the plant starts from (and the sim's ~/reset goes "
+                         "back to)", choices=("ready", "standing"))
+    start_push_n: float = spec(60.0, "N", "forward push on the torso from the first physics step (0: none)",
+                               lo=-1000.0, hi=1000.0)
+    start_push_s: float = spec(0.2, "s", "duration of the start push", lo=0.0, hi=10.0)
+    push_force_n: float = spec(10.0, "N", "~/push: horizontal force on the torso (+ = forward)",
+                               lo=-1000.0, hi=1000.0)
+    push_duration_s: float = spec(0.15, "s", "~/push: duration", lo=0.0, hi=10.0)
+    start_paused: bool = spec(False, "", "start paused (sample 0 is still published and answered, the "
+                              "bus still polled): a recorder or monitor unpauses with ~/pause false once it "
+                              "listens")
+    floor_friction: float = spec(0.0, "1", "the floor's sliding friction (start-up; 0: the model's, 1.0)",
+                                 lo=0.0, hi=10.0)
+
+
+def node_names(text: str) -> tuple[str, ...]:
+    """A comma-separated list of node names (a bridge's command sources): each once, in order, blanks
+    dropped."""
+    return tuple(dict.fromkeys(s.strip() for s in text.split(",") if s.strip()))
+
+
+class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
+    """A bridge: its own parameter class and :class:`BridgeParams`; the backend sets ``self.gate``."""
+
+    #: what ``apply_command`` raises for a command the backend cannot take (rejected, counted)
+    COMMAND_ERROR: type[Exception] = ValueError
+
+    def __init__(self, name: str, params: type, **kwargs: Any):
+        super().__init__(name, (params, BridgeParams), **kwargs)
+        self.gate: CommandGate
+        self.sim = None  # the simulated plant (sim_bridge.sim.WalkerSim), if any: attach_plant
+        self.paused = False
+        self.step_budget = 0  # control periods to run while paused (the sim's ~/step)
+        self.applied = 0  # commands applied
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)  # timers never run on /clock (the plant's)
+        self._js_pub = self.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
+        self._clock_pub = self._odom_pub = None
+        self._cmd_sub = self.create_subscription(JointState, JOINT_COMMANDS, self._on_command, COMMAND_QOS)
+
+    @property
+    def bridge_params(self) -> BridgeParams:
+        return self.config[BridgeParams]
+
+    def attach_plant(self, sim) -> None:
+        """Run on the simulated plant ``sim``: with every sample its time on ``/clock`` and its ground
+        truth on ``/odom``; ``~/pause`` and ``~/push``; paused from the start if ``start_paused``."""
+        self.sim = sim
+        self._clock_pub = self.create_publisher(ClockMsg, CLOCK, TOPIC_QOS[CLOCK])
+        self._odom_pub = self.create_publisher(Odometry, ODOM, CONTROL_QOS)
+        self.create_service(SetBool, "~/pause", self._srv_pause)
+        self.create_service(Trigger, "~/push", self._srv_push)
+        self.paused = self.bridge_params.start_paused
+
+    # -- the backend -----------------------------------------------------------------------------------
+    @abc.abstractmethod
+    def poll(self) -> float:
+        """Advance if it is time (never blocks); the wall time (s) until the next deadline, 0 after a
+        period."""
+
+    @abc.abstractmethod
+    def read_sample(self) -> JointSample:
+        """The joint sample to publish now, stamped."""
+
+    @abc.abstractmethod
+    def apply_command(self, cmd: JointCommand) -> None:
+        """Act on one command (raise ``COMMAND_ERROR`` if it cannot be taken)."""
+
+    @abc.abstractmethod
+    def run_cycle(self, upto_ns: float | None) -> None:
+        """One control period: :meth:`apply_held` ``(upto_ns)``, then the physics step or the bus cycle."""
+
+    def admits(self, source: str) -> bool:
+        """Whether a ``/joint_commands`` message sent by node ``source`` is decoded at all."""
+        return True
+
+    def hold(self, cmd: JointCommand) -> None:
+        """Keep a decoded command that answers a published sample for the period it answers."""
+        self.gate.hold(cmd.stamp_ns, cmd)
+
+    def odom_frames(self) -> tuple[str, str]:
+        """``/odom``'s ``header.frame_id`` and ``child_frame_id``."""
+        return "odom", "torso"
+
+    # -- input -----------------------------------------------------------------------------------------
+    def _on_command(self, msg: JointState) -> None:
+        if not self.admits(msg.header.frame_id):
+            return
+        try:
+            cmd = decode_joint_command(msg, JOINT_COMMANDS)
+        except CodecError as err:
+            self.reject(JOINT_COMMANDS, err)
+            return
+        stamp = cmd.stamp_ns
+        if not self.gate.receive(cmd.source, stamp):  # counts for the lockstep wait, also after a fall
+            self.get_logger().warning(
+                f"dropped a command from {cmd.source or '?'} stamped {stamp * 1e-9:.4f} s, after the latest "
+                f"sample {self.gate.cur_ns * 1e-9:.4f} s", throttle_duration_sec=1.0)
+            return
+        self.hold(cmd)
+
+    def apply_held(self, upto_ns: float | None) -> None:
+        """Apply, in arrival order, the held commands stamped ``<= upto_ns`` (all for ``math.inf``, none
+        for ``None``: no sample answered yet); one the backend cannot take is rejected."""
+        if upto_ns is None:
+            return
+        for cmd in self.gate.take(upto_ns):
+            try:
+                self.apply_command(cmd)
+            except self.COMMAND_ERROR as err:
+                self.reject(JOINT_COMMANDS, err)
+                continue
+            self.applied += 1
+
+    # -- the loop --------------------------------------------------------------------------------------
+    def spin_once(self, executor, timeout_sec: float = 0.05) -> None:
+        """One turn of the node's main loop: advance if it may (:meth:`poll`), then let ``executor`` run
+        callbacks (waiting at most ``timeout_sec``, less when a deadline is nearer)."""
+        wait = self.poll()
+        executor.spin_once(timeout_sec=max(0.0, min(wait, timeout_sec)))
+
+    def poll_lockstep(self) -> float:
+        """The lockstep: paused, republish now and then; else run one period once every source answered
+        the previous sample (or the wait timed out: warned). Returns as :meth:`poll`."""
+        gate = self.gate
+        if self.paused and self.step_budget <= 0:
+            if time.monotonic() - gate.published_at >= REPUBLISH_S:  # late subscribers still get the sample
+                self.publish_sample()
+            return REPUBLISH_S
+        timeout_s = self.bridge_params.lockstep_timeout_s
+        wait = gate.due(timeout_s)
+        if wait > 0:
+            return wait
+        if gate.timed_out:
+            self.get_logger().warning(
+                f"lockstep: no command from {', '.join(gate.missing)} for the sample at "
+                f"{gate.prev_ns * 1e-9:.4f} s within {timeout_s} s; stepping with the held "
+                f"commands ({gate.timeouts} timeouts)", throttle_duration_sec=1.0)
+        self.advance(gate.prev_ns)
+        return 0.0
+
+    def advance(self, upto_ns: float | None) -> None:
+        """One control period (:meth:`run_cycle`), then the new sample out."""
+        self.run_cycle(upto_ns)
+        self.gate.stepped()
+        self.publish_sample()
+
+    # -- output ----------------------------------------------------------------------------------------
+    def publish_sample(self) -> None:
+        """``/joint_states`` (and, with a plant, ``/clock`` and ``/odom``) of :meth:`read_sample`."""
+        sample = self.read_sample()
+        stamp = stamp_ns(sample.stamp_sec, sample.stamp_nanosec)
+        self._js_pub.publish(encode_joint_state(sample))
+        if self.sim is not None:
+            clock, odom = ground_truth(self.sim, stamp, *self.odom_frames())
+            self._clock_pub.publish(clock)
+            self._odom_pub.publish(odom)
+        self.gate.published(stamp)
+
+    # -- services --------------------------------------------------------------------------------------
+    def _srv_pause(self, request, response):
+        self.paused = bool(request.data)
+        self.step_budget = 0
+        self.gate.published_at = time.monotonic()  # the lockstep timeout counts from now
+        response.success, response.message = True, "paused" if self.paused else "running"
+        return response
+
+    def _srv_push(self, request, response):
+        p = self.bridge_params
+        response.success, response.message = True, self.sim.push(p.push_force_n, p.push_duration_s)
+        self.get_logger().info(response.message)
+        return response
