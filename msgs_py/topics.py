@@ -11,11 +11,11 @@ from __future__ import annotations
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 __all__ = [
-    "CLOCK", "CMD_VEL", "COMMAND_SOURCES", "CONTROLLERS", "CONTROL_QOS", "DIAGNOSTICS", "DIAGNOSTICS_QOS",
-    "ENERGY", "ENERGY_PLANNER", "ESTOP", "JOINT_COMMANDS", "JOINT_STATES", "KICK_CONTROLLER", "ODOM",
-    "PHASE", "PHASE_DETECTOR", "PLAN", "PLAN_QOS", "RECORDED", "SAMPLE_QOS", "STATE", "STATE_ESTIMATOR",
-    "STEP_LENGTH", "SWING_GENERATOR", "TAP", "TAP_QOS", "TOPIC_QOS", "TRIAL_INFO", "TRIAL_INFO_QOS",
-    "TRIAL_OBSERVED", "USER_QOS",
+    "CLOCK", "CMD_VEL", "COMMAND_QOS", "COMMAND_SOURCES", "CONTROLLERS", "CONTROL_QOS", "DIAGNOSTICS",
+    "DIAGNOSTICS_QOS", "ENERGY", "ENERGY_PLANNER", "ESTOP", "JOINT_COMMANDS", "JOINT_STATES",
+    "KICK_CONTROLLER", "ODOM", "PHASE", "PHASE_DETECTOR", "PLAN", "PLAN_QOS", "RECORDED", "SAMPLE_QOS",
+    "STATE", "STATE_ESTIMATOR", "STEP_LENGTH", "SWING_GENERATOR", "TAP", "TAP_QOS", "TOPIC_QOS",
+    "TRIAL_INFO", "TRIAL_INFO_QOS", "TRIAL_OBSERVED", "USER_QOS",
 ]
 
 JOINT_STATES = "/joint_states"
@@ -53,6 +53,9 @@ CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=R
 #: most 3 stale samples -- depth 8 measured 18 ms p50 at 1 kHz against 5.5 ms with depth 1 at 500 Hz.
 SAMPLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=3, reliability=ReliabilityPolicy.BEST_EFFORT,
                         durability=DurabilityPolicy.VOLATILE)
+#: what the bridges subscribe /joint_commands with: two publishers send one message each per sample, so
+#: depth 1 would drop one
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 PLAN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,

@@ -3,6 +3,7 @@
 import os
 import signal
 import subprocess
+import sys
 import time
 
 import pytest
@@ -170,16 +171,46 @@ def test_an_unknown_executor_is_named():
     assert "WALKER_EXECUTOR='multi': use 'events' (the default) or 'single'" in err
 
 
-def test_the_launch_file_starts_executables_that_exist(repo_root):
-    """launch/launch_ros are not on PyPI, so the file is not run here (it was run against ros2/launch and
-    ros2/launch_ros, branch jazzy): it must compile and name only executables the package installs."""
-    import ast
+def test_the_launch_file_starts_executables_that_exist(repo_root, monkeypatch):
+    """launch/launch_ros are not on PyPI, so the file runs here against stand-ins of the four names it
+    imports from them (it was run against ros2/launch and ros2/launch_ros, branch jazzy): for robot:=sim
+    and robot:=can it must start the five controllers and the bridge, each an executable the package
+    installs, with the params files that exist."""
+    import importlib.util
+    import types
 
-    source = (repo_root / "launch" / "walker.launch.py").read_text()
-    tree = ast.parse(source)
-    names = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)}
     share = get_package_share_directory("intermittent_walker")
     assert os.path.isfile(os.path.join(share, "launch", "walker.launch.py"))
-    for exe in ("state_estimator", "phase_detector", "energy_planner", "kick_controller", "swing_generator",
-                "sim_bridge", "hardware_bridge"):
-        assert exe in names and os.access(_executable(exe), os.X_OK), exe
+    args = {}
+
+    class LaunchConfiguration:
+        def __init__(self, name):
+            self.name = name
+
+        def perform(self, context):
+            return args[self.name]
+
+    class Node:
+        def __init__(self, **kwargs):
+            self.kwargs = kwargs
+
+    stand_ins = {"launch": {"LaunchDescription": list},
+                 "launch.actions": {"DeclareLaunchArgument": dict, "OpaqueFunction": dict},
+                 "launch.substitutions": {"LaunchConfiguration": LaunchConfiguration},
+                 "launch_ros": {}, "launch_ros.actions": {"Node": Node}}
+    for name, attrs in stand_ins.items():
+        monkeypatch.setitem(sys.modules, name, types.SimpleNamespace(**attrs))
+    spec = importlib.util.spec_from_file_location("walker_launch", repo_root / "launch" / "walker.launch.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    from msgs_py.topics import CONTROLLERS
+
+    for robot, bridge in (("sim", "sim_bridge"), ("can", "hardware_bridge")):
+        args.update(robot=robot, params_dir=os.path.join(share, "params"), target_speed="", can_config="")
+        nodes = [n.kwargs for n in module._nodes(None)]
+        assert [n["executable"] for n in nodes] == [*CONTROLLERS, bridge]
+        for node in nodes:
+            assert node["package"] == "intermittent_walker" and os.access(_executable(node["executable"]),
+                                                                          os.X_OK), node
+            for param in node["parameters"]:
+                assert isinstance(param, dict) or os.path.isfile(param), param

@@ -25,7 +25,6 @@ from typing import Any
 
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
@@ -33,16 +32,23 @@ from std_srvs.srv import SetBool, Trigger
 from msgs_py.joints import JointCommand, JointSample, decode_joint_command, encode_joint_state
 from msgs_py.odom import ground_truth
 from msgs_py.records import CodecError, stamp_ns
-from msgs_py.topics import CLOCK, COMMAND_SOURCES, CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, ODOM, TOPIC_QOS
+from msgs_py.topics import (
+    CLOCK,
+    COMMAND_QOS,
+    COMMAND_SOURCES,
+    CONTROL_QOS,
+    JOINT_COMMANDS,
+    JOINT_STATES,
+    ODOM,
+    TOPIC_QOS,
+)
 from walker_config import spec
 
 from .lockstep import CommandGate
 from .node import WalkerNode
 
-__all__ = ["COMMAND_QOS", "DEFAULT_SOURCES", "REPUBLISH_S", "BridgeNode", "BridgeParams", "node_names"]
+__all__ = ["DEFAULT_SOURCES", "REPUBLISH_S", "BridgeNode", "BridgeParams", "node_names"]
 
-#: two publishers send one message each per sample: depth 1 would drop one
-COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 REPUBLISH_S = 0.05  # waiting or paused: republish the latest sample this often (wall)
 #: the default of the command-source lists (the sim's lockstep_sources, the hardware's command_allowlist)
 DEFAULT_SOURCES = ",".join(COMMAND_SOURCES)
