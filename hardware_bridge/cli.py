@@ -31,6 +31,7 @@ from pathlib import Path
 __all__ = ["add_parser", "run"]
 
 JOG_FRACTION = 0.1  # a jog moves at most this fraction of the joint's range
+EMULATED_REPLY_TIMEOUT_S = 0.1  # --emulate: how long a cycle waits for the emulator's replies (wall)
 
 
 def add_parser(sub) -> None:
@@ -80,6 +81,10 @@ class _Session:
             config = config.with_interface(args.interface)
         self.config = config
         self.emulator = None
+        # real motors answer within the period; the emulator is a thread of this process, which a busy
+        # machine can starve for several periods: a dry run waits for its replies rather than counting
+        # them missing (a silent motor is still found, after the timeout)
+        self.reply_timeout_s = EMULATED_REPLY_TIMEOUT_S if args.emulate else None
         if args.emulate:
             from .emulator import RobotEmulator
 
@@ -99,7 +104,7 @@ class _Session:
     def cycles(self, n: int) -> None:
         for _ in range(n):
             t0 = time.monotonic()
-            self.core.cycle()
+            self.core.cycle(self.reply_timeout_s)
             time.sleep(max(0.0, self.core.period_s - (time.monotonic() - t0)))
 
     def close(self) -> None:
