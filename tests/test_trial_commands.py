@@ -1,0 +1,93 @@
+"""The command lines of a graph trial's processes (trials.trial.bridge_command, graph_command,
+recorder_command) and the recorder's must-listen topics, built without ROS: plain argv lists of this
+interpreter, independent of the working directory."""
+
+import sys
+from pathlib import Path
+
+import pytest
+
+from msgs_py.tap import TAP_TOPICS
+from msgs_py.topics import CLOCK, ODOM, TAP, TRIAL_INFO, TRIAL_OBSERVED
+from trials.trial import (
+    CAN_LOCKSTEP_TIMEOUT_S,
+    OBSERVER_NICE,
+    GraphTrialConfig,
+    bridge_command,
+    graph_command,
+    recorder_command,
+    recorder_topics,
+)
+
+FILES = [Path("/p/robot.yaml"), Path("/p/gait.yaml"), Path("/p/swing.yaml")]
+
+
+def cfg(**kw) -> GraphTrialConfig:
+    return GraphTrialConfig(**{"speed": 0.3, "duration_s": 20.0, "params_files": FILES,
+                               "sim_params": Path("/p/sim.yaml"), **kw})
+
+
+def test_a_default_trial_runs_the_sim_bridge_paused_in_lockstep_and_the_separate_graph():
+    c = cfg()
+    assert bridge_command(c) == [sys.executable, "-m", "sim_bridge.bridge_node", "--ros-args",
+                                 "-p", "use_sim_time:=true", "--params-file", "/p/sim.yaml",
+                                 "-p", "mode:=lockstep", "-p", "start_paused:=true"]
+    assert graph_command(c) == [sys.executable, "-m", "trials.cli", "graph",
+                                "--params-file", "/p/robot.yaml", "--params-file", "/p/gait.yaml",
+                                "--params-file", "/p/swing.yaml",
+                                "--ros-args", "-p", "use_sim_time:=true", "-p", "target_speed_mps:=0.3"]
+
+
+def test_composed_realtime_with_a_floor_friction():
+    c = cfg(composed=True, realtime=True, floor_friction=0.3, speed=0.25, params_files=FILES[:1])
+    assert bridge_command(c)[3:] == ["--ros-args", "-p", "use_sim_time:=true", "--params-file", "/p/sim.yaml",
+                                     "-p", "mode:=realtime", "-p", "start_paused:=true",
+                                     "-p", "floor_friction:=0.3"]
+    assert graph_command(c)[3:] == ["graph", "--composed", "--params-file", "/p/robot.yaml",
+                                    "--ros-args", "-p", "use_sim_time:=true", "-p", "target_speed_mps:=0.25",
+                                    "-p", "friction_mu:=0.3"]
+
+
+def test_the_can_emulated_robot_runs_the_hardware_bridge_without_the_sim_params():
+    c = cfg(robot="can-emulated", bridge_args=("-p", "lockstep_timeout_s:=0.05"))
+    assert bridge_command(c) == [sys.executable, "-m", "hardware_bridge.bridge_node", "--ros-args",
+                                 "-p", "use_sim_time:=true",
+                                 "-p", "emulate:=true", "-p", "arm_ramp_s:=0.0",
+                                 "-p", "control_period_s:=0.001",
+                                 "-p", f"lockstep_timeout_s:={CAN_LOCKSTEP_TIMEOUT_S}",
+                                 "-p", "mode:=lockstep", "-p", "start_paused:=true",
+                                 "-p", "lockstep_timeout_s:=0.05"]  # bridge_args after the defaults: they win
+    assert c.bridge == ("hardware_bridge.bridge_node", "hardware_bridge")
+
+
+def test_standing_start_and_terrain_reach_both_the_bridge_and_the_graph():
+    c = cfg(start="standing", terrain="stairs:0.04:1", params_files=[])
+    assert bridge_command(c)[-6:] == ["-p", "keyframe:=standing", "-p", "start_push_n:=0.0",
+                                      "-p", "terrain:=stairs:0.04:1"]
+    assert graph_command(c)[-4:] == ["-p", "start_standing:=true", "-p", "terrain:=stairs:0.04:1"]
+
+
+def test_the_recorder_runs_ahead_of_a_lockstep_graph_and_yields_to_a_realtime_one():
+    assert recorder_command(cfg(record=Path("/o/bag"))) == [
+        sys.executable, "-m", "trials.recorder", "--ros-args", "-p", "out:=/o/bag",
+        "-p", "sched_idle:=false", "-p", f"nice:={OBSERVER_NICE}"]
+    assert recorder_command(cfg(record=Path("/o/bag"), realtime=True)) == [
+        sys.executable, "-m", "trials.recorder", "--ros-args", "-p", "out:=/o/bag"]
+    with pytest.raises(ValueError, match="records no bag"):
+        recorder_command(cfg())
+
+
+def test_the_recorder_listens_to_the_observed_topics_or_to_the_composed_graphs_tap():
+    assert recorder_topics(cfg()) == TRIAL_OBSERVED
+    composed = recorder_topics(cfg(composed=True))
+    assert TAP in composed and not set(composed) & set(TAP_TOPICS)
+    assert {ODOM, CLOCK, TRIAL_INFO} <= set(composed)
+
+
+def test_the_commands_need_no_working_directory():
+    """Every child is this interpreter running a module (``-m``), every path as given: nothing is
+    relative to a checkout."""
+    c = cfg(record=Path("/o/bag"))
+    for cmd in (bridge_command(c), graph_command(c), recorder_command(c)):
+        assert cmd[:2] == [sys.executable, "-m"]
+        assert all(isinstance(a, str) for a in cmd)
