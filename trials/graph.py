@@ -17,12 +17,21 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 from collections.abc import Sequence
 from pathlib import Path
 
-NODES = ("state_estimator", "phase_detector", "energy_planner", "kick_controller", "swing_generator")
-STOP_GRACE_S = 5.0
+from msgs_py.topics import (
+    CONTROLLERS,
+    ENERGY_PLANNER,
+    KICK_CONTROLLER,
+    PHASE_DETECTOR,
+    STATE_ESTIMATOR,
+    SWING_GENERATOR,
+)
+from walker_ros.processes import ProcessGroup, python_env
+
+NODES = CONTROLLERS  # the five controllers, in start order
+STOP_GRACE_S = 5.0  # each of SIGINT and SIGTERM gets this long before the next signal
 
 
 def node_command(name: str, params_files: Sequence[Path], ros_args: Sequence[str] = ()) -> list[str]:
@@ -38,54 +47,40 @@ def _pump(name: str, stream, out) -> None:
         out.flush()
 
 
-def _stop(procs: dict[str, subprocess.Popen], log) -> None:
-    """SIGINT every live child, then SIGTERM, then SIGKILL, each after STOP_GRACE_S."""
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-        live = {n: p for n, p in procs.items() if p.poll() is None}
-        if not live:
-            return
-        for p in live.values():
-            p.send_signal(sig)
-        deadline = time.monotonic() + STOP_GRACE_S
-        while time.monotonic() < deadline and any(p.poll() is None for p in live.values()):
-            time.sleep(0.05)
-        if sig != signal.SIGKILL:
-            for n, p in live.items():
-                if p.poll() is None:
-                    log(f"{n} (pid {p.pid}) still running after {signal.Signals(sig).name}")
-
-
 def run_separate(params_files: Sequence[Path], ros_args: Sequence[str] = (), nodes: Sequence[str] = NODES,
                  out=sys.stderr, log=None) -> int:
     """Run the nodes as child processes until Ctrl-C/SIGTERM (status 0) or a child's death (status 1)."""
     log = log or (lambda msg: print(f"[walker graph] {msg}", file=out, flush=True))
-    env = dict(os.environ)
+    env = python_env()
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    procs: dict[str, subprocess.Popen] = {}
     stop = threading.Event()
     # Own handlers for both: a shell starts background jobs with SIGINT ignored, and Ctrl-C must still work.
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     status = 0
     try:
-        for name in nodes:
-            p = subprocess.Popen(node_command(name, params_files, ros_args), stdout=subprocess.PIPE,
-                                 stderr=subprocess.STDOUT, text=True, env=env)
-            procs[name] = p
-            threading.Thread(target=_pump, args=(name, p.stdout, out), daemon=True).start()
-            log(f"started {name} (pid {p.pid})")
-        while not stop.is_set():
-            dead = [(n, p.returncode) for n, p in procs.items() if p.poll() is not None]
-            if dead:
-                log("; ".join(f"{n} exited with status {rc}" for n, rc in dead) + ": stopping the graph")
-                status = 1
-                break
-            stop.wait(0.1)
-    except KeyboardInterrupt:
-        pass
+        # the nodes stay in this runner's process group (session=False): a trial that stops the runner's
+        # group (trials.trial) takes any node left behind by a runner that died first
+        with ProcessGroup(grace_s=STOP_GRACE_S, term_grace_s=STOP_GRACE_S, log=log) as group:
+            try:
+                for name in nodes:
+                    p = group.start(node_command(name, params_files, ros_args), name=name, session=False,
+                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+                    threading.Thread(target=_pump, args=(name, p.stdout, out), daemon=True).start()
+                    log(f"started {name} (pid {p.pid})")
+                while not stop.is_set():
+                    dead = group.exited()
+                    if dead:
+                        log("; ".join(f"{group.name(p)} exited with status {p.returncode}" for p in dead)
+                            + ": stopping the graph")
+                        status = 1
+                        break
+                    stop.wait(0.1)
+            except KeyboardInterrupt:
+                pass
+            finally:  # before the group's stop, as before: a Ctrl-C now interrupts the stop
+                for sig, handler in previous.items():
+                    signal.signal(sig, handler)
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-        _stop(procs, log)
         log("stopped")
     return status
 
@@ -103,11 +98,11 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
     from walker_ros.runtime import executor_kind, make_executor, rclpy_session, spin_until_shutdown
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    factories = {"state_estimator": ("nodes.state_estimator", "StateEstimatorNode"),
-                 "phase_detector": ("nodes.phase_detector", "PhaseDetector"),
-                 "energy_planner": ("nodes.energy_planner", "EnergyPlanner"),
-                 "kick_controller": ("nodes.kick_controller", "KickController"),
-                 "swing_generator": ("nodes.swing_generator", "SwingGenerator")}
+    factories = {STATE_ESTIMATOR: ("nodes.state_estimator", "StateEstimatorNode"),
+                 PHASE_DETECTOR: ("nodes.phase_detector", "PhaseDetector"),
+                 ENERGY_PLANNER: ("nodes.energy_planner", "EnergyPlanner"),
+                 KICK_CONTROLLER: ("nodes.kick_controller", "KickController"),
+                 SWING_GENERATOR: ("nodes.swing_generator", "SwingGenerator")}
     argv = ["walker", "--ros-args"] + [a for f in params_files for a in ("--params-file", str(f))]
     try:
         executor_kind()  # checked before any node exists
