@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -45,6 +44,7 @@ from bench_graph_latency import STANDING  # noqa: E402
 from msgs_py.joints import JointSample, encode_joint_state  # noqa: E402
 from msgs_py.tap import TAP, TAP_PERIOD_S, TAP_TOPICS  # noqa: E402
 from walker_ros.intra import IntraProcess, Tap  # noqa: E402
+from walker_ros.processes import ProcessGroup  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 LISTENER = """
@@ -82,10 +82,19 @@ def _nodes(bus):
 
 
 def run_case(case: str, samples: int) -> dict:
-    listener = None
-    if CASES[case]:
-        listener = subprocess.Popen([sys.executable, "-c", LISTENER, *CASES[case]], cwd=ROOT,
-                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    with ProcessGroup(grace_s=15.0) as group:  # the listener, stopped on the way out
+        if CASES[case]:
+            group.start([sys.executable, "-c", LISTENER, *CASES[case]], cwd=ROOT, stdout=subprocess.DEVNULL,
+                        stderr=subprocess.DEVNULL)
+        times, commands = _measure(case, samples)
+    assert min(commands) >= samples, commands  # both controllers answered every sample
+    return {"case": case, "samples": samples,
+            "median_us": round(float(np.median(times)) * 1e6, 1),
+            "p99_us": round(float(np.percentile(times, 99)) * 1e6, 1)}
+
+
+def _measure(case: str, samples: int) -> tuple[np.ndarray, tuple[int, int]]:
+    """The composed chain's time per sample (s), and how many commands each controller sent."""
     rclpy.init(args=["bench", "--ros-args", *(a for f in ("robot", "gait", "swing")
                                              for a in ("--params-file", str(ROOT / "params" / f"{f}.yaml")))])
     try:
@@ -118,17 +127,7 @@ def run_case(case: str, samples: int) -> dict:
             n.destroy_node()
     finally:
         rclpy.try_shutdown()
-        if listener is not None:
-            listener.send_signal(signal.SIGINT)
-            try:
-                listener.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                listener.kill()
-                listener.wait()
-    assert min(commands) >= samples, commands  # both controllers answered every sample
-    return {"case": case, "samples": samples,
-            "median_us": round(float(np.median(times)) * 1e6, 1),
-            "p99_us": round(float(np.percentile(times, 99)) * 1e6, 1)}
+    return times, commands
 
 
 def main() -> None:

@@ -40,7 +40,6 @@ import gc
 import json
 import os
 import shlex
-import signal
 import struct
 import subprocess
 import sys
@@ -60,6 +59,7 @@ from msgs_py.joints import JointSample, encode_joint_state  # noqa: E402
 from msgs_py.tap import TAP, TAP_TOPICS  # noqa: E402
 from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES  # noqa: E402
 from trials.recorder import subscribes as recorder_subscribes  # noqa: E402
+from walker_ros.processes import ProcessGroup  # noqa: E402
 from walker_ros.runtime import make_executor  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -71,6 +71,7 @@ RT_OPTIONS = ("rt_priority:=20", "mlockall:=true", "gc_freeze:=true")
 MODES = ("floor", "separate", "separate_rt", "composed", "composed_rt")
 #: run only when named: the composed graph with its nodes exchanging the walker topics over DDS
 EXTRA_MODES = ("composed_dds",)
+STOP_GRACE_S = 15.0  # SIGINT to a benched process, then SIGTERM/SIGKILL (walker_ros.processes)
 SETTLE_S = 3.0  # --interleave: seconds between a recorder's start or stop and the next window
 BOOTSTRAP = 1000  # resamplings of the pairs for the pooled recording cost's interval
 STANDING = {"boom_x": 0.0, "boom_z": 0.45, "boom_pitch": 0.0, "left_hip": 0.33, "right_hip": -0.33,
@@ -115,20 +116,8 @@ for topic in sys.argv[1:]:
 """ + _SPIN
 
 
-def _start(cmd: list[str]) -> subprocess.Popen:
-    return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-
-
-def _stop(procs: list[subprocess.Popen]) -> None:
-    for p in procs:
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    for p in procs:
-        try:
-            p.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
+def _start(group: ProcessGroup, cmd: list[str]) -> subprocess.Popen:
+    return group.start(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
 def _stats(lat: np.ndarray, sent: int, rate_hz: float) -> dict:
@@ -235,12 +224,13 @@ def _wait_for_recorder(topic: str, timeout_s: float = 30.0, node=None) -> None:
         time.sleep(0.1)
 
 
-def _graph_procs(mode: str) -> tuple[list[subprocess.Popen], tuple[str, str]]:
-    """Start ``mode``'s processes (the relays, or ``walker graph``); (them, (bridge out, bridge in))."""
+def _graph_procs(group: ProcessGroup, mode: str) -> tuple[str, str]:
+    """Start ``mode``'s processes (the relays, or ``walker graph``) in ``group``; (bridge out, bridge
+    in)."""
     if mode == "floor":
-        return ([_start([sys.executable, "-c", RELAY, "/bench/a", "/bench/b", "relay_a"]),
-                 _start([sys.executable, "-c", RELAY, "/bench/b", "/bench/c", "relay_b"])],
-                ("/bench/a", "/bench/c"))
+        _start(group, [sys.executable, "-c", RELAY, "/bench/a", "/bench/b", "relay_a"])
+        _start(group, [sys.executable, "-c", RELAY, "/bench/b", "/bench/c", "relay_b"])
+        return "/bench/a", "/bench/c"
     cmd = [sys.executable, "-m", "trials.cli", "graph"]
     if mode.startswith("composed"):
         cmd.append("--composed")
@@ -248,7 +238,8 @@ def _graph_procs(mode: str) -> tuple[list[subprocess.Popen], tuple[str, str]]:
         cmd.append("--no-intra-process")
     if mode.endswith("_rt"):
         cmd += ["--ros-args", *(a for opt in RT_OPTIONS for a in ("-p", opt))]
-    return [_start(cmd)], (JOINT_STATES, JOINT_COMMANDS)
+    _start(group, cmd)
+    return JOINT_STATES, JOINT_COMMANDS
 
 
 def _tapped(mode: str) -> bool:
@@ -256,10 +247,11 @@ def _tapped(mode: str) -> bool:
     return mode.startswith("composed") and mode != "composed_dds"
 
 
-def _start_recorder(mode: str, recorder_params: tuple[str, ...], recorder_wrap: tuple[str, ...],
+def _start_recorder(group: ProcessGroup, mode: str, recorder_params: tuple[str, ...],
+                    recorder_wrap: tuple[str, ...],
                     null_recorder: bool) -> tuple[subprocess.Popen, Path | None]:
     """Start the recorder (trials.recorder, every default topic, as in a walker trial, into a temporary
-    bag) or the null recorder; (its process, the bag or None)."""
+    bag) or the null recorder in ``group``; (its process, the bag or None)."""
     import tempfile
 
     if null_recorder:
@@ -268,7 +260,7 @@ def _start_recorder(mode: str, recorder_params: tuple[str, ...], recorder_wrap: 
         bag_dir = Path(tempfile.mkdtemp(prefix="bench_rec_")) / "bag"
         cmd = [sys.executable, "-m", "trials.recorder", "--ros-args", "-p", f"out:={bag_dir}",
                *(a for param in recorder_params for a in ("-p", param))]
-    return _start([*recorder_wrap, *cmd]), bag_dir
+    return _start(group, [*recorder_wrap, *cmd]), bag_dir
 
 
 def _recorded_joint_states(bag_dir: Path | None) -> int | None:
@@ -293,18 +285,15 @@ def _recorded_joint_states(bag_dir: Path | None) -> int | None:
 def run(mode: str, rate_hz: float, duration_s: float, record: bool = False,
         recorder_params: tuple[str, ...] = (), recorder_wrap: tuple[str, ...] = (),
         null_recorder: bool = False) -> dict:
-    procs, topics = _graph_procs(mode)
     bag_dir = None
-    try:
+    with ProcessGroup(grace_s=STOP_GRACE_S) as group:  # the graph (and the recorder) stopped on the way out
+        topics = _graph_procs(group, mode)
         if record:
-            recorder, bag_dir = _start_recorder(mode, recorder_params, recorder_wrap, null_recorder)
-            procs.append(recorder)
+            _, bag_dir = _start_recorder(group, mode, recorder_params, recorder_wrap, null_recorder)
         time.sleep(4.0)  # let the processes start and discover each other
         if record:  # and the recorder take its control-rate topics: its start-up is not recording's cost
             _wait_for_recorder(TAP if _tapped(mode) else JOINT_STATES)
         row = {"mode": mode + ("+record" if record else ""), **measure(*topics, rate_hz, duration_s)}
-    finally:
-        _stop(procs)
     kept = _recorded_joint_states(bag_dir)
     if kept is not None:
         row["recorded_joint_states"] = kept
@@ -320,7 +309,7 @@ def run_interleaved(mode: str, rate_hz: float, window_s: float, pairs: int,
     its start-up and the closing of its bag are not in any window. One graph and one bridge for all the
     windows: the run-to-run differences of separate runs (where the processes land, how quickly they
     discover each other) are not in the comparison."""
-    procs, topics = _graph_procs(mode)
+    group = ProcessGroup(grace_s=STOP_GRACE_S)
     order = [(False, True) if k % 2 == 0 else (True, False) for k in range(pairs)]  # P R, R P, P R, ...
     windows: list[tuple[bool, int, int, int | None]] = []  # (recorded, start ns, end ns, kept)
 
@@ -332,15 +321,15 @@ def run_interleaved(mode: str, rate_hz: float, window_s: float, pairs: int,
 
         def stop_recorder() -> None:  # and give its windows the count its bag kept
             recorder, bag_dir, first = running
-            _stop([recorder])
+            group.stop([recorder])
             kept = _recorded_joint_states(bag_dir)
             windows[first:] = [w[:3] + (kept,) for w in windows[first:]]
 
         try:
             for recorded in [w for pair in order for w in pair]:
                 if recorded and running is None:
-                    running = (*_start_recorder(mode, recorder_params, recorder_wrap, null_recorder),
-                               len(windows))
+                    running = (*_start_recorder(group, mode, recorder_params, recorder_wrap,
+                                                null_recorder), len(windows))
                     _wait_for_recorder(TAP if _tapped(mode) else JOINT_STATES, node=probe)
                     time.sleep(settle_s)
                 elif not recorded and running is not None:
@@ -356,11 +345,10 @@ def run_interleaved(mode: str, rate_hz: float, window_s: float, pairs: int,
             probe.destroy_node()
             rclpy.try_shutdown(context=context)
 
-    try:
+    with group:  # the graph stopped on the way out
+        topics = _graph_procs(group, mode)
         time.sleep(4.0)  # let the graph start and discover the bridge
         whole = measure(*topics, rate_hz, 0.0, schedule=schedule)
-    finally:
-        _stop(procs)
     rows = []
     for recorded, start, end, kept in windows:
         sent = int(np.count_nonzero((whole["_sent"] >= start) & (whole["_sent"] < end)))

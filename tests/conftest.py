@@ -88,17 +88,11 @@ def ros():
 
 
 def stop_process(proc, timeout: float = 20.0) -> None:
-    """End a child we started: SIGINT (a clean ROS shutdown), SIGKILL if it has not exited in ``timeout``."""
-    import signal
-    import subprocess
+    """End a child we started: SIGINT (a clean ROS shutdown), then SIGTERM and SIGKILL if it has not exited
+    in ``timeout`` (walker_ros.processes.stop, the project's one way to stop a child)."""
+    from walker_ros.processes import stop
 
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+    stop([proc], grace_s=timeout)
 
 
 def run_python_json(code: str):
