@@ -35,6 +35,18 @@ def test_status_reports_every_joint(repo_root):
     assert fields <= set(report["joints"]["left_hip"])
 
 
+def test_the_can_options_come_after_the_subcommand_too(repo_root):
+    """``walker can status --emulate --json`` is ``walker can --emulate --json status``: same JSON."""
+    rc, out, err = walker_can(repo_root, "status", "--emulate", "--json")
+    assert rc == 0, err
+    after = json.loads(out)  # stdout holds only the JSON
+    rc, out, err = walker_can(repo_root, "--emulate", "--json", "status")
+    assert rc == 0, err
+    before = json.loads(out)
+    assert set(after) == set(before) and set(after["joints"]) == set(before["joints"])
+    assert (after["state"], after["problems"]) == (before["state"], before["problems"]) == ("inactive", [])
+
+
 def test_jog_moves_one_joint_by_a_small_step_and_refuses_a_big_one(repo_root):
     rc, out, err = walker_can(repo_root, "--emulate", "--json", "jog", "left_leg", "--by", "0.01")
     assert rc == 0, err

@@ -1,0 +1,199 @@
+"""What the ``walker`` subcommands share: the log, the argparse types (:func:`float_in` and the bounded
+floats of the parameter specs, :func:`float_spec`; the target lists), the params files and the walking
+parameters they make, the options a group's subcommands take after the subcommand too
+(:func:`share_options`), and the contract of the reporting subcommands (:func:`reporting`): with
+``--json`` stdout holds only the JSON document, progress goes to stderr; exit status 0 on success, 2 on a
+parameter error (the message names the file and key), 1 on a failure."""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from walker_config import DEFAULT_PARAMS, ParamError, param_specs, params_file
+
+#: the help of every --params-file (walker graph, trial, sweep)
+PARAMS_FILES_HELP = ("ROS params file, repeatable (default: "
+                     + ", ".join(f"params/{name}" for name in DEFAULT_PARAMS) + ")")
+
+
+def log(msg: str) -> None:
+    print(f"[walker] {msg}", file=sys.stderr, flush=True)
+
+
+def num(x) -> str:
+    return "-" if x is None or x != x else f"{x:.4f}"  # None or NaN: not measured
+
+
+def _g(x: float) -> str:
+    return f"{x:g}"
+
+
+class FloatIn:
+    """The argparse type of :func:`float_in`; ``limits`` says the range (``> 0``, ``in [0, 2]``)."""
+
+    def __init__(self, lo: float | None, hi: float | None, lo_open: bool, label: str, unit: str):
+        if lo is None and hi is None:
+            raise ValueError("float_in: give lo, hi or both")
+        self.lo, self.hi, self.lo_open, self.label, self.unit = lo, hi, lo_open, label, unit
+        if lo is not None and hi is not None:
+            self.limits = f"in {'(' if lo_open else '['}{_g(lo)}, {_g(hi)}]"
+        elif lo is not None:
+            self.limits = f"{'>' if lo_open else '>='} {_g(lo)}"
+        else:
+            self.limits = f"<= {_g(hi)}"
+
+    def admits(self, value: float) -> bool:
+        """Whether ``value`` is in range (NaN never is)."""
+        if self.lo is not None and not (value > self.lo if self.lo_open else value >= self.lo):
+            return False
+        return self.hi is None or value <= self.hi
+
+    def __call__(self, text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not self.admits(value):
+            raise argparse.ArgumentTypeError(f"{self.label + ' ' if self.label else ''}must be a number "
+                                             f"{self.limits}{' ' + self.unit if self.unit else ''}, "
+                                             f"got {text!r}")
+        return value
+
+    def __repr__(self) -> str:
+        return f"float_in({self.limits})"
+
+
+def float_in(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False, label: str = "",
+             unit: str = "") -> FloatIn:
+    """An argparse type: a float in ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``; a bound of None is
+    none), else ``"[label ]must be a number <range>[ unit], got '<text>'"``. No finiteness check: ``inf``
+    passes a bound it satisfies, as ``float`` would."""
+    return FloatIn(lo, hi, lo_open, label, unit)
+
+
+def float_spec(cls: type, name: str, *, label: str = "", unit: bool = False) -> FloatIn:
+    """:func:`float_in` with the range of the parameter spec ``cls.name`` (walker_config.spec), so the
+    command line admits what the parameter files do; ``unit``: name the spec's unit in the message."""
+    s = param_specs(cls)[name]
+    return float_in(s["lo"], s["hi"], lo_open=s["lo_open"], label=label, unit=s["unit"] if unit else "")
+
+
+POSITIVE = float_in(0.0, lo_open=True)  # "must be a number > 0"
+NONNEGATIVE = float_in(0.0)  # "must be a number >= 0"
+
+
+def targets(text: str) -> list[float]:
+    """``a:b:step`` (inclusive) or a comma list."""
+    try:
+        if ":" in text:
+            a, b, step = (float(x) for x in text.split(":"))
+            if step <= 0 or b < a:
+                raise ValueError
+            n = int(round((b - a) / step)) + 1
+            return [round(a + k * step, 10) for k in range(n)]
+        return [float(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"targets must be START:STOP:STEP or a comma list, got {text!r}"
+                                         ) from None
+
+
+def add_json(p: argparse.ArgumentParser, help: str = "print only the JSON result on stdout") -> None:
+    p.add_argument("--json", action="store_true", help=help)
+
+
+def add_params_files(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--params-file", dest="params_files", type=Path, action="append", help=PARAMS_FILES_HELP)
+
+
+def params_files(args) -> list[Path]:
+    """``--params-file ...``, or the default list (walker_config.DEFAULT_PARAMS)."""
+    return args.params_files or [params_file(n) for n in DEFAULT_PARAMS]
+
+
+def walking_params(args):
+    """(files, robot, gait, swing, contact) from ``--params-file`` (see :func:`params_files`); ParamError
+    for a missing file or a bad key."""
+    from gait.params import ContactParams, GaitParams, RobotParams, SwingParams
+
+    files = params_files(args)
+    for f in files:
+        if not f.is_file():
+            raise ParamError(f"params file {f} not found")
+    robot, gait, swing, contact = RobotParams(), GaitParams(), SwingParams(), ContactParams()
+    for f in files:  # each file may hold any of the sections; later files win, as with --params-file
+        robot = _merge(robot, f)
+        gait = _merge(gait, f)
+        swing = _merge(swing, f)
+        contact = _merge(contact, f)
+    gait.validate_against(robot)
+    return files, robot, gait, swing, contact
+
+
+def _merge(current, path: Path):
+    import dataclasses
+
+    import yaml
+
+    from walker_config import from_mapping, unwrap_ros_params
+
+    data = unwrap_ros_params(yaml.safe_load(path.read_text()) or {})
+    names = set(param_specs(type(current)))
+    mine = {k: v for k, v in data.items() if k in names}
+    if not mine:
+        return current
+    return from_mapping(type(current), {**dataclasses.asdict(current), **mine}, str(path))
+
+
+def share_options(parser: argparse.ArgumentParser) -> None:
+    """Let ``parser``'s own options come after its subcommand too: ``walker can status --json`` as
+    ``walker can --json status``. The argparse parent-parser trick, applied to a parser already built
+    (``walker can``'s comes from hardware_bridge.cli.add_parser): each subcommand gets a copy of every
+    option with the default SUPPRESS, so an option given after the subcommand sets the value and one not
+    given there leaves what came before it (or the default) in place."""
+    subcommands = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    shared = [a for a in parser._actions if a.option_strings and not isinstance(a, argparse._HelpAction)]
+    for action in subcommands:
+        for child in dict.fromkeys(action.choices.values()):  # an alias maps to its parser again
+            for option in shared:
+                mine = copy.copy(option)
+                mine.default = argparse.SUPPRESS
+                child._add_action(mine)
+
+
+def reporting(command: Callable[[argparse.Namespace], dict], saved_as: str | None = None
+              ) -> Callable[[argparse.Namespace], int]:
+    """The exit status of a reporting subcommand (reproduce, trial, report, sweep), whose ``command``
+    returns the JSON document: 2 after a ParamError, 1 after a RuntimeError (both named on stderr), else 0;
+    ``saved_as``: also written into ``--out DIR`` when that is given; with ``--json`` the document (with
+    ``wall_s``) is all of stdout."""
+
+    def run(args: argparse.Namespace) -> int:
+        t0 = time.perf_counter()
+        try:
+            report = command(args)
+        except ParamError as err:
+            print(f"walker: parameter error: {err}", file=sys.stderr)
+            return 2
+        except RuntimeError as err:
+            print(f"walker {args.command}: {err}", file=sys.stderr)
+            return 1
+        if saved_as and getattr(args, "out", None):
+            args.out.mkdir(parents=True, exist_ok=True)
+            path = args.out / saved_as
+            path.write_text(json.dumps(report, indent=1) + "\n")
+            log(f"wrote {path}")
+        log(f"done in {time.perf_counter() - t0:.1f} s")
+        if args.json:
+            report["wall_s"] = round(time.perf_counter() - t0, 3)
+            json.dump(report, sys.stdout, indent=1)
+            sys.stdout.write("\n")
+        return 0
+
+    return run

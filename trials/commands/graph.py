@@ -1,0 +1,31 @@
+"""``walker graph``: the five controller nodes (trials.graph), as separate processes or ``--composed``."""
+
+from __future__ import annotations
+
+import sys
+
+from trials.commands.common import add_params_files, params_files
+
+
+def add_parser(sub) -> None:
+    gr = sub.add_parser("graph", help="run the five controller nodes (separate processes, or --composed)")
+    gr.add_argument("--composed", action="store_true", help="all nodes in one process, one executor")
+    gr.add_argument("--no-intra-process", dest="intra_process", action="store_false",
+                    help="with --composed: the nodes exchange the walker topics over DDS, as separate "
+                         "processes do, instead of in-process (walker_ros/intra.py)")
+    add_params_files(gr)
+    gr.epilog = "Everything after --ros-args goes to every node, e.g. --ros-args -p use_sim_time:=true"
+    gr.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from trials.graph import run_composed, run_separate
+
+    files = params_files(args)
+    for f in files:
+        if not f.is_file():
+            print(f"walker graph: params file {f} not found", file=sys.stderr)
+            return 2
+    if not args.composed:
+        return run_separate(files, args.ros_args)
+    return run_composed(files, args.ros_args, intra_process=args.intra_process)

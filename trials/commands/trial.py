@@ -1,0 +1,194 @@
+"""``walker trial``: a walking trial -- the MuJoCo robot through the node graph (trials.trial), or with
+``--batch`` the same controller code without ROS (trials.batch) -- its bag, report and summary."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+from pathlib import Path
+
+from gait.params import GaitParams
+from gait.steps import mean_sd, steady_speeds
+from trials.commands.common import (
+    NONNEGATIVE,
+    POSITIVE,
+    add_json,
+    add_params_files,
+    float_spec,
+    log,
+    num,
+    reporting,
+    walking_params,
+)
+from walker_config import ParamError, params_file
+
+SPEED = float_spec(GaitParams, "target_speed_mps", label="speed", unit=True)  # in [0, 2] m/s
+STRIDE = float_spec(GaitParams, "la_iv_m")  # the stride: > 0
+
+
+def add_walking_options(p: argparse.ArgumentParser) -> None:
+    """--duration, --params-file, --json: what ``walker trial`` and ``walker sweep`` share."""
+    p.add_argument("--duration", type=POSITIVE, default=20.0, help="simulated seconds (default: 20)")
+    add_params_files(p)
+    add_json(p)
+
+
+def _push(text: str):
+    from trials.batch import parse_push
+
+    try:
+        return parse_push(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def _step_length(text: str) -> tuple[float, float]:
+    parts = text.split(":")
+    try:
+        t, length = (float(x) for x in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--step-length takes T:L (s, m), got {text!r}") from None
+    if not (NONNEGATIVE.admits(t) and STRIDE.admits(length)):
+        raise argparse.ArgumentTypeError(f"--step-length {text}: T must be {NONNEGATIVE.limits} s and L "
+                                         f"{STRIDE.limits} m")
+    return t, length
+
+
+def _speed_at(text: str) -> tuple[float, float]:
+    try:
+        t, v = text.split(":")
+        return float(t), SPEED(v)
+    except (ValueError, argparse.ArgumentTypeError):
+        raise argparse.ArgumentTypeError(f"--speed-at takes T:V (s, m/s), got {text!r}") from None
+
+
+def add_parser(sub) -> None:
+    tri = sub.add_parser("trial", help="a walking trial: the MuJoCo robot through the node graph (or "
+                         "--batch: the same controller code without ROS)")
+    tri.add_argument("--robot", choices=("sim", "can-emulated"), default="sim",
+                     help="sim: the MuJoCo sim bridge; can-emulated: the CAN hardware bridge on virtual "
+                          "buses against the motor emulator driving the MuJoCo robot (CAN-in-the-loop) "
+                          "(default: sim)")
+    tri.add_argument("--speed", type=SPEED, default=0.3, help="target speed, m/s (default: 0.3)")
+    add_walking_options(tri)
+    tri.add_argument("--push", dest="pushes", type=_push, action="append", default=[],
+                     metavar="T:F[:D]|@STEP:F[:D]",
+                     help="push the torso with F N (+ forward) at sim time T s, or at the midstance of step "
+                          "STEP, for D s (default 0.15); repeatable")
+    tri.add_argument("--speed-at", dest="speed_schedule", type=_speed_at, action="append", default=[],
+                     metavar="T:V", help="publish /cmd_vel V m/s at sim time T s; repeatable")
+    tri.add_argument("--step-length", dest="stride_schedule", type=_step_length, action="append", default=[],
+                     metavar="T:L", help="from sim time T s, steps of stride L m (seed 2's step-to-step "
+                                         "command, /walker/step_length); repeatable")
+    tri.add_argument("--floor-friction", type=POSITIVE, metavar="MU",
+                     help="sliding friction of the sim floor (default: the model's 1.0), also the contact "
+                          "monitor's friction_mu (the sim bridge's floor_friction, the phase detector's "
+                          "friction_mu)")
+    tri.add_argument("--start", choices=("push", "standing"), default="push",
+                     help="push: from the ready pose with the start push (the default); standing: from the "
+                          "standing pose, the energy planner's ~/start at sim time 0.5 s (the rear leg "
+                          "turns the hip forward, then the robot falls into the gait)")
+    tri.add_argument("--stop-at", type=NONNEGATIVE, metavar="T",
+                     help="call the energy planner's ~/stop at sim time T s: the last step's stride from "
+                          "foot-placement estimation (seed 2 B.10), then standing; the summary adds "
+                          "stopped, final_speed and stop")
+    tri.add_argument("--terrain", default="flat", metavar="flat|stairs:H:N",
+                     help="the ground: flat, or stairs:H:N -- N steps of H m up (the first riser at 1.2 m, "
+                          "treads 0.6 m), a landing, N steps down; the sim's scene and the energy planner's "
+                          "terrain hint (seed 2 §4) (default: flat)")
+    tri.add_argument("--composed", action="store_true", help="the five nodes in one process")
+    tri.add_argument("--realtime", action="store_true", help="wall-paced sim instead of lockstep")
+    tri.add_argument("--batch", action="store_true", help="no ROS: gait.controller against the simulator")
+    tri.add_argument("--no-record", dest="record", action="store_false",
+                     help="no bag and no report (through the graph a trial records both by default)")
+    tri.add_argument("--out", type=Path, metavar="DIR",
+                     help="trial directory: trial.json, bag/ and report/ (default: out/trials/<date>_<time>)")
+    tri.set_defaults(run=reporting(_trial, saved_as="trial.json"))
+
+
+def _check(args) -> None:
+    """The combinations refused before anything runs (ParamError)."""
+    if args.batch and args.robot != "sim":
+        raise ParamError(f"--batch runs the ROS-free simulator: it has no --robot {args.robot}")
+    if args.start == "standing" and args.robot != "sim":
+        raise ParamError(f"--start standing: the {args.robot} robot starts hanging in its harness; only the "
+                         f"sim starts from the standing pose")
+    if args.terrain != "flat" and args.robot != "sim":
+        raise ParamError(f"--terrain {args.terrain}: the {args.robot} robot's emulated plant has a flat "
+                         f"floor")
+    if args.stop_at is not None and args.stop_at >= args.duration:
+        raise ParamError(f"--stop-at {args.stop_at}: not before the end of the trial (--duration "
+                         f"{args.duration})")
+
+
+def _trial(args) -> dict:
+    files, robot, gait, swing, contact = walking_params(args)
+    if args.floor_friction is not None:  # the monitor's cone (A.10) is the floor's
+        contact = dataclasses.replace(contact, friction_mu=args.floor_friction)
+    args.out = args.out or Path("out") / "trials" / time.strftime("%Y%m%d_%H%M%S")
+    if (args.out / "bag").exists():
+        raise ParamError(f"--out {args.out}: it already holds a bag (choose another directory)")
+    from gait.terrain import Terrain
+
+    Terrain.parse(args.terrain)  # a malformed --terrain is a parameter error before anything runs
+    gait = dataclasses.replace(gait, target_speed_mps=args.speed, terrain=args.terrain)
+    from gait.planner import StepPlanner
+
+    planner = StepPlanner(robot, gait)
+    for _, stride in args.stride_schedule:  # refuse a stride the robot cannot take before anything runs
+        planner.stride_gait(stride)
+
+    def progress(step) -> None:
+        log(f"step {step.index:3d}  t {step.t:7.3f} s  midstance {step.midstance_speed:6.3f} m/s  "
+            f"length {step.step_length:6.3f} m  period {step.period:5.3f} s")
+
+    _check(args)
+    if args.batch:
+        from trials.batch import run_trial
+
+        result = run_trial(robot, gait, swing, duration_s=args.duration, pushes=args.pushes,
+                           speed_schedule=args.speed_schedule, stride_schedule=args.stride_schedule,
+                           on_step=progress, contact=contact,
+                           floor_friction=args.floor_friction, start=args.start, stop_at_s=args.stop_at)
+        mode = "batch"
+    else:
+        from trials.trial import GraphTrialConfig, run_graph_trial
+
+        mode = ("composed" if args.composed else "separate") + (" realtime" if args.realtime else " lockstep")
+        info = {"robot": args.robot, "target_speed": args.speed, "duration_s": args.duration, "mode": mode,
+                "floor_friction": args.floor_friction, "start": args.start, "stop_at": args.stop_at,
+                "terrain": args.terrain,
+                "speed_schedule": [list(x) for x in args.speed_schedule],
+                "step_length_schedule": [list(x) for x in args.stride_schedule],
+                "pushes": [p.as_dict() for p in args.pushes],
+                "params": {"robot": dataclasses.asdict(robot), "gait": dataclasses.asdict(gait),
+                           "swing": dataclasses.asdict(swing)}}
+        bag = args.out / "bag" if args.record else None
+        cfg = GraphTrialConfig(args.speed, args.duration, args.pushes, args.speed_schedule, args.composed,
+                               args.realtime, files, params_file("sim.yaml"), record=bag, info=info,
+                               robot=args.robot, floor_friction=args.floor_friction,
+                               stride_schedule=args.stride_schedule, start=args.start,
+                               stop_at_s=args.stop_at, terrain=args.terrain)
+        result = run_graph_trial(cfg, log, progress)
+    report = result.as_dict()
+    if not args.batch and args.record:
+        from trials.report import report as write_report
+
+        log(f"bag: {bag}")
+        _, written = write_report(bag, args.out / "report")
+        report.update(bag=str(bag), report=str(args.out / "report"))
+        log(f"report: {args.out / 'report'} ({len(written)} files)")
+    mean, sd = mean_sd(steady_speeds(result.steps))
+    report.update(robot=args.robot, mode=mode, steady_mean_speed=mean, steady_sd_speed=sd,
+                  real_time_factor=round(result.sim_s / result.wall_s, 3) if result.wall_s else None)
+    if not args.json:
+        print(f"{mode} trial at {args.speed} m/s: {len(result.steps)} steps in {result.sim_s:.2f} s sim, "
+              f"{result.wall_s:.1f} s wall (RTF {report['real_time_factor']}); steady midstance speed "
+              f"{num(mean)} ± {num(sd)} m/s; swing CoM RMS {num(result.swing_rms_m)} m"
+              + (f"; FELL: {result.fall_reason}" if result.fell else "")
+              + (f"; stopped {result.stopped}, final speed {num(result.final_speed)} m/s"
+                 if args.stop_at is not None else "")
+              + (f"; {len(report.get('contact_events') or [])} contact event(s)"
+                 if report.get("contact_events") else ""))
+    return report
