@@ -28,39 +28,61 @@ import sys
 import time
 from pathlib import Path
 
+from walker_config.argtypes import NONNEGATIVE, POSITIVE
+
 __all__ = ["add_parser", "run"]
 
 JOG_FRACTION = 0.1  # a jog moves at most this fraction of the joint's range
 EMULATED_REPLY_TIMEOUT_S = 0.1  # --emulate: how long a cycle waits for the emulator's replies (wall)
 
 
+def _options(suppress: bool) -> argparse.ArgumentParser:
+    """The options of ``walker can``, accepted before the subcommand and after it (``walker can status
+    --json``): the subcommands' copy has no defaults of its own (SUPPRESS), so an option given there
+    sets the value and one not given leaves what came before it, or the default."""
+    def default(value):
+        return argparse.SUPPRESS if suppress else value
+
+    p = argparse.ArgumentParser(add_help=False)
+    p.add_argument("--config", type=Path, default=default(None),
+                   help="CAN configuration (default: params/can.yaml)")
+    p.add_argument("--interface", choices=("socketcan", "virtual"), default=default(None),
+                   help="override the file's interface")
+    p.add_argument("--emulate", action="store_true", default=default(False),
+                   help="virtual buses + the motor emulator (dry run)")
+    p.add_argument("--period", type=POSITIVE, default=default(0.002),
+                   help="control period, s (default: 0.002)")
+    p.add_argument("--json", action="store_true", default=default(False),
+                   help="print only the JSON result on stdout")
+    return p
+
+
 def add_parser(sub) -> None:
     can = sub.add_parser("can", help="bring-up tools for the CAN motors (scan, status, zero, jog, ...)",
-                         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    can.add_argument("--config", type=Path, default=None, help="CAN configuration (default: params/can.yaml)")
-    can.add_argument("--interface", choices=("socketcan", "virtual"), help="override the file's interface")
-    can.add_argument("--emulate", action="store_true", help="virtual buses + the motor emulator (dry run)")
-    can.add_argument("--period", type=float, default=0.002, help="control period, s (default: 0.002)")
-    can.add_argument("--json", action="store_true", help="print only the JSON result on stdout")
+                         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+                         parents=[_options(suppress=False)])
     cs = can.add_subparsers(dest="can_command", required=True)
-    cs.add_parser("scan", help="which configured motors answer")
-    cs.add_parser("status", help="state of every joint's motor")
-    en = cs.add_parser("enable", help="arm and hold the measured position, then disable")
-    en.add_argument("--hold", type=float, default=2.0, metavar="S", help="seconds to hold (default: 2)")
-    cs.add_parser("disable", help="disable every motor")
-    ze = cs.add_parser("zero", help="set a motor's zero at its present position")
+    shared = [_options(suppress=True)]
+    cs.add_parser("scan", help="which configured motors answer", parents=shared)
+    cs.add_parser("status", help="state of every joint's motor", parents=shared)
+    en = cs.add_parser("enable", help="arm and hold the measured position, then disable", parents=shared)
+    en.add_argument("--hold", type=NONNEGATIVE, default=2.0, metavar="S", help="seconds to hold (default: 2)")
+    cs.add_parser("disable", help="disable every motor", parents=shared)
+    ze = cs.add_parser("zero", help="set a motor's zero at its present position", parents=shared)
     ze.add_argument("joint")
     ze.add_argument("--yes", action="store_true", help="do not ask for confirmation")
-    jo = cs.add_parser("jog", help="a small limited move of one joint")
+    jo = cs.add_parser("jog", help="a small limited move of one joint", parents=shared)
     jo.add_argument("joint")
     jo.add_argument("--by", type=float, required=True, metavar="D", help="rad or m, relative to now")
-    jo.add_argument("--speed", type=float, default=None, help="rad/s or m/s (default: 2 %% of the range /s)")
-    mo = cs.add_parser("monitor", help="live table until Ctrl-C")
-    mo.add_argument("--rate", type=float, default=10.0, help="refresh rate, Hz (default: 10)")
-    mo.add_argument("--duration", type=float, default=math.inf, help="stop after S s (default: never)")
-    bl = cs.add_parser("bus-load", help="bus load of one control cycle")
-    bl.add_argument("--rates", type=float, nargs="+", default=[500.0, 1000.0], help="Hz (default: 500 1000)")
-    bl.add_argument("--measure", type=float, default=0.0, metavar="S", help="also run S s of cycles")
+    jo.add_argument("--speed", type=float, default=None,
+                    help="rad/s or m/s, up to the joint's velocity_max (default: 2 %% of the range /s)")
+    mo = cs.add_parser("monitor", help="live table until Ctrl-C", parents=shared)
+    mo.add_argument("--rate", type=POSITIVE, default=10.0, help="refresh rate, Hz (default: 10)")
+    mo.add_argument("--duration", type=POSITIVE, default=math.inf, help="stop after S s (default: never)")
+    bl = cs.add_parser("bus-load", help="bus load of one control cycle", parents=shared)
+    bl.add_argument("--rates", type=POSITIVE, nargs="+", default=[500.0, 1000.0],
+                    help="Hz (default: 500 1000)")
+    bl.add_argument("--measure", type=NONNEGATIVE, default=0.0, metavar="S", help="also run S s of cycles")
 
 
 def _log(msg: str) -> None:

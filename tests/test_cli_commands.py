@@ -11,15 +11,9 @@ from gait.params import GaitParams, NumericalSimParams
 from msgs_py import topics
 from trials.cli import build_parser, main
 from trials.commands import reproduce, trial
-from trials.commands.common import (
-    NONNEGATIVE,
-    PARAMS_FILES_HELP,
-    POSITIVE,
-    float_in,
-    float_spec,
-    params_files,
-)
+from trials.commands.common import PARAMS_FILES_HELP, params_files
 from walker_config import DEFAULT_PARAMS, param_specs, params_file
+from walker_config.argtypes import NONNEGATIVE, POSITIVE, float_in, float_spec
 
 
 def parse(*argv):

@@ -4,16 +4,12 @@ subcommand: ``walker can --json status`` and ``walker can status --json`` are th
 
 from __future__ import annotations
 
-from trials.commands.common import share_options
-
 
 def add_parser(sub) -> None:
     from hardware_bridge.cli import add_parser as add_can_parser
 
     add_can_parser(sub)
-    can = sub.choices["can"]
-    share_options(can)
-    can.set_defaults(run=run)
+    sub.choices["can"].set_defaults(run=run)
 
 
 def run(args) -> int:

@@ -1,16 +1,13 @@
 """What the ``walker`` subcommands share: the log, the argparse types (:func:`float_in` and the bounded
 floats of the parameter specs, :func:`float_spec`; the target lists), the params files and the walking
-parameters they make, the options a group's subcommands take after the subcommand too
-(:func:`share_options`), and the contract of the reporting subcommands (:func:`reporting`): with
+parameters they make, and the contract of the reporting subcommands (:func:`reporting`): with
 ``--json`` stdout holds only the JSON document, progress goes to stderr; exit status 0 on success, 2 on a
 parameter error (the message names the file and key), 1 on a failure."""
 
 from __future__ import annotations
 
 import argparse
-import copy
 import json
-import math
 import sys
 import time
 from collections.abc import Callable
@@ -31,62 +28,6 @@ def num(x) -> str:
     return "-" if x is None or x != x else f"{x:.4f}"  # None or NaN: not measured
 
 
-def _g(x: float) -> str:
-    return f"{x:g}"
-
-
-class FloatIn:
-    """The argparse type of :func:`float_in`; ``limits`` says the range (``> 0``, ``in [0, 2]``)."""
-
-    def __init__(self, lo: float | None, hi: float | None, lo_open: bool, label: str, unit: str):
-        if lo is None and hi is None:
-            raise ValueError("float_in: give lo, hi or both")
-        self.lo, self.hi, self.lo_open, self.label, self.unit = lo, hi, lo_open, label, unit
-        if lo is not None and hi is not None:
-            self.limits = f"in {'(' if lo_open else '['}{_g(lo)}, {_g(hi)}]"
-        elif lo is not None:
-            self.limits = f"{'>' if lo_open else '>='} {_g(lo)}"
-        else:
-            self.limits = f"<= {_g(hi)}"
-
-    def admits(self, value: float) -> bool:
-        """Whether ``value`` is in range (NaN never is)."""
-        if self.lo is not None and not (value > self.lo if self.lo_open else value >= self.lo):
-            return False
-        return self.hi is None or value <= self.hi
-
-    def __call__(self, text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            value = math.nan
-        if not self.admits(value):
-            raise argparse.ArgumentTypeError(f"{self.label + ' ' if self.label else ''}must be a number "
-                                             f"{self.limits}{' ' + self.unit if self.unit else ''}, "
-                                             f"got {text!r}")
-        return value
-
-    def __repr__(self) -> str:
-        return f"float_in({self.limits})"
-
-
-def float_in(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False, label: str = "",
-             unit: str = "") -> FloatIn:
-    """An argparse type: a float in ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``; a bound of None is
-    none), else ``"[label ]must be a number <range>[ unit], got '<text>'"``. No finiteness check: ``inf``
-    passes a bound it satisfies, as ``float`` would."""
-    return FloatIn(lo, hi, lo_open, label, unit)
-
-
-def float_spec(cls: type, name: str, *, label: str = "", unit: bool = False) -> FloatIn:
-    """:func:`float_in` with the range of the parameter spec ``cls.name`` (walker_config.spec), so the
-    command line admits what the parameter files do; ``unit``: name the spec's unit in the message."""
-    s = param_specs(cls)[name]
-    return float_in(s["lo"], s["hi"], lo_open=s["lo_open"], label=label, unit=s["unit"] if unit else "")
-
-
-POSITIVE = float_in(0.0, lo_open=True)  # "must be a number > 0"
-NONNEGATIVE = float_in(0.0)  # "must be a number >= 0"
 
 
 def targets(text: str) -> list[float]:
@@ -149,22 +90,6 @@ def _merge(current, path: Path):
     if not mine:
         return current
     return from_mapping(type(current), {**dataclasses.asdict(current), **mine}, str(path))
-
-
-def share_options(parser: argparse.ArgumentParser) -> None:
-    """Let ``parser``'s own options come after its subcommand too: ``walker can status --json`` as
-    ``walker can --json status``. The argparse parent-parser trick, applied to a parser already built
-    (``walker can``'s comes from hardware_bridge.cli.add_parser): each subcommand gets a copy of every
-    option with the default SUPPRESS, so an option given after the subcommand sets the value and one not
-    given there leaves what came before it (or the default) in place."""
-    subcommands = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
-    shared = [a for a in parser._actions if a.option_strings and not isinstance(a, argparse._HelpAction)]
-    for action in subcommands:
-        for child in dict.fromkeys(action.choices.values()):  # an alias maps to its parser again
-            for option in shared:
-                mine = copy.copy(option)
-                mine.default = argparse.SUPPRESS
-                child._add_action(mine)
 
 
 def reporting(command: Callable[[argparse.Namespace], dict], saved_as: str | None = None

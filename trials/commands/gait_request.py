@@ -9,7 +9,7 @@ import os
 import sys
 
 from msgs_py.topics import ENERGY_PLANNER
-from trials.commands.common import POSITIVE
+from walker_config.argtypes import POSITIVE
 
 KINDS = {"stop": "stop walking: the step planned at the next touchdown is the last (its stride from "
                  "foot-placement estimation, seed 2 B.10), then the robot stands",

@@ -7,8 +7,9 @@ from pathlib import Path
 
 from gait.params import GaitParams, NumericalSimParams, RobotParams
 from gait.trajectory import METHODS
-from trials.commands.common import POSITIVE, add_json, float_spec, log, num, reporting, targets
+from trials.commands.common import add_json, log, num, reporting, targets
 from walker_config import load_yaml, params_file
+from walker_config.argtypes import POSITIVE, float_spec
 
 DURATION = float_spec(NumericalSimParams, "duration_s")  # "must be a number > 0"
 

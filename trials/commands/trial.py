@@ -10,18 +10,9 @@ from pathlib import Path
 
 from gait.params import GaitParams
 from gait.steps import mean_sd, steady_speeds
-from trials.commands.common import (
-    NONNEGATIVE,
-    POSITIVE,
-    add_json,
-    add_params_files,
-    float_spec,
-    log,
-    num,
-    reporting,
-    walking_params,
-)
+from trials.commands.common import add_json, add_params_files, log, num, reporting, walking_params
 from walker_config import ParamError, params_file
+from walker_config.argtypes import NONNEGATIVE, POSITIVE, float_spec
 
 SPEED = float_spec(GaitParams, "target_speed_mps", label="speed", unit=True)  # in [0, 2] m/s
 STRIDE = float_spec(GaitParams, "la_iv_m")  # the stride: > 0
