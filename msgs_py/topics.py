@@ -13,9 +13,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 __all__ = [
     "CLOCK", "CMD_VEL", "COMMAND_QOS", "COMMAND_SOURCES", "CONTROLLERS", "CONTROL_QOS", "DIAGNOSTICS",
     "DIAGNOSTICS_QOS", "ENERGY", "ENERGY_PLANNER", "ESTOP", "JOINT_COMMANDS", "JOINT_STATES",
-    "KICK_CONTROLLER", "ODOM", "PHASE", "PHASE_DETECTOR", "PLAN", "PLAN_QOS", "RECORDED", "SAMPLE_QOS",
-    "STATE", "STATE_ESTIMATOR", "STEP_LENGTH", "SWING_GENERATOR", "TAP", "TAP_QOS", "TOPIC_QOS",
-    "TRIAL_INFO", "TRIAL_INFO_QOS", "TRIAL_OBSERVED", "USER_QOS",
+    "KICK_CONTROLLER", "OBSERVER_QOS", "ODOM", "PHASE", "PHASE_DETECTOR", "PLAN", "PLAN_QOS", "RECORDED",
+    "SAMPLE_QOS", "STATE", "STATE_ESTIMATOR", "STEP_LENGTH", "SWING_GENERATOR", "TAP", "TAP_QOS",
+    "TOPIC_QOS", "TRIAL_INFO", "TRIAL_INFO_QOS", "TRIAL_OBSERVED", "USER_QOS",
 ]
 
 JOINT_STATES = "/joint_states"
@@ -61,6 +61,10 @@ PLAN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Reli
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                              reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 USER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: an observer of the control-rate streams that must miss no sample (the trial monitor): best effort like
+#: the streams, with a queue of 2 s at 1 kHz
+OBSERVER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2000,
+                          reliability=ReliabilityPolicy.BEST_EFFORT)
 #: latched like the plan: a recorder that joins late (or a bag cut by a SIGKILL) still has the metadata
 TRIAL_INFO_QOS = PLAN_QOS
 #: reliable, so no batch is lost; 100 deep on a keep-last writer, so a slow recorder never blocks the loop

@@ -37,7 +37,6 @@ from rcl_interfaces.msg import Parameter as ParamMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
@@ -55,6 +54,7 @@ from msgs_py.topics import (
     DIAGNOSTICS_QOS,
     ENERGY,
     ENERGY_PLANNER,
+    OBSERVER_QOS,
     ODOM,
     PHASE,
     PLAN,
@@ -197,8 +197,7 @@ class TrialMonitor(Node):
             except OSError as err:
                 log(f"nice {OBSERVER_NICE} refused by the OS ({err.strerror}): on a loaded machine the "
                     "summary may miss samples")
-        deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2000,
-                          reliability=ReliabilityPolicy.BEST_EFFORT)
+        deep = OBSERVER_QOS  # every sample of the streams
         self.latest: dict[str, object] = {}
         self.sim_t = -1.0  # the last /clock, s
         self.matcher = StepMatcher(cfg.speed, until_s=cfg.duration_s, terrain=Terrain.parse(cfg.terrain))
