@@ -16,7 +16,16 @@ from gait.params import RobotParams
 from gait.phase import Event
 from msgs_py.joints import JointSample, decode_joint_command, encode_joint_state
 from msgs_py.records import WalkerPhase, WalkerPlan, decode
-from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, PHASE, PLAN, PLAN_QOS
+from msgs_py.topics import (
+    COMMAND_SOURCES,
+    CONTROL_QOS,
+    JOINT_COMMANDS,
+    JOINT_STATES,
+    OBSERVER_QOS,
+    PHASE,
+    PLAN,
+    PLAN_QOS,
+)
 from trials.graph import NODES
 
 L0 = RobotParams().l0_m
@@ -47,12 +56,13 @@ def graph(repo_root, ros):
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     probe = ros.node
     got = {"phase": [], "plan": [], "cmd": []}
+    # deep queues: a probe that a loaded machine runs late still sees every message
     probe.create_subscription(Float64MultiArray, PHASE,
-                              lambda m: got["phase"].append(decode(WalkerPhase, m, PHASE)), CONTROL_QOS)
+                              lambda m: got["phase"].append(decode(WalkerPhase, m, PHASE)), OBSERVER_QOS)
     probe.create_subscription(Float64MultiArray, PLAN,
                               lambda m: got["plan"].append(decode(WalkerPlan, m, PLAN)), PLAN_QOS)
     probe.create_subscription(JointState, JOINT_COMMANDS,
-                              lambda m: got["cmd"].append(decode_joint_command(m)), CONTROL_QOS)
+                              lambda m: got["cmd"].append(decode_joint_command(m)), OBSERVER_QOS)
     pub = probe.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
 
     def spin_for(seconds, cond=lambda: False):
@@ -70,10 +80,17 @@ def graph(repo_root, ros):
 def test_a_step_through_the_multiprocess_graph(graph):
     proc, pub, got, spin_for = graph
     samples = step_samples()
-    for s in samples:
-        pub.publish(encode_joint_state(s))
-        spin_for(0.02)  # 50 Hz, wall-paced: the chain has time for each sample (best effort, depth 1)
-    spin_for(3.0, lambda: len(got["plan"]) >= 2)
+
+    def answered(sample) -> bool:
+        stamp = (sample.stamp_sec, sample.stamp_nanosec)
+        sources = {c.source for c in got["cmd"] if (c.stamp_sec, c.stamp_nanosec) == stamp}
+        return sources >= set(COMMAND_SOURCES)
+
+    for k, sample in enumerate(samples):  # paced as the sim's lockstep: the next sample once both answered
+        pub.publish(encode_joint_state(sample))
+        assert spin_for(20.0, lambda sample=sample: answered(sample)), (
+            f"sample {k} of {len(samples)}: no command from both of {COMMAND_SOURCES}")
+    assert spin_for(20.0, lambda: len(got["plan"]) >= 2), "no touchdown plan"
     events = [Event(p.event) for p in got["phase"] if p.event]
     assert events == [Event.LIFT_OFF, Event.MIDSTANCE, Event.MOTION_FIX, Event.TOUCHDOWN]
     assert [p.step_index for p in got["plan"]][:2] == [0, 1]  # start-up plan, then the touchdown plan
