@@ -66,7 +66,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from .kinematics import leg_com_distance, leg_com_distance_scalar, leg_direction
+from .kinematics import leg_com_distance, leg_direction
 from .params import ContactParams, RobotParams
 from .phase import Phase
 from .planar import Vec2
@@ -132,12 +132,12 @@ def leg_force(robot: RobotParams, phi, length_m, spring_m, spring_rate_mps, hip_
 def leg_force_scalar(robot: RobotParams, phi: float, length_m: float, spring_m: float,
                      spring_rate_mps: float, hip_torque_nm: float, unsprung_mass_kg: float = 0.0) -> Vec2:
     """:func:`leg_force` of one sample, on floats (seed 2 App. A.5; the per-sample path of gait.estimator,
-    the same operations, see gait.kinematics' scalar path): axial ``k0 d + c0 dd + m_f g cos phi``, normal
-    ``(m_a g r(l) sin phi - tau) / l``, world ``(fx, fz) = axial (-u(phi)) + normal n(phi)``."""
+    the same operations, see gait.kinematics on the per-sample path): axial ``k0 d + c0 dd + m_f g cos phi``,
+    normal ``(m_a g r(l) sin phi - tau) / l``, world ``(fx, fz) = axial (-u(phi)) + normal n(phi)``."""
     g = robot.g_mps2
     sin_phi, cos_phi = math.sin(phi), math.cos(phi)
     axial = robot.k0_npm * spring_m + robot.c0_nspm * spring_rate_mps + unsprung_mass_kg * g * cos_phi
-    r = leg_com_distance_scalar(robot, length_m)
+    r = leg_com_distance(robot, length_m)
     normal = (robot.m_a_kg * g * r * sin_phi - hip_torque_nm) / length_m
     n_phi = phi + 0.5 * math.pi  # _normal(phi) = u(phi + pi/2), as to_world turns it
     return -axial * sin_phi + normal * math.sin(n_phi), -axial * -cos_phi + normal * -math.cos(n_phi)

@@ -29,12 +29,7 @@ from .contact import ContactMonitor, ContactReport, by_leg
 from .energy import catch_up_velocity_scalar, conserved_energy_scalar
 from .estimator import ModelState, StateEstimator
 from .kick import KickGains, KickLaw
-from .kinematics import (
-    stance_leg_from_pendulum,
-    stance_leg_length_scalar,
-    swing_leg_ik_scalar,
-    swing_leg_ik_velocity_scalar,
-)
+from .kinematics import stance_leg_from_pendulum, stance_leg_length, swing_leg_ik, swing_leg_ik_velocity
 from .params import ContactParams, EstimatorParams, GaitParams, RobotParams, SwingParams
 from .phase import Event, Phase, PhaseTracker
 from .planar import hypot_scalar, mat2, xz
@@ -213,10 +208,10 @@ class SwingCore:
         # the swing hip now, from the measured masses (the IK of the present pose), on floats
         (x_p, z_p), (dx_p, dz_p), p_a = xz(s.p_p), xz(s.dp_p), xz(s.p_a)
         distance = hypot_scalar(x_p, z_p)
-        scale = stance_leg_length_scalar(r, distance) / distance
+        scale = stance_leg_length(r, distance) / distance
         hip_rel, d_hip_rel = (x_p * scale, z_p * scale), (dx_p * scale, dz_p * scale)
-        hip_now, _, _ = swing_leg_ik_scalar(r, hip_rel, p_a, clamp=True, side=swing)
-        d_hip_now, _ = swing_leg_ik_velocity_scalar(r, hip_rel, p_a, d_hip_rel, xz(s.dp_a))
+        hip_now, _, _ = swing_leg_ik(r, hip_rel, p_a, clamp=True, side=swing)
+        d_hip_now, _ = swing_leg_ik_velocity(r, hip_rel, p_a, d_hip_rel, xz(s.dp_a))
         err = math.remainder(target.hip_rad - hip_now, 2 * math.pi)
         torque = p.hip_kp_nm_per_rad * err + p.hip_kd_nms_per_rad * (target.hip_rate_radps - d_hip_now)
         # gravity on the swing leg about the hip: m_a g r sin(phi), phi = hip angle (pitch held at 0)

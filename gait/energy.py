@@ -114,7 +114,7 @@ def catch_up_velocity(p: np.ndarray, dp: np.ndarray, p_a: np.ndarray, dp_a: np.n
 # --------------------------------------------------------------------------------------------- scalar path
 # One sample on plain floats for the per-sample kick (gait.controller.KickCore): the functions above,
 # operation for operation (planar vectors as (x, z) tuples, C as ((C00, C01), (C10, C11))), so the results
-# agree to rounding (tests/test_scalar_kinematics.py); see gait.kinematics' scalar path.
+# agree to rounding (tests/test_scalar_kinematics.py); see gait.kinematics on the per-sample path.
 
 
 def conserved_energy_scalar(p: Vec2, dp: Vec2, C: Mat2, B: Vec2, m_p: float, m_a: float, g: float) -> float:

@@ -6,9 +6,8 @@ The stance leg is the one on the ground; with both down (double support) it is t
 that will carry single support next, whose foot is the frame of phase I's plan. With none down (noise, a
 hop) the last stance leg is kept and ``airborne`` says so.
 
-Positions and velocities come from :mod:`gait.kinematics` (``forward``, ``forward_velocity``, through
-their per-sample twins ``forward_scalar``, ``forward_velocity_scalar``), with the stance foot taken as
-fixed.
+Positions and velocities come from :mod:`gait.kinematics` (``forward``, ``forward_velocity``, on the
+floats of one sample), with the stance foot taken as fixed.
 
 Each foot's ground reaction force (world x forward, z up) comes from its spring and hip torque
 (:func:`gait.contact.leg_force`, seed 2 App. A.5, through ``leg_force_scalar``); a foot the hysteresis
@@ -26,7 +25,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .contact import leg_force_scalar
-from .kinematics import forward_scalar, forward_velocity_scalar
+from .kinematics import forward, forward_velocity, leg_length
 from .params import EstimatorParams, RobotParams
 
 __all__ = ["ModelState", "StateEstimator"]
@@ -84,15 +83,15 @@ class StateEstimator:
         Raises ValueError naming a missing joint position (the hysteresis and the stance leg take what
         the sample had up to it: the springs, then legs, hips, boom_z).
 
-        The per-sample path of gait.kinematics and gait.contact (``forward_scalar``,
-        ``forward_velocity_scalar``, ``leg_force_scalar``): floats throughout, the arrays made at the end."""
+        The per-sample path of gait.kinematics and gait.contact (``leg_length``, ``forward``,
+        ``forward_velocity``, ``leg_force_scalar``): floats throughout, the arrays made at the end."""
         robot, vel = self.robot, velocity.get
         spring_l = _position(position, "left_spring")
         self._touch("left", spring_l)
         spring_r = _position(position, "right_spring")
         self._touch("right", spring_r)
-        len_l = robot.l0_m + _position(position, "left_leg") - spring_l
-        len_r = robot.l0_m + _position(position, "right_leg") - spring_r
+        len_l = leg_length(robot, _position(position, "left_leg"), spring_l)
+        len_r = leg_length(robot, _position(position, "right_leg"), spring_r)
         pitch = float(position.get("boom_pitch", 0.0))
         boom_x = _position(position, "boom_x")
         hip_l, hip_r = _position(position, "left_hip"), _position(position, "right_hip")
@@ -108,9 +107,9 @@ class StateEstimator:
         left, right = (hip_l, len_l, spring_l, down_l, _LEFT), (hip_r, len_r, spring_r, down_r, _RIGHT)
         (q_s, l_s, d_s, down_s, names_s), (q_w, l_w, d_w, down_w, names_w) = (
             (left, right) if stance_left else (right, left))
-        pose = forward_scalar(robot, boom_x, boom_z, pitch, q_s, l_s, q_w, l_w)
+        pose = forward(robot, boom_x, boom_z, pitch, q_s, l_s, q_w, l_w)
         dd_s, dd_w = float(vel(names_s.spring, 0.0)), float(vel(names_w.spring, 0.0))
-        dp_p, dp_a = forward_velocity_scalar(
+        dp_p, dp_a = forward_velocity(
             robot, pitch, q_s, l_s, q_w, l_w, float(vel("boom_x", 0.0)), float(vel("boom_z", 0.0)),
             float(vel("boom_pitch", 0.0)), float(vel(names_s.hip, 0.0)), float(vel(names_s.leg, 0.0)) - dd_s,
             float(vel(names_w.hip, 0.0)), float(vel(names_w.leg, 0.0)) - dd_w)

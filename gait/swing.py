@@ -13,12 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kinematics import (
-    pendulum_distance_scalar,
-    stance_leg_length_scalar,
-    swing_leg_ik_scalar,
-    swing_leg_ik_velocity_scalar,
-)
+from .kinematics import pendulum_distance, stance_leg_length, swing_leg_ik, swing_leg_ik_velocity
 from .params import RobotParams
 from .planar import hypot_scalar
 
@@ -39,17 +34,17 @@ def swing_target(robot: RobotParams, C: np.ndarray, B: np.ndarray, p_p: np.ndarr
                  pitch: float = 0.0, side: str = "swing") -> SwingTarget:
     """Joint targets that put the swing mass on (10) for the pendulum state ``p_p``, ``dp_p``.
 
-    One sample, on the scalar path of gait.kinematics (``stance_leg_length_scalar``,
-    ``pendulum_distance_scalar``, ``swing_leg_ik_scalar``, ``swing_leg_ik_velocity_scalar``). ``C p_p + B``
+    One sample, on the floats of gait.kinematics (``stance_leg_length``, ``pendulum_distance``,
+    ``swing_leg_ik``, ``swing_leg_ik_velocity``). ``C p_p + B``
     and ``C dp_p`` stay numpy's: its matrix product rounds as BLAS does (a fused multiply-add), which plain
     floats would not repeat bit for bit."""
     p_p, dp_p = np.asarray(p_p, dtype=float), np.asarray(dp_p, dtype=float)
     p_a, dp_a = C @ p_p + B, C @ dp_p
     (x_p, z_p), (dx_p, dz_p) = p_p.tolist(), dp_p.tolist()
-    l_stance = stance_leg_length_scalar(robot, hypot_scalar(x_p, z_p))
-    scale = l_stance / pendulum_distance_scalar(robot, l_stance)  # l / lam(l): the hip on the stance leg
+    l_stance = stance_leg_length(robot, hypot_scalar(x_p, z_p))
+    scale = l_stance / pendulum_distance(robot, l_stance)  # l / lam(l): the hip on the stance leg
     hip_rel, d_hip_rel = (x_p * scale, z_p * scale), (dx_p * scale, dz_p * scale)
     target, d_target = tuple(p_a.tolist()), tuple(dp_a.tolist())
-    hip, length, clamped = swing_leg_ik_scalar(robot, hip_rel, target, pitch, clamp=True, side=side)
-    d_hip, d_len = swing_leg_ik_velocity_scalar(robot, hip_rel, target, d_hip_rel, d_target, pitch)
+    hip, length, clamped = swing_leg_ik(robot, hip_rel, target, pitch, clamp=True, side=side)
+    d_hip, d_len = swing_leg_ik_velocity(robot, hip_rel, target, d_hip_rel, d_target, pitch)
     return SwingTarget(hip, d_hip, length, 0.0 if clamped else d_len, p_a, clamped)

@@ -51,3 +51,25 @@ def test_missing_joint_is_named():
         StateEstimator(R).update(pos, vel)
     with pytest.raises(ValueError, match="contact_off_m"):
         StateEstimator(R, contact_on_m=0.001, contact_off_m=0.002)
+
+
+NONE, RIGHT = (False, False), (False, True)  # (left, right) contact
+
+
+@pytest.mark.parametrize("missing, contact, stance", [
+    ("left_spring", NONE, "left"), ("right_spring", NONE, "left"), ("left_leg", RIGHT, "left"),
+    ("right_leg", RIGHT, "left"), ("boom_x", RIGHT, "left"), ("left_hip", RIGHT, "left"),
+    ("right_hip", RIGHT, "left"), ("boom_z", RIGHT, "right"), ("boom_pitch", RIGHT, "right"),
+    (None, RIGHT, "right")])
+def test_a_missing_joint_leaves_what_the_sample_had_up_to_it(missing, contact, stance):
+    """The hysteresis and the stance leg take what a sample had up to the missing joint: the springs
+    (left, right), then legs, hips, boom_z; a missing boom_pitch counts as 0."""
+    pos, vel = sample(right_spring=0.01)
+    pos.pop(missing, None)
+    est = StateEstimator(R)
+    if missing in (None, "boom_pitch"):
+        est.update(pos, vel)
+    else:
+        with pytest.raises(ValueError, match=f"'{missing}': no position"):
+            est.update(pos, vel)
+    assert (est.contact["left"], est.contact["right"]) == contact and est.stance == stance

@@ -1,47 +1,30 @@
-"""The per-sample (scalar) path against the vectorised one it duplicates, to 1e-12 over the joints' ranges.
+"""The per-sample (scalar) path against the vectorised one, to 1e-12 over the joints' ranges.
 
-Every ``*_scalar`` twin (gait.kinematics, gait.contact, gait.energy, gait.planar),
-``gait.phase.advance_scalar`` and ``KickLaw.step_scalar`` against its numpy original; and the per-sample
-call sites that were moved onto the scalar path -- ``StateEstimator.update``, ``swing_target``,
-``SwingCore.update``, ``KickCore.update`` -- against reference copies of their numpy versions (the code
-before the move, kept here). The joints' ranges are the model's (sim_bridge/model/robot.xml): hips +-1.2
-rad, leg actuators -0.155..0.045 m, springs 0..0.08 m; leg lengths over [leg_min_m, leg_max_m] (wider for
-the clamping IK).
+Every ``*_scalar`` twin (gait.contact, gait.energy, gait.planar), ``gait.phase.advance_scalar`` and
+``KickLaw.step_scalar`` against its numpy original; and the per-sample call sites --
+``StateEstimator.update``, ``swing_target``, ``SwingCore.update`` -- against themselves run on the
+vectorised kinematics of tests/kinematics_oracle.py (``on_the_oracle``; gait.kinematics' functions
+themselves are checked against the oracle in tests/test_kinematics.py), ``KickCore.update`` against a
+reference copy of its numpy energy. The joints' ranges are the model's (sim_bridge/model/robot.xml): hips
++-1.2 rad, leg actuators -0.155..0.045 m, springs 0..0.08 m.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from kinematics_oracle import on_the_oracle
 
 from gait.contact import leg_force, leg_force_scalar
-from gait.controller import Commands, KickCore, SwingCore, SwingOutput, plan_from
+from gait.controller import KickCore, SwingCore, plan_from
 from gait.energy import catch_up_velocity, catch_up_velocity_scalar, conserved_energy, conserved_energy_scalar
 from gait.estimator import ModelState, StateEstimator
 from gait.kick import KickGains, KickLaw
-from gait.kinematics import (
-    KinematicsError,
-    forward,
-    forward_scalar,
-    forward_velocity,
-    forward_velocity_scalar,
-    leg_com_distance,
-    leg_com_distance_scalar,
-    leg_length,
-    pendulum_distance,
-    pendulum_distance_scalar,
-    stance_leg_from_pendulum,
-    stance_leg_from_pendulum_scalar,
-    swing_leg_ik,
-    swing_leg_ik_scalar,
-    swing_leg_ik_velocity,
-    swing_leg_ik_velocity_scalar,
-)
+from gait.kinematics import leg_length
 from gait.params import GaitParams, RobotParams, SwingParams
 from gait.phase import Event, Phase, advance, advance_scalar
 from gait.planar import arctan2_scalar, cross, hypot_scalar, mat2, perp, xz
@@ -73,22 +56,6 @@ def close(a, b) -> None:
     np.testing.assert_allclose(a, b, rtol=REL, atol=ABS)
 
 
-@st.composite
-def joints(draw, robot: RobotParams, lengths: tuple[float, float] | None = None) -> dict[str, float]:
-    """Arguments of :func:`forward` in the joints' ranges (the boom anywhere near the track)."""
-    legs = _f(*(lengths or (robot.leg_min_m, robot.leg_max_m)))
-    hip = _f(-HIP_RAD, HIP_RAD)
-    return {"boom_x": draw(_f(-50.0, 50.0)), "boom_z": draw(_f(0.0, 1.0)), "pitch": draw(_f(-0.2, 0.2)),
-            "hip_stance": draw(hip), "len_stance": draw(legs), "hip_swing": draw(hip),
-            "len_swing": draw(legs)}
-
-
-def rates() -> st.SearchStrategy[dict[str, float]]:
-    r = _f(-5.0, 5.0)
-    return st.fixed_dictionaries({k: r for k in ("d_boom_x", "d_boom_z", "d_pitch", "d_hip_stance",
-                                                 "d_len_stance", "d_hip_swing", "d_len_swing")})
-
-
 def matrices() -> st.SearchStrategy[np.ndarray]:
     return st.lists(_f(-3.0, 3.0), min_size=4, max_size=4).map(lambda v: np.array(v).reshape(2, 2))
 
@@ -97,58 +64,7 @@ def vectors(lo: float = -2.0, hi: float = 2.0) -> st.SearchStrategy[np.ndarray]:
     return st.tuples(_f(lo, hi), _f(lo, hi)).map(np.array)
 
 
-# ------------------------------------------------------------------------------------------- kinematics
-@pytest.mark.parametrize("name", ROBOTS)
-@EXAMPLES
-@given(data=st.data())
-def test_forward_and_velocity(name: str, data) -> None:
-    robot = ROBOTS[name]
-    q, dq = data.draw(joints(robot)), data.draw(rates())
-    pose, fast = forward(robot, **q), forward_scalar(robot, *q.values())
-    for field in dataclasses.fields(pose):
-        close(getattr(fast, field.name), getattr(pose, field.name))
-    args = {k: v for k, v in q.items() if not k.startswith("boom")}
-    dp_p, dp_a = forward_velocity(robot, **args, **dq)
-    fast_p, fast_a = forward_velocity_scalar(robot, **args, **dq)
-    close(fast_p, dp_p)
-    close(fast_a, dp_a)
-    length = q["len_swing"]
-    close(leg_com_distance_scalar(robot, length), leg_com_distance(robot, length))
-    close(pendulum_distance_scalar(robot, length), pendulum_distance(robot, length))
-    phi, l_st = stance_leg_from_pendulum(robot, pose.p_p)
-    close(stance_leg_from_pendulum_scalar(robot, xz(pose.p_p)), (phi, l_st))
-
-
-@pytest.mark.parametrize("name", ROBOTS)
-@pytest.mark.parametrize("clamp", [True, False])
-@EXAMPLES
-@given(data=st.data())
-def test_swing_leg_ik_and_velocity(name: str, clamp: bool, data) -> None:
-    """Lengths drawn past the leg's reach: clamped alike, or the same KinematicsError."""
-    robot = ROBOTS[name]
-    q, dq = data.draw(joints(robot, lengths=(0.2, 0.7))), data.draw(rates())
-    pose = forward(robot, **q)
-    hip_rel, p_a = pose.hip - pose.stance_foot, pose.p_a
-    side = data.draw(st.sampled_from(("left", "right", "swing")))
-    try:
-        ik = swing_leg_ik(robot, hip_rel, p_a, q["pitch"], clamp=clamp, side=side)
-    except KinematicsError as err:
-        with pytest.raises(KinematicsError) as fast_err:
-            swing_leg_ik_scalar(robot, xz(hip_rel), xz(p_a), q["pitch"], clamp=clamp, side=side)
-        assert str(fast_err.value) == str(err)
-        return
-    hip, length, clamped = swing_leg_ik_scalar(robot, xz(hip_rel), xz(p_a), q["pitch"], clamp=clamp,
-                                               side=side)
-    close(hip, ik.hip_rad)
-    close(length, ik.length_m)
-    assert clamped == bool(ik.clamped)
-    d_hip_rel, d_p_a = data.draw(vectors()), data.draw(vectors())
-    d_hip, d_len = swing_leg_ik_velocity(robot, hip_rel, p_a, d_hip_rel, d_p_a, q["pitch"], dq["d_pitch"])
-    fast = swing_leg_ik_velocity_scalar(robot, xz(hip_rel), xz(p_a), xz(d_hip_rel), xz(d_p_a), q["pitch"],
-                                        dq["d_pitch"])
-    close(fast, (d_hip, d_len))
-
-
+# ------------------------------------------------------------------------------------------- contact
 @pytest.mark.parametrize("name", ROBOTS)
 @EXAMPLES
 @given(phi=_f(-1.4, 1.4), leg=_f(*LEG_M), spring=_f(*SPRING_M), rate=_f(-2.0, 2.0), tau=_f(-18.0, 18.0),
@@ -215,101 +131,7 @@ def test_kick_law_step_scalar(kp, ki, kd, rate_max, lf_min, lf_max, steps) -> No
             np.testing.assert_allclose(getattr(fast, name), getattr(vec, name), rtol=REL, atol=ABS)
 
 
-# ------------------------------------------------------------------------- call sites: reference copies
-class _ReferenceEstimator(StateEstimator):
-    """StateEstimator.update on the vectorised gait.kinematics / gait.contact (the code before the
-    scalar path)."""
-
-    def update(self, position, velocity, effort=None) -> ModelState:
-        effort = effort or {}
-
-        def pos(name: str) -> float:
-            if name == "boom_pitch":
-                return float(position.get(name, 0.0))
-            if name not in position:
-                raise ValueError(f"joint {name!r}: no position in the sample")
-            return float(position[name])
-
-        def vel(name: str) -> float:
-            return float(velocity.get(name, 0.0))
-
-        for side in SIDES:
-            spring = pos(f"{side}_spring")
-            if spring >= self.on:
-                self.contact[side] = True
-            elif spring < self.off:
-                self.contact[side] = False
-        lengths = {s: leg_length(self.robot, pos(f"{s}_leg"), pos(f"{s}_spring")) for s in SIDES}
-        pitch = pos("boom_pitch")
-        foot_x = {s: pos("boom_x") + float(lengths[s]) * np.sin(pitch + pos(f"{s}_hip")) for s in SIDES}
-        down = [s for s in SIDES if self.contact[s]]
-        if len(down) == 1:
-            self.stance = down[0]
-        elif len(down) == 2:
-            self.stance = max(SIDES, key=lambda s: foot_x[s])
-        st_, sw = self.stance, "right" if self.stance == "left" else "left"
-        pose = forward(self.robot, pos("boom_x"), pos("boom_z"), pitch, pos(f"{st_}_hip"), lengths[st_],
-                       pos(f"{sw}_hip"), lengths[sw])
-        d_len = {s: vel(f"{s}_leg") - vel(f"{s}_spring") for s in SIDES}
-        dp_p, dp_a = forward_velocity(self.robot, pitch, pos(f"{st_}_hip"), lengths[st_], pos(f"{sw}_hip"),
-                                      lengths[sw], vel("boom_x"), vel("boom_z"), vel("boom_pitch"),
-                                      vel(f"{st_}_hip"), d_len[st_], vel(f"{sw}_hip"), d_len[sw])
-        grf = {s: leg_force(self.robot, pitch + pos(f"{s}_hip"), lengths[s], pos(f"{s}_spring"),
-                            vel(f"{s}_spring"), float(effort.get(f"{s}_hip", 0.0)), self.unsprung_mass_kg)
-               if self.contact[s] else np.zeros(2) for s in SIDES}
-        return ModelState(stance_left=st_ == "left", contact_left=self.contact["left"],
-                          contact_right=self.contact["right"], airborne=not down, p_p=pose.p_p, dp_p=dp_p,
-                          p_a=pose.p_a, dp_a=dp_a, stance_foot_x=float(pose.stance_foot[0]),
-                          rear_foot_x=float(pose.swing_foot[0]), stance_spring=pos(f"{st_}_spring"),
-                          rear_spring=pos(f"{sw}_spring"), stance_grf=grf[st_], rear_grf=grf[sw],
-                          hip_z=pos("boom_z"))
-
-
-def _reference_swing_target(robot, C, B, p_p, dp_p, pitch=0.0, side="swing") -> SwingTarget:
-    p_p, dp_p = np.asarray(p_p, dtype=float), np.asarray(dp_p, dtype=float)
-    _, l_stance = stance_leg_from_pendulum(robot, p_p)
-    scale = float(l_stance / pendulum_distance(robot, l_stance))
-    hip_rel, d_hip_rel = p_p * scale, dp_p * scale
-    p_a, dp_a = C @ p_p + B, C @ dp_p
-    ik = swing_leg_ik(robot, hip_rel, p_a, pitch, clamp=True, side=side)
-    d_hip, d_len = swing_leg_ik_velocity(robot, hip_rel, p_a, d_hip_rel, dp_a, pitch)
-    clamped = bool(np.any(ik.clamped))
-    return SwingTarget(float(ik.hip_rad), float(d_hip), float(ik.length_m), 0.0 if clamped else float(d_len),
-                       p_a, clamped)
-
-
-class _ReferenceSwingCore(SwingCore):
-    def update(self, s, plan, phase) -> SwingOutput:
-        r, p = self.robot, self.p
-        stance, swing = ("left", "right") if s.stance_left else ("right", "left")
-        lifting = phase == Phase.SS_I and self._phase == Phase.DS
-        self._phase = phase
-        if lifting:
-            self._held = float(s.rear_grf[1]) >= p.liftoff_load_n
-        self._held = self._held and phase == Phase.SS_I and getattr(s, f"contact_{swing}")
-        if phase == Phase.DS:
-            return SwingOutput(self.limp(), 0.0, False)
-        C, B = plan.C[int(phase) - 1], plan.B[int(phase) - 1]
-        target = _reference_swing_target(r, C, B, s.p_p, s.dp_p, side=swing)
-        _, l_stance = stance_leg_from_pendulum(r, s.p_p)
-        scale = float(l_stance / np.hypot(*s.p_p))
-        hip_rel, d_hip_rel = s.p_p * scale, s.dp_p * scale
-        now = swing_leg_ik(r, hip_rel, s.p_a, clamp=True, side=swing)
-        d_hip_now, _ = swing_leg_ik_velocity(r, hip_rel, s.p_a, d_hip_rel, s.dp_a)
-        err = math.remainder(target.hip_rad - float(now.hip_rad), 2 * math.pi)
-        torque = p.hip_kp_nm_per_rad * err + p.hip_kd_nms_per_rad * (target.hip_rate_radps - float(d_hip_now))
-        com = s.p_a - hip_rel
-        torque += p.gravity_compensation * r.m_a_kg * r.g_mps2 * float(com[0])
-        limit = p.hip_torque_max_nm
-        torque = min(max(torque, -limit), limit)
-        if self._held:
-            torque = 0.0
-        leg = target.length_m - r.l0_m
-        cmd = Commands(position={f"{swing}_leg": leg}, velocity={f"{swing}_leg": target.length_rate_mps},
-                       effort={f"{swing}_hip": torque, f"{stance}_hip": -p.stance_hip_compensation * torque})
-        return SwingOutput(cmd, float(np.hypot(*(s.p_a - target.p_a))), target.clamped)
-
-
+# ---------------------------------------------------------- call sites: on the oracle, reference copies
 class _ReferenceKickCore(KickCore):
     def energy(self, s, plan) -> float:
         r = self.robot
@@ -360,29 +182,33 @@ def _assert_states_equal(fast: ModelState, ref: ModelState) -> None:
 @pytest.mark.parametrize("name", ROBOTS)
 @settings(max_examples=60, deadline=None)
 @given(data=st.data())
-def test_state_estimator_matches_the_vectorised_reference(name: str, data) -> None:
+def test_state_estimator_matches_itself_on_the_oracle(name: str, data) -> None:
     robot = ROBOTS[name]
-    fast, ref = (cls(robot, unsprung_mass_kg=0.34) for cls in (StateEstimator, _ReferenceEstimator))
+    fast, ref = (StateEstimator(robot, unsprung_mass_kg=0.34) for _ in range(2))
     for pos, vel, eff in data.draw(st.lists(samples(), min_size=1, max_size=8)):
-        _assert_states_equal(fast.update(pos, vel, eff or None), ref.update(pos, vel, eff or None))
+        a = fast.update(pos, vel, eff or None)
+        with on_the_oracle():
+            b = ref.update(pos, vel, eff or None)
+        _assert_states_equal(a, b)
         assert fast.contact == ref.contact and fast.stance == ref.stance
 
 
-def test_state_estimator_missing_joint_leaves_the_same_hysteresis() -> None:
-    pos = {"boom_x": 0.0, "boom_z": 0.45, "left_hip": 0.3, "right_hip": -0.3, "left_leg": 0.0,
-           "right_leg": 0.0, "left_spring": 0.01, "right_spring": 0.0}
-    for missing in [*pos, None]:
-        fast, ref = StateEstimator(TABLE_V), _ReferenceEstimator(TABLE_V)
-        sample = {k: v for k, v in pos.items() if k != missing}
-        outcomes = []
-        for est in (fast, ref):
-            try:
-                est.update(sample, {})
-                outcomes.append(None)
-            except ValueError as err:
-                outcomes.append(str(err))
-        assert outcomes[0] == outcomes[1]
-        assert fast.contact == ref.contact and fast.stance == ref.stance
+def test_on_the_oracle_swaps_every_kinematics_call_site() -> None:
+    import kinematics_oracle as oracle
+
+    import gait.controller
+    import gait.estimator
+    import gait.kinematics
+    import gait.swing
+
+    sites = {(gait.estimator, "forward"), (gait.estimator, "forward_velocity"), (gait.swing, "swing_leg_ik"),
+             (gait.swing, "swing_leg_ik_velocity"), (gait.controller, "swing_leg_ik"),
+             (gait.controller, "swing_leg_ik_velocity")}
+    with on_the_oracle():
+        for module, name in sites:
+            assert getattr(module, name) is getattr(oracle, f"{name}_on_floats"), (module.__name__, name)
+    for module, name in sites:
+        assert getattr(module, name) is getattr(gait.kinematics, name)
 
 
 def test_airborne_force_is_read_only() -> None:
@@ -420,9 +246,11 @@ _PLAN = _standing_plan()
 
 @settings(max_examples=150, deadline=None)
 @given(s=states(), C=matrices(), B=vectors(-0.3, 0.3))
-def test_swing_target_matches_the_vectorised_reference(s: ModelState, C, B) -> None:
+def test_swing_target_matches_itself_on_the_oracle(s: ModelState, C, B) -> None:
     for c, b in ((_PLAN.C[1], _PLAN.B[1]), (C, B)):
-        fast, ref = (f(TABLE_V, c, b, s.p_p, s.dp_p) for f in (swing_target, _reference_swing_target))
+        fast = swing_target(TABLE_V, c, b, s.p_p, s.dp_p)
+        with on_the_oracle():
+            ref = swing_target(TABLE_V, c, b, s.p_p, s.dp_p)
         for field in dataclasses.fields(SwingTarget):
             a, r = getattr(fast, field.name), getattr(ref, field.name)
             if isinstance(r, bool):
@@ -437,10 +265,12 @@ def test_swing_target_matches_the_vectorised_reference(s: ModelState, C, B) -> N
                     min_size=1, max_size=6),
        ki=st.sampled_from([0.0, 2.0]), kd=st.sampled_from([0.0, 0.01]))
 def test_kick_and_swing_cores_match_the_vectorised_reference(seq, ki: float, kd: float) -> None:
+    """The kick against its reference copy on the vectorised energy and law; the swing core against itself
+    on the oracle's kinematics."""
     gait = dataclasses.replace(_GAIT, ki=ki, kd=kd)
     fast_kick, ref_kick = KickCore(TABLE_V, gait), _ReferenceKickCore(TABLE_V, gait)
     ref_kick.law.step_scalar = _vector_law_step(ref_kick.law)
-    fast_swing, ref_swing = SwingCore(TABLE_V, SwingParams()), _ReferenceSwingCore(TABLE_V, SwingParams())
+    fast_swing, ref_swing = SwingCore(TABLE_V, SwingParams()), SwingCore(TABLE_V, SwingParams())
     for s, phase, dt in seq:
         a, b = fast_kick.update(s, _PLAN, phase, dt), ref_kick.update(s, _PLAN, phase, dt)
         assert a.commands.position.keys() == b.commands.position.keys()
@@ -449,7 +279,9 @@ def test_kick_and_swing_cores_match_the_vectorised_reference(seq, ki: float, kd:
                a.rate_mps, a.displacement_m],
               [*b.commands.position.values(), *b.commands.velocity.values(), b.energy_j, b.energy_error_j,
                b.rate_mps, b.displacement_m])
-        a, b = fast_swing.update(s, _PLAN, phase), ref_swing.update(s, _PLAN, phase)
+        a = fast_swing.update(s, _PLAN, phase)
+        with on_the_oracle():
+            b = ref_swing.update(s, _PLAN, phase)
         assert a.commands.effort.keys() == b.commands.effort.keys() and a.clamped == b.clamped
         assert a.commands.position.keys() == b.commands.position.keys()
         close([*a.commands.position.values(), *a.commands.velocity.values(), *a.commands.effort.values(),
