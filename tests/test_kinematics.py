@@ -244,9 +244,31 @@ def test_swing_leg_ik_and_velocity_are_the_oracles(name: str, clamp: bool, data)
     assert clamped == bool(want.clamped)
     vectors = st.tuples(_f(-2.0, 2.0), _f(-2.0, 2.0)).map(np.array)
     d_hip_rel, d_p_a = data.draw(vectors), data.draw(vectors)
-    close(swing_leg_ik_velocity(robot, xz(hip_rel), xz(p_a), xz(d_hip_rel), xz(d_p_a), q["pitch"],
-                                dq["d_pitch"]),
-          oracle.swing_leg_ik_velocity(robot, hip_rel, p_a, d_hip_rel, d_p_a, q["pitch"], dq["d_pitch"]))
+    args = (q["pitch"], dq["d_pitch"])
+    if not np.any(p_a - hip_rel):  # the CoM on the hip (r(l) = 0: ratio_1 at l = 0.245 m): no rates
+        _assert_no_rates(robot, hip_rel, p_a, d_hip_rel, d_p_a, *args)
+        return
+    close(swing_leg_ik_velocity(robot, xz(hip_rel), xz(p_a), xz(d_hip_rel), xz(d_p_a), *args),
+          oracle.swing_leg_ik_velocity(robot, hip_rel, p_a, d_hip_rel, d_p_a, *args))
+
+
+def _assert_no_rates(robot, hip_rel, p_a, d_hip_rel, d_p_a, pitch, d_pitch) -> None:
+    """Production refuses what the oracle makes inf or NaN of."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        want = oracle.swing_leg_ik_velocity(robot, hip_rel, p_a, d_hip_rel, d_p_a, pitch, d_pitch)
+    assert not np.all(np.isfinite(want))
+    with pytest.raises(ZeroDivisionError):
+        swing_leg_ik_velocity(robot, xz(hip_rel), xz(p_a), xz(d_hip_rel), xz(d_p_a), pitch, d_pitch)
+
+
+def test_a_swing_mass_on_the_hip_has_no_rates() -> None:
+    """The degenerate input the drawn lengths can hit: with ``leg_com_length_ratio = 1`` the CoM is on the
+    hip at ``l = 0.245 m`` (``r(l) = 0``); the angle is then arbitrary and the rates undefined."""
+    robot = ORACLE_ROBOTS["ratio_1"]
+    pose = oracle.forward(robot, 0.0, 0.5, 0.0, 0.1, 0.4, 0.2, 0.245)
+    hip_rel, p_a = pose.hip - pose.stance_foot, pose.p_a
+    assert not np.any(p_a - hip_rel)
+    _assert_no_rates(robot, hip_rel, p_a, np.array([0.1, 0.0]), np.array([0.0, 0.1]), 0.0, 0.0)
 
 
 # ------------------------------------------------------------------------------------- floats or arrays

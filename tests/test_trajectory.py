@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from gait.planar import lean_angle, rotation
+from gait.planar import det2, lean_angle, rotation
 from gait.trajectory import ConstrainedSwing, CurveSwing, seed1_events, solve_constraint
 
 events_args = st.tuples(
@@ -18,18 +18,36 @@ events_args = st.tuples(
 lift_lean = st.floats(-0.45, -0.1)
 
 
+def _phases(ev, p_lift, a_lift):
+    """The three swing phases' (p_start, p_end, a_start, a_end)."""
+    return [(p_lift, ev.pp_ii, a_lift, ev.pa_ii), (ev.pp_ii, ev.pp_iii, ev.pa_ii, ev.pa_iii),
+            (ev.pp_iii, ev.pp_iv, ev.pa_iii, ev.pa_iv)]
+
+
+COLLINEAR = 1e-12  # gait.trajectory.solve_constraint refuses |det(p_s, p_e)| below this
+
+
 @settings(max_examples=150, deadline=None)
 @given(events_args, lift_lean, st.sampled_from(["condition_1", "condition_2"]), st.floats(-0.3, 0.3))
+@example((0.0, 0.25, 0.05, 0.2, 0.4), -0.25, "condition_1", 0.0)  # event iii right above the foot
+@example((0.0, 0.25, 0.05, 0.2, 0.4 + 1e-10), -0.25, "condition_2", 0.0)  # nearly so (det 1e-11): solved
 def test_constraint_hits_every_event(args, lean, condition, bz):
+    """(10) through every phase's events; refused (ValueError) exactly when a phase's pendulum events are
+    collinear with the foot: event iii straight above it, as event ii always is, when
+    ``l_a^iv**2 = 2 l_s h_a^iii`` (then ``alpha + beta = 90 deg``)."""
     la_ii, ha_ii, ha_iii, la_iv, l_s = args
     ev = seed1_events(la_ii, ha_ii, ha_iii, la_iv, np.array([l_s]))
-    swing = ConstrainedSwing(ev, condition, bz)
     p_lift = l_s * np.array([[np.sin(lean), np.cos(lean)]])
     a_lift = np.array([[-la_iv, 0.0]])
+    phases = _phases(ev, p_lift, a_lift)
+    if min(abs(float(det2(np.stack([p_s, p_e], axis=-1))[0])) for p_s, p_e, _, _ in phases) < COLLINEAR:
+        with pytest.raises(ValueError, match="collinear"):
+            swing = ConstrainedSwing(ev, condition, bz)
+            swing.lift_off(np.array([0]), p_lift, a_lift)
+        return
+    swing = ConstrainedSwing(ev, condition, bz)
     swing.lift_off(np.array([0]), p_lift, a_lift)
-    for phase, (p_s, p_e, a_s, a_e) in enumerate([(p_lift, ev.pp_ii, a_lift, ev.pa_ii),
-                                                  (ev.pp_ii, ev.pp_iii, ev.pa_ii, ev.pa_iii),
-                                                  (ev.pp_iii, ev.pp_iv, ev.pa_iii, ev.pa_iv)]):
+    for phase, (p_s, p_e, a_s, a_e) in enumerate(phases):
         ph = np.array([phase])
         for p, a in ((p_s, a_s), (p_e, a_e)):
             got, J, h = swing.evaluate(p, np.zeros_like(p), ph)
