@@ -20,15 +20,21 @@ Wire form: a ``std_msgs/UInt8MultiArray`` (no layout) whose data is::
     then per message: u8 topic index, i64 time (ns), u32 length, the message's CDR bytes
 
 little endian, written by :func:`pack` and read by :func:`unpack`.
+
+:class:`TapBatch` is the batching: what is kept until the next publish and when that is due, on a clock
+it is given (``time.monotonic`` by default), so that its logic can be tested without waiting; the
+graph's side (walker_ros.intra.Tap) publishes what it hands over.
 """
 
 from __future__ import annotations
 
 import struct
+import time
+from collections.abc import Callable
 
 from msgs_py.topics import ENERGY, JOINT_COMMANDS, JOINT_STATES, PHASE, STATE, TAP, TAP_QOS
 
-__all__ = ["TAP", "TAP_PERIOD_S", "TAP_QOS", "TAP_TOPICS", "TapError", "pack", "unpack"]
+__all__ = ["TAP", "TAP_PERIOD_S", "TAP_QOS", "TAP_TOPICS", "TapBatch", "TapError", "pack", "unpack"]
 
 TAP_PERIOD_S = 0.01  # a batch every 10 ms (wall time): 10 samples at 1 kHz, about 30 kB
 JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"
@@ -90,3 +96,41 @@ def unpack(data: bytes) -> tuple[list[tuple[str, str]], list[tuple[str, int, byt
     except (IndexError, struct.error, UnicodeDecodeError) as err:
         raise TapError(f"malformed tap message: {err}") from err
     return topics, messages
+
+
+class TapBatch:
+    """The messages of :data:`TAP_TOPICS` kept since the last batch, with the system time each was taken
+    or made (``time.time_ns``, as the rmw stamps a reception), and when the next batch is due: a period
+    (``period_s``) of ``clock`` (seconds, ``time.monotonic`` unless one is given) after the last
+    :meth:`take`. Messages of other topics are not kept."""
+
+    def __init__(self, period_s: float = TAP_PERIOD_S, clock: Callable[[], float] = time.monotonic):
+        self.period_s = period_s
+        self.topics = list(TAP_TOPICS.items())
+        self._index = {topic: k for k, (topic, _) in enumerate(self.topics)}
+        self._clock = clock
+        self._entries: list[tuple[int, int, bytes]] = []
+        self._due = clock() + period_s
+
+    def add(self, topic: str, data: bytes) -> None:
+        k = self._index.get(topic)
+        if k is not None:
+            self._entries.append((k, time.time_ns(), data))
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def due(self) -> bool:
+        """A period has passed since the last :meth:`take`."""
+        return self._clock() >= self._due
+
+    def overdue(self) -> bool:
+        """Two periods have passed since the last :meth:`take`: nothing took the batch when it was due."""
+        return self._clock() >= self._due + self.period_s
+
+    def take(self) -> list[tuple[int, int, bytes]]:
+        """What was kept (topic index into :attr:`topics`, time ns, CDR bytes), in order; the next batch is
+        due a period from now."""
+        self._due = self._clock() + self.period_s
+        entries, self._entries = self._entries, []
+        return entries

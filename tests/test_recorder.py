@@ -1,5 +1,9 @@
 """The recorder writes a Jazzy-default bag (MCAP, metadata v9, QoS recorded) that independent readers open,
-closes it cleanly on SIGINT, and leaves a readable file after SIGKILL."""
+closes it cleanly on SIGINT, and leaves a readable file after SIGKILL.
+
+Every test waits for what it then counts: the recorder's own counts on ``/diagnostics`` (once a second),
+the reliable publisher's acknowledgements (the messages are in the recorder's queues), or the bag file
+itself -- never for a time."""
 
 import json
 import os
@@ -11,13 +15,15 @@ import sys
 import pytest
 import yaml
 from conftest import joint_state_stamps, stop_process
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
 from msgs_py.joints import JointSample, encode_joint_state
 from msgs_py.records import WalkerState, encode
-from msgs_py.topics import CONTROL_QOS, STATE
+from msgs_py.topics import CONTROL_QOS, DIAGNOSTICS, DIAGNOSTICS_QOS, STATE
 from trials.bag import TRIAL_INFO_TOPIC, read_bag
 from trials.recorder import subscribes as recorder_subscribes
 
@@ -26,26 +32,59 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
+pytestmark = pytest.mark.slow  # every test starts a recorder process
+
+
 def start_recorder(repo_root, out, *extra):
     return subprocess.Popen([sys.executable, "-m", "trials.recorder", "--ros-args", "-p", f"out:={out}",
                              *extra], cwd=repo_root, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             text=True)
 
 
+class RecorderCounts:
+    """The recorder's counts as it last reported them on ``/diagnostics``: ``recorded(topic)``,
+    ``lost(topic)`` (-1 before its first report of the topic)."""
+
+    def __init__(self, ros):
+        self.values: dict[str, str] = {}
+        ros.node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on, DIAGNOSTICS_QOS)
+
+    def _on(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name.endswith("/recorder"):
+                self.values = {kv.key: kv.value for kv in status.values}
+
+    def recorded(self, topic: str) -> int:
+        return int(self.values.get(f"recorded {topic}", -1))
+
+    def lost(self, topic: str) -> int:
+        return int(self.values.get(f"lost {topic}", 0))
+
+
+def all_acked(pub, timeout_s: float = 30.0) -> bool:
+    """Every message of the reliable ``pub`` is acknowledged by every subscriber: in their queues."""
+    return pub.wait_for_all_acked(Duration(seconds=timeout_s))
+
+
 @pytest.fixture
 def stream(ros):
+    """``(wait_for_recorder, publish, sent, ros, wait_recorded, counts)``: /joint_states (reliable),
+    /walker/state (best effort) and the trial info published to a recorder, and what it reports."""
     probe = ros.node
     pubs = {"js": probe.create_publisher(JointState, "/joint_states", RELIABLE),
             "state": probe.create_publisher(Float64MultiArray, STATE, CONTROL_QOS),
             "info": probe.create_publisher(String, TRIAL_INFO_TOPIC, LATCHED)}
     pubs["info"].publish(String(data=json.dumps({"robot": "synthetic", "target_speed": 0.3})))
     sent = {"js": [], "state": []}
+    counts = RecorderCounts(ros)
 
     def wait_for_recorder(timeout=60.0):
         topics = ("/joint_states", STATE, TRIAL_INFO_TOPIC)
         return ros.spin_until(lambda: all(recorder_subscribes(probe, t) for t in topics), timeout=timeout)
 
-    def publish(n, rate_hz=200.0):
+    def publish(n, rate_hz=200.0, acked=True):
+        """``n`` samples at about ``rate_hz`` (the stream's pace); with ``acked``, every 50 and the last
+        acknowledged before going on, so the publisher's history (100) never drops one."""
         for _ in range(n):
             k = len(sent["js"])
             sec, nsec = 50 + k // 1000, (k % 1000) * 1_000_000
@@ -53,13 +92,20 @@ def stream(ros):
                                                               {"left_hip": 0.0})))
             pubs["state"].publish(encode(WalkerState(stamp_sec=sec, stamp_nanosec=nsec, x_p_m=0.001 * k)))
             sent["js"].append((sec, nsec))
-            ros.spin_until(lambda: False, timeout=1.0 / rate_hz)
+            ros.executor.spin_once(timeout_sec=1.0 / rate_hz)  # the pace, not a wait for anything
+            if acked and len(sent["js"]) % 50 == 0:
+                assert all_acked(pubs["js"])
+        assert not acked or all_acked(pubs["js"])
 
-    return wait_for_recorder, publish, sent, ros
+    def wait_recorded(n, topic="/joint_states", timeout=60.0):
+        """The recorder reports ``n`` messages of ``topic`` recorded (written to its bag)."""
+        return ros.spin_until(lambda: counts.recorded(topic) >= n, timeout=timeout)
+
+    return wait_for_recorder, publish, sent, ros, wait_recorded, counts
 
 
 def test_a_recording_opens_with_rosbags_and_mcap(repo_root, tmp_path, stream):
-    wait_for_recorder, publish, sent, ros = stream
+    wait_for_recorder, publish, sent, ros, wait_recorded, counts = stream
     out = tmp_path / "bag"
     proc = start_recorder(repo_root, out)
     try:
@@ -68,7 +114,7 @@ def test_a_recording_opens_with_rosbags_and_mcap(repo_root, tmp_path, stream):
         threads = os.listdir(f"/proc/{proc.pid}/task")
         assert {os.sched_getscheduler(int(t)) for t in threads} == {os.SCHED_IDLE}
         publish(300)
-        ros.spin_until(lambda: False, timeout=0.5)
+        assert wait_recorded(300) and wait_recorded(270, STATE), counts.values
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=30) == 0
     finally:
@@ -104,13 +150,18 @@ def test_a_recording_opens_with_rosbags_and_mcap(repo_root, tmp_path, stream):
 
 
 def test_sigkill_leaves_a_readable_bag(repo_root, tmp_path, stream):
-    wait_for_recorder, publish, sent, ros = stream
+    wait_for_recorder, publish, sent, ros, wait_recorded, _ = stream
     out = tmp_path / "killed"
     proc = start_recorder(repo_root, out, "-p", "flush_interval_s:=0.2")
     try:
         assert wait_for_recorder(), "the recorder did not subscribe"
         publish(400)
-        ros.spin_until(lambda: False, timeout=1.0)  # > 2 flush intervals after the last message
+        assert wait_recorded(400)
+
+        def on_disk() -> bool:  # what a reader finds in the file now: the flushed chunks
+            return joint_state_stamps(read_bag(out)[0]) == sent["js"]
+
+        assert ros.spin_until(on_disk, timeout=30.0), "the last messages never reached the file"
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
     finally:
@@ -124,19 +175,21 @@ def test_sigkill_leaves_a_readable_bag(repo_root, tmp_path, stream):
 def test_a_recorder_that_falls_behind_counts_what_it_lost(repo_root, tmp_path, stream):
     """Frozen for longer than its queue holds (SIGSTOP; queue_depth 5), the recorder loses messages, and
     counts them from the gaps in the publisher's sequence numbers: recorded + lost = sent, exactly."""
-    wait_for_recorder, publish, sent, ros = stream
+    wait_for_recorder, publish, sent, ros, wait_recorded, counts = stream
     out = tmp_path / "behind"
     proc = start_recorder(repo_root, out, "-p", "queue_depth:=5")
     try:
         assert wait_for_recorder(), "the recorder did not subscribe"
         publish(20)
-        ros.spin_until(lambda: False, timeout=0.5)  # taken: the count starts from a message it has
+        assert wait_recorded(20)  # taken: the count starts from a message it has
         proc.send_signal(signal.SIGSTOP)
-        publish(300, rate_hz=1000.0)  # the publisher keeps 100 of them, the recorder's queue 5
+        publish(300, rate_hz=1000.0, acked=False)  # the publisher keeps 100 of them, the recorder's queue 5
         proc.send_signal(signal.SIGCONT)
-        ros.spin_until(lambda: False, timeout=1.0)
-        publish(20)
-        ros.spin_until(lambda: False, timeout=2.0)  # time to take them all before the stop
+        publish(20)  # acknowledged: the recorder has caught up with the publisher's history
+        # every message sent is now recorded or counted lost, by the recorder's own report
+        js = "/joint_states"
+        accounted = lambda: counts.recorded(js) + counts.lost(js) == len(sent["js"])  # noqa: E731
+        assert ros.spin_until(accounted, timeout=60.0), counts.values
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=30)
     finally:
@@ -153,13 +206,12 @@ def test_a_recorder_that_falls_behind_counts_what_it_lost(repo_root, tmp_path, s
 def test_what_is_queued_at_sigint_is_recorded(repo_root, tmp_path, stream):
     """Messages that have reached the recorder's queues but not yet been taken when SIGINT comes are
     written before the bag closes (the last take runs after rclpy's context is down)."""
-    wait_for_recorder, publish, sent, ros = stream
+    wait_for_recorder, publish, sent, ros, wait_recorded, _ = stream
     out = tmp_path / "queued"
     proc = start_recorder(repo_root, out, "-p", "take_period_s:=60.0")  # only the last take takes them
     try:
         assert wait_for_recorder(), "the recorder did not subscribe"
-        publish(100, rate_hz=1000.0)
-        ros.spin_until(lambda: False, timeout=1.0)  # delivered into the queues (depth 1000)
+        publish(100, rate_hz=1000.0)  # acknowledged: delivered into the queues (depth 1000)
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=30) == 0
     finally:
@@ -187,7 +239,7 @@ def test_an_existing_bag_is_not_overwritten(repo_root, tmp_path):
 
 
 def test_walker_record_cli(repo_root, tmp_path, stream):
-    wait_for_recorder, publish, sent, ros = stream
+    wait_for_recorder, publish, sent, ros, wait_recorded, _ = stream
     out = tmp_path / "cli"
     proc = subprocess.Popen([sys.executable, "-m", "trials.cli", "record", "--out", str(out), "--topics",
                              "/joint_states", STATE, TRIAL_INFO_TOPIC], cwd=repo_root,
@@ -195,7 +247,7 @@ def test_walker_record_cli(repo_root, tmp_path, stream):
     try:
         assert wait_for_recorder(), "walker record did not subscribe"
         publish(50)
-        ros.spin_until(lambda: False, timeout=0.5)
+        assert wait_recorded(50)
         proc.send_signal(signal.SIGTERM)  # SIGTERM closes the bag as cleanly as Ctrl-C
         assert proc.wait(timeout=30) == 0
     finally:

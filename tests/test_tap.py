@@ -12,11 +12,12 @@ from hypothesis import strategies as st
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray
-from test_recorder import RELIABLE, start_recorder
+from test_recorder import RELIABLE, RecorderCounts, all_acked, start_recorder
 
 from msgs_py.joints import joint_state_cdr
 from msgs_py.records import WalkerState, to_cdr
-from msgs_py.tap import TAP, TAP_QOS, TAP_TOPICS, TapError, pack, unpack
+from msgs_py.tap import TAP, TAP_QOS, TAP_TOPICS, TapBatch, TapError, pack, unpack
+from msgs_py.topics import STATE
 from trials.bag import read_bag
 from trials.recorder import subscribes as recorder_subscribes
 
@@ -49,6 +50,7 @@ def _js(k: int) -> tuple[tuple[int, int], bytes]:
     return (sec, nsec), joint_state_cdr(sec, nsec, "", ("left_hip",), ([0.001 * k], [0.0], []))
 
 
+@pytest.mark.slow  # starts a recorder
 def test_the_recorder_takes_the_tap_and_records_each_message_once(repo_root, tmp_path, ros):
     """The recorder subscribes /joint_states directly (no tap yet) and records 50 samples; then a tap
     appears carrying those 50 again, 100 more, and /walker/state. The bag has the 150 samples once each,
@@ -56,6 +58,7 @@ def test_the_recorder_takes_the_tap_and_records_each_message_once(repo_root, tmp
     only."""
     probe = ros.node
     direct = probe.create_publisher(JointState, "/joint_states", RELIABLE)
+    counts = RecorderCounts(ros)
     out = tmp_path / "bag"
     proc = start_recorder(repo_root, out)
     try:
@@ -65,20 +68,22 @@ def test_the_recorder_takes_the_tap_and_records_each_message_once(repo_root, tmp
             stamp, data = _js(k)
             kept.append((0, time.time_ns(), data))
             direct.publish(data)
-            ros.spin_until(lambda: False, timeout=0.002)
-        ros.spin_until(lambda: False, timeout=1.0)  # the recorder has them (reliable)
+        assert all_acked(direct)
+        assert ros.spin_until(lambda: counts.recorded("/joint_states") == 50, timeout=60), counts.values
         tap = probe.create_publisher(UInt8MultiArray, TAP, TAP_QOS)
         assert ros.spin_until(lambda: tap.get_subscription_count() > 0, timeout=30)
         states = [WalkerState(stamp_sec=70, stamp_nanosec=k, x_p_m=0.01 * k) for k in range(20)]
         for k in range(50, 150):
             kept.append((0, time.time_ns(), _js(k)[1]))
         kept += [(2, time.time_ns(), to_cdr(s)) for s in states]
-        for start in range(0, len(kept), 40):  # a few batches, as every 10 ms
+        for start in range(0, len(kept), 40):  # a few batches
             tap.publish(pack(TOPICS, kept[start:start + 40]))
-            ros.spin_until(lambda: False, timeout=0.05)
+        assert all_acked(tap)
         assert ros.spin_until(lambda: not recorder_subscribes(probe, "/joint_states"), timeout=10), \
             "the recorder still subscribes /joint_states directly"
-        ros.spin_until(lambda: False, timeout=0.5)
+        # the recorder's own counts: the 100 new samples and the states from the tap, the 50 it had not again
+        done = lambda: counts.recorded("/joint_states") == 150 and counts.recorded(STATE) == 20  # noqa: E731
+        assert ros.spin_until(done, timeout=60), counts.values
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=30) == 0
     finally:
@@ -91,26 +96,67 @@ def test_the_recorder_takes_the_tap_and_records_each_message_once(repo_root, tmp
     assert [float(m.msg.data[3]) for m in tapped] == [s.x_p_m for s in states]  # x_p_m, the 4th field
 
 
+class FakeClock:
+    """A monotonic clock the test moves (seconds; the steps below are binary fractions: exact sums)."""
+
+    def __init__(self, t: float = 100.0):
+        self.t = t
+
+    def __call__(self) -> float:
+        return self.t
+
+
+PERIOD = 2.0**-6  # 15.6 ms
+
+
+def test_a_batch_is_due_a_period_after_the_last_and_keeps_only_the_tap_topics():
+    clock = FakeClock()
+    batch = TapBatch(period_s=PERIOD, clock=clock)
+    batch.add("/joint_states", b"one")
+    batch.add("/walker/plan", b"not tapped")  # once per step, transient local: recorded directly
+    batch.add("/walker/state", b"two")
+    assert len(batch) == 2 and not batch.due() and not batch.overdue()
+    clock.t += PERIOD - 2.0**-20
+    assert not batch.due()
+    clock.t += 2.0**-20
+    assert batch.due() and not batch.overdue()
+    clock.t += PERIOD
+    assert batch.overdue()
+    taken = batch.take()
+    assert [(batch.topics[k][0], data) for k, _, data in taken] == [("/joint_states", b"one"),
+                                                                    ("/walker/state", b"two")]
+    assert [t for _, t, _ in taken] == sorted(t for _, t, _ in taken)  # system time, in order
+    assert len(batch) == 0 and not batch.due()  # the next one a period from the take, not from the last due
+    clock.t += PERIOD
+    assert batch.due() and batch.take() == []
+
+
 def test_the_graph_side_sends_a_batch_when_due_and_after_the_stream_stops(ros):
     """walker_ros.intra.Tap: a batch is sent only once a period has passed since the last (the bus offers it
-    at the end of every chain), and what was kept when the stream stopped still goes out, by the timer."""
+    at the end of every chain), and what was kept when the stream stopped still goes out, by the timer.
+    The batching runs on a clock the test moves; ROS only carries the batches."""
     from walker_ros.intra import Tap
 
-    probe, period = ros.node, 0.5  # long beside a busy machine's stalls
-    tap = Tap(probe, period_s=period)
+    probe, clock = ros.node, FakeClock()
+    tap = Tap(probe, period_s=PERIOD, clock=clock)  # the fallback timer: every period of steady time
     got = []
     probe.create_subscription(UInt8MultiArray, TAP, lambda data: got.append(unpack(data)[1]), TAP_QOS,
                               raw=True)
     assert ros.spin_until(lambda: probe.count_subscribers(TAP) > 0, timeout=10)
     tap.flush()  # an empty flush: nothing sent, the next one due a period from now
     tap.add("/joint_states", b"one")
-    tap.flush_if_due()
-    ros.spin_until(lambda: False, timeout=0.05)
-    assert got == []  # not due yet
-    assert ros.spin_until(lambda: False, timeout=period) is False
+    clock.t += PERIOD / 2
+    tap.flush_if_due()  # a chain ends before the period: not due, kept
+    assert len(tap.batch) == 1
+    clock.t += PERIOD / 2
     tap.flush_if_due()  # a chain ends after the period: the batch goes
-    assert ros.spin_until(lambda: len(got) == 1, timeout=5)
+    assert len(tap.batch) == 0
+    assert ros.spin_until(lambda: len(got) == 1, timeout=10)
     tap.add("/walker/state", b"two")  # the last message before the stream stopped: no chain flushes it
-    assert ros.spin_until(lambda: len(got) == 2, timeout=5 * period)
+    clock.t += PERIOD * 3 / 2  # due, not overdue: the timer's call leaves it for a chain
+    tap._on_timer()
+    assert len(tap.batch) == 1
+    clock.t += PERIOD / 2  # overdue: the timer sends it
+    assert ros.spin_until(lambda: len(got) == 2, timeout=10)
     assert [[(topic, data) for topic, _, data in batch] for batch in got] == [[("/joint_states", b"one")],
                                                                                [("/walker/state", b"two")]]

@@ -27,7 +27,7 @@ from collections.abc import Callable
 from typing import Any
 
 from msgs_py.records import CodecError, from_cdr, to_cdr
-from msgs_py.tap import TAP, TAP_PERIOD_S, TAP_QOS, TAP_TOPICS, pack
+from msgs_py.tap import TAP, TAP_PERIOD_S, TAP_QOS, TapBatch, pack
 
 __all__ = ["IntraProcess", "RecordPublisher", "Tap", "TappedPublisher"]
 
@@ -132,16 +132,14 @@ class Tap:
     so packing and sending the batch never holds up a sample that has come in. A timer is the fallback
     when no chain has run for a period (the stream stopped): what was kept still goes out."""
 
-    def __init__(self, node, period_s: float = TAP_PERIOD_S):
+    def __init__(self, node, period_s: float = TAP_PERIOD_S, clock: Callable[[], float] = time.monotonic):
+        """``clock``: the batching's (msgs_py.tap.TapBatch); the fallback timer runs on steady time."""
         from rclpy.clock import Clock, ClockType
         from std_msgs.msg import UInt8MultiArray
 
         self._pub = node.create_publisher(UInt8MultiArray, TAP, TAP_QOS)
-        self._topics = list(TAP_TOPICS.items())
-        self._index = {topic: k for k, (topic, _) in enumerate(self._topics)}
-        self._entries: list[tuple[int, int, bytes]] = []
-        self._period_ns = round(period_s * 1e9)
-        self._due_ns = time.monotonic_ns() + self._period_ns
+        self.batch = TapBatch(period_s, clock)
+        self.add = self.batch.add  # once per message at the control rate: no extra call
         node.create_timer(period_s, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     @classmethod
@@ -150,23 +148,17 @@ class Tap:
         bus.tap = tap = cls(node, period_s)
         return tap
 
-    def add(self, topic: str, data: bytes) -> None:
-        k = self._index.get(topic)
-        if k is not None:
-            self._entries.append((k, time.time_ns(), data))
-
     def flush_if_due(self) -> None:
         """:meth:`flush` if a period has passed since the last flush."""
-        if time.monotonic_ns() >= self._due_ns:
+        if self.batch.due():
             self.flush()
 
     def _on_timer(self) -> None:
-        if time.monotonic_ns() >= self._due_ns + self._period_ns:  # no chain has flushed for a period
+        if self.batch.overdue():  # no chain has flushed for a period
             self.flush()
 
     def flush(self) -> None:
         """Publish what has been kept, if anyone listens; the next flush is due a period from now."""
-        self._due_ns = time.monotonic_ns() + self._period_ns
-        entries, self._entries = self._entries, []
+        entries = self.batch.take()
         if entries and self._pub.get_subscription_count() > 0:
-            self._pub.publish(pack(self._topics, entries))
+            self._pub.publish(pack(self.batch.topics, entries))
