@@ -60,13 +60,19 @@ class RosProbe:
             self._nodes.append(n)
         return nodes[0] if len(nodes) == 1 else nodes
 
-    def spin_until(self, cond, timeout: float = 10.0) -> bool:
-        """Spin until ``cond()`` holds or ``timeout`` s pass; return ``cond()`` (a bound, not a timing)."""
+    def spin_until(self, cond, timeout: float = 10.0, *, bridge=None) -> bool:
+        """Spin until ``cond()`` holds or ``timeout`` s pass; return ``cond()`` (a bound, not a timing).
+        The probe's executor runs the callbacks; with ``bridge`` (a sim or hardware bridge on this
+        executor) each turn is the bridge's own loop, ``bridge.spin_once``, which also steps its robot.
+        The one wait of the tests: they wait for what they check (a count, a state), never for a time."""
         import time
 
         end = time.monotonic() + timeout
-        while time.monotonic() < end and not cond():
-            self.executor.spin_once(timeout_sec=0.01)
+        while not cond() and time.monotonic() < end:
+            if bridge is None:
+                self.executor.spin_once(timeout_sec=0.01)
+            else:
+                bridge.spin_once(self.executor, timeout_sec=0.01)
         return bool(cond())
 
     def close(self):

@@ -3,14 +3,14 @@ timeout, rejection of malformed commands, the services, falls, realtime mode, pa
 
 In-process tests drive the bridge's own loop (``SimBridge.spin_once``) on the probe's executor; a fake
 controller on the probe node answers ``/joint_states`` as kick_controller and swing_generator. Wall time
-is only ever a failure bound (or the length of a "nothing happens" window), never a pass condition.
+is only ever a failure bound, never a pass condition: that the bridge does NOT step is checked once it has
+shown it went round its loop waiting (it republished its sample, it looked at the gate, its timer fired).
 """
 
 import math
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 from conftest import stop_process
@@ -98,13 +98,15 @@ class Harness:
         return None
 
     def spin_until(self, cond, timeout=10.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end and not cond():
-            self.bridge.spin_once(self.ros.executor, 0.01)
-        return bool(cond())
+        return self.ros.spin_until(cond, timeout, bridge=self.bridge)
 
-    def spin_for(self, seconds):
-        self.spin_until(lambda: False, timeout=seconds)
+    def republished(self, times=3):
+        """Wait until the sample the bridge published last has come ``times`` more times: it went round its
+        loop waiting (it republishes only then: at start-up for a source, or paused). False if it stepped
+        instead."""
+        stamp = self.bridge.gate.cur_ns
+        seen = self.order.count(stamp)
+        return self.spin_until(lambda: self.order.count(stamp) >= seen + times)
 
     def call(self, srv_type, name, request):
         client = self.ros.node.create_client(srv_type, f"/sim_bridge/{name}")
@@ -142,8 +144,8 @@ def test_lockstep_waits_and_advances_one_period_per_answered_sample(harness):
     h.answer["kick_controller"] = True
     h.answer_pending()
     assert h.spin_until(lambda: bridge.gate.missing == ("swing_generator",))
-    h.spin_for(0.3)
-    assert bridge.steps == 0  # one source is not enough
+    assert h.republished()  # it goes round its loop with kick_controller's answer ...
+    assert bridge.steps == 0  # ... and waits: one source is not enough
     h.answer["swing_generator"] = True
     h.answer_pending()
     # the answer to sample 0 releases the first period (no commands yet) and the second (sample 0's)
@@ -152,7 +154,8 @@ def test_lockstep_waits_and_advances_one_period_per_answered_sample(harness):
         latest = round((k + 1) * PERIOD * 1e9)
         assert h.spin_until(lambda latest=latest: max(h.samples) == latest and h.clock
                             and round(h.clock[-1] * 1e9) == latest)
-        h.spin_for(0.05)
+        # since the step it has looked at the gate and found no answer to the sample before
+        assert h.spin_until(lambda: set(bridge.gate.missing) == set(SOURCES))
         assert bridge.steps == k + 1 and max(h.samples) == latest  # and no further without an answer
         h.release.add(round(k * PERIOD * 1e9))
         h.answer_pending()
@@ -214,11 +217,11 @@ def test_services_pause_step_push_reset(harness):
     assert not h.call(Trigger, "step", Trigger.Request()).success  # only while paused
     assert h.call(SetBool, "pause", SetBool.Request(data=True)).success
     paused_at = bridge.steps
-    h.spin_for(0.3)
+    assert h.republished()
     assert bridge.steps == paused_at
     assert h.call(Trigger, "step", Trigger.Request()).success
     assert h.spin_until(lambda: bridge.steps == paused_at + 3)
-    h.spin_for(0.2)
+    assert h.republished()
     assert bridge.steps == paused_at + 3  # step_count periods, then paused again
     # push: standing still, then ~/push (10 N for 0.15 s) moves the torso forward on /odom; paused, so
     # the last /odom published is the one at the end of the push (best effort drops only older ones)
@@ -238,7 +241,7 @@ def test_services_pause_step_push_reset(harness):
     n, n_odom = len(h.order), len(h.odom)
     assert h.spin_until(lambda: h.order[n:].count(0) >= 3)  # republishing sample 0
     first = h.order.index(0, n)  # samples published before the reset may still have been on their way
-    h.spin_for(0.2)
+    assert h.republished()
     assert set(h.order[first:]) == {0} and bridge.steps == 0
     assert h.spin_until(lambda: h.odom_at(0.0, since=n_odom) is not None)
     assert h.odom_at(0.0, since=n_odom).twist.twist.linear.x == 0.0
@@ -265,7 +268,12 @@ def test_realtime_mode_steps_without_commands(harness):
     assert h.clock and h.clock[-1] > 0.0 and h.bridge.gate.timeouts == 0
     assert h.call(SetBool, "pause", SetBool.Request(data=True)).success
     paused_at = h.bridge.steps
-    h.spin_for(0.1)
+    # realtime publishes nothing while paused: the proof that it went on is its timer's callback, run
+    # again (counted; the executor takes timer.callback at every call)
+    timer = next(t for t in h.bridge.timers if t.callback == h.bridge._on_realtime_tick)
+    ticks = []
+    timer.callback = lambda: (ticks.append(1), h.bridge._on_realtime_tick())
+    assert h.spin_until(lambda: len(ticks) >= 5)
     assert h.bridge.steps == paused_at
 
 
@@ -293,6 +301,7 @@ def test_keyframe_choices_are_the_models_keyframes():
     assert sim.dt_s == PHYSICS_STEP_S
 
 
+@pytest.mark.slow  # starts the bridge process
 def test_process_refuses_a_bad_parameter_and_runs_with_the_params_file(repo_root, ros):
     cmd = [sys.executable, "-m", "sim_bridge.bridge_node", "--ros-args"]
     bad = subprocess.Popen([*cmd, "-p", "control_period_s:=0.0007"], cwd=repo_root, stdout=subprocess.PIPE,

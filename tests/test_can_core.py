@@ -141,6 +141,14 @@ def _bus_ids(cfg: CanConfig, bus: str) -> tuple[set[int], set[int], bool]:
     return mit, {j.motor_id for j in on if j.protocol == "odrive"}, cfg.sensors.bus == bus
 
 
+def _queued(r: Rig, n: int, timeout_s: float = 10.0) -> bool:
+    """Wait until ``n`` frames have come in to the core and wait in its receive queue, not yet taken."""
+    end = time.monotonic() + timeout_s
+    while r.core.buses._queue.qsize() < n and time.monotonic() < end:
+        time.sleep(0.0005)
+    return r.core.buses._queue.qsize() >= n
+
+
 def _odrive_name(frame: Frame) -> str:
     return odrive.MESSAGES["0.6"][frame.arbitration_id & odrive.CMD_ID_MASK].name
 
@@ -517,7 +525,7 @@ def test_a_late_reply_does_not_pass_for_the_next_periods(rig):
         r.core.command(position={"left_leg": target})
         if k == 10:
             r.core.cycle(0.0)  # a late period: its replies arrive after its deadline ...
-            time.sleep(0.05)  # ... but before the next period begins
+            assert _queued(r, sum(r.core._expected().values()))  # ... but before the next period begins
             continue
         r.core.cycle(BOUND_S)
         lagging += r.core.readings["left_leg"].position != pytest.approx(target, abs=1e-9)

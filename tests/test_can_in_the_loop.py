@@ -70,14 +70,10 @@ def _bridge(ros) -> HardwareBridge:
     return bridge
 
 
-def _spin_until(ros, bridge, cond, timeout_s: float) -> bool:
-    import time
-
-    end = time.monotonic() + timeout_s
-    while not cond() and time.monotonic() < end:
-        bridge.spin_once(ros.executor, timeout_sec=0.01)
-        assert bridge.core.state not in (State.FAULT, State.ESTOP), bridge.core.safety.reason
-    return cond()
+def _healthy(bridge) -> bool:
+    """True, or the assertion naming why the bridge faulted (checked at every turn of a wait)."""
+    assert bridge.core.state not in (State.FAULT, State.ESTOP), bridge.core.safety.reason
+    return True
 
 
 def _one_repetition(repo_root: Path, log_dir: Path, rep: int, domain: int) -> dict[str, int]:
@@ -92,12 +88,14 @@ def _one_repetition(repo_root: Path, log_dir: Path, rep: int, domain: int) -> di
     with open(log_dir / f"graph_{rep}.log", "w") as log:
         graph = _graph(repo_root, log, domain)
         try:
-            assert _spin_until(ros, bridge, lambda: all(s in bridge.gate.latest for s in sources), 60.0), \
+            assert ros.spin_until(lambda: _healthy(bridge) and all(s in bridge.gate.latest for s in sources),
+                                  60.0, bridge=bridge), \
                 f"rep {rep}: the controllers did not come up (see {log.name})"
             ok, why = bridge.core.arm()
             assert ok, why
             bridge.paused = False
-            assert _spin_until(ros, bridge, lambda: bridge.sim.time_s >= kill_at_s, 120.0), \
+            assert ros.spin_until(lambda: _healthy(bridge) and bridge.sim.time_s >= kill_at_s, 120.0,
+                                  bridge=bridge), \
                 f"rep {rep}: sim time stuck at {bridge.sim.time_s:.3f} s"
             torso_z = bridge.sim.torso_pose()[0][2]
             assert torso_z > 0.4, f"rep {rep}: the robot was not walking (torso at {torso_z:.3f} m)"
@@ -106,7 +104,8 @@ def _one_repetition(repo_root: Path, log_dir: Path, rep: int, domain: int) -> di
             # the robot's time stands still while the bridge waits: walking, wait long for a busy machine;
             # with the controller dead, let each period pass quickly (every one is a missed period)
             bridge.set_parameters([Parameter("lockstep_timeout_s", value=0.05)])
-            assert _spin_until(ros, bridge, lambda: all(j in emulator.damping_cycle for j in joints), 30.0), \
+            damped = lambda: all(j in emulator.damping_cycle for j in joints)  # noqa: E731
+            assert ros.spin_until(lambda: _healthy(bridge) and damped(), 30.0, bridge=bridge), \
                 f"rep {rep}: not every motor damped: {emulator.damping_cycle} ({bridge.core.safety.reason})"
             assert bridge.core.state is State.DAMPING and "watchdog" in bridge.core.safety.reason
             last = bridge.core.safety.last_command_tick

@@ -9,6 +9,8 @@ import sys
 
 import pytest
 from conftest import stop_process
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -16,10 +18,20 @@ from gait.params import RobotParams
 from gait.phase import Event
 from msgs_py.joints import JointSample, decode_joint_command, encode_joint_state
 from msgs_py.records import WalkerPhase, WalkerPlan, decode
-from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, PHASE, PLAN, PLAN_QOS
+from msgs_py.topics import (
+    CONTROL_QOS,
+    DIAGNOSTICS,
+    DIAGNOSTICS_QOS,
+    JOINT_COMMANDS,
+    JOINT_STATES,
+    PHASE,
+    PLAN,
+    PLAN_QOS,
+)
 from trials.graph import NODES
 
 L0 = RobotParams().l0_m
+DEEP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
 SPRING = 0.01  # a loaded leg's compression, m
 
 
@@ -46,39 +58,55 @@ def graph(repo_root, ros):
     proc = subprocess.Popen([sys.executable, "-m", "trials.cli", "graph"], cwd=repo_root,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     probe = ros.node
-    got = {"phase": [], "plan": [], "cmd": []}
+    got = {"phase": [], "plan": [], "cmd": [], "diag": {}}
     probe.create_subscription(Float64MultiArray, PHASE,
-                              lambda m: got["phase"].append(decode(WalkerPhase, m, PHASE)), CONTROL_QOS)
+                              lambda m: got["phase"].append(decode(WalkerPhase, m, PHASE)), DEEP)
     probe.create_subscription(Float64MultiArray, PLAN,
                               lambda m: got["plan"].append(decode(WalkerPlan, m, PLAN)), PLAN_QOS)
-    probe.create_subscription(JointState, JOINT_COMMANDS,
-                              lambda m: got["cmd"].append(decode_joint_command(m)), CONTROL_QOS)
+    probe.create_subscription(JointState, JOINT_COMMANDS,  # two publishers at once: deep, none overwritten
+                              lambda m: got["cmd"].append(decode_joint_command(m)), DEEP)
+    probe.create_subscription(DiagnosticArray, DIAGNOSTICS, lambda m: got["diag"].update(
+        {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}), DIAGNOSTICS_QOS)
     pub = probe.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
 
-    def spin_for(seconds, cond=lambda: False):
-        return ros.spin_until(cond, timeout=seconds)
-
     try:
-        ready = spin_for(60.0, lambda: set(NODES) <= set(probe.get_node_names())
-                         and probe.count_publishers(JOINT_COMMANDS) >= 2 and pub.get_subscription_count())
+        ready = ros.spin_until(lambda: set(NODES) <= set(probe.get_node_names())
+                               and probe.count_publishers(JOINT_COMMANDS) >= 2
+                               and pub.get_subscription_count(), timeout=60.0)
         assert ready, f"graph did not come up: {probe.get_node_names()}"
-        yield proc, pub, got, spin_for
+        yield proc, pub, got, ros
     finally:
         stop_process(proc, timeout=30)
 
 
+@pytest.mark.slow  # walker graph: six processes
 def test_a_step_through_the_multiprocess_graph(graph):
-    proc, pub, got, spin_for = graph
+    """Each sample goes in once the graph has answered the one before (best effort, depth 1: none is
+    overwritten unseen): its phase record and, once the start-up plan is in, the kick's command."""
+    proc, pub, got, ros = graph
     samples = step_samples()
-    for s in samples:
+
+    def stamps(records):
+        return {(r.stamp_sec, r.stamp_nanosec) for r in records}
+
+    def answered(stamp, kick: bool) -> bool:
+        return stamp in stamps(got["phase"]) and (not kick or stamp in stamps(
+            c for c in got["cmd"] if c.source == "kick_controller"))
+
+    for k, s in enumerate(samples):
         pub.publish(encode_joint_state(s))
-        spin_for(0.02)  # 50 Hz, wall-paced: the chain has time for each sample (best effort, depth 1)
-    spin_for(3.0, lambda: len(got["plan"]) >= 2)
+        stamp = (s.stamp_sec, s.stamp_nanosec)
+        assert ros.spin_until(lambda stamp=stamp, k=k: answered(stamp, kick=k > 0), timeout=20.0), \
+            f"sample {k}: no answer from the graph"
+        if k == 0:  # the start-up plan, planned from this sample, has reached the kick controller
+            assert ros.spin_until(lambda: got["diag"].get("/kick_controller", {}).get("have plan") == "True",
+                                  timeout=20.0), got["diag"]
+    assert ros.spin_until(lambda: len(got["plan"]) >= 2, timeout=10.0), "no touchdown plan"
     events = [Event(p.event) for p in got["phase"] if p.event]
     assert events == [Event.LIFT_OFF, Event.MIDSTANCE, Event.MOTION_FIX, Event.TOUCHDOWN]
     assert [p.step_index for p in got["plan"]][:2] == [0, 1]  # start-up plan, then the touchdown plan
-    stamps = {(s.stamp_sec, s.stamp_nanosec) for s in samples}
-    assert got["cmd"] and all((c.stamp_sec, c.stamp_nanosec) in stamps for c in got["cmd"])
+    sent = stamps(samples)
+    assert got["cmd"] and all((c.stamp_sec, c.stamp_nanosec) in sent for c in got["cmd"])
     kick = [c for c in got["cmd"] if c.source == "kick_controller"]
     swing = [c for c in got["cmd"] if c.source == "swing_generator" and set(c.position) == {"right_leg"}
              and set(c.effort) == {"left_hip", "right_hip"}]
@@ -87,8 +115,9 @@ def test_a_step_through_the_multiprocess_graph(graph):
     assert proc.poll() is None
 
 
+@pytest.mark.slow  # walker graph: six processes
 def test_the_graph_stops_when_a_node_dies(graph):
-    proc, pub, got, spin_for = graph
+    proc, pub, got, ros = graph
     children = [int(p) for p in subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True,
                                                text=True).stdout.split()]
     assert len(children) == len(NODES)

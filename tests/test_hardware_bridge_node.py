@@ -30,15 +30,6 @@ def _bridge(ros, **params) -> HardwareBridge:
     return bridge
 
 
-def _spin(ros, bridge, cond, timeout_s: float = 10.0) -> bool:
-    import time
-
-    end = time.monotonic() + timeout_s
-    while not cond() and time.monotonic() < end:
-        bridge.spin_once(ros.executor, timeout_sec=0.005)
-    return cond()
-
-
 def _hip_torque(bridge) -> float:
     """What the emulated left hip motor has latched (p, v, kp, kd, t): its feed-forward torque."""
     return bridge.emulator.devices["left_hip"].model.command[4]
@@ -49,7 +40,7 @@ def test_publishes_every_joint_and_energizes_nothing_before_arm(ros):
     samples = []
     ros.node.create_subscription(JointState, JOINT_STATES, lambda m: samples.append(decode_joint_state(m)),
                                  CONTROL_QOS)
-    assert _spin(ros, bridge, lambda: len(samples) >= 3)
+    assert ros.spin_until(lambda: len(samples) >= 3, bridge=bridge)
     assert set(samples[-1].position) == set(JOINT_NAMES)
     assert bridge.core.state is State.INACTIVE
     assert not any(d.enabled for d in bridge.emulator.devices.values())
@@ -61,14 +52,14 @@ def test_arm_service_then_estop_topic_disables_at_once(ros):
     client = ros.node.create_client(Trigger, "/hardware_bridge/arm")
     assert client.wait_for_service(timeout_sec=10.0)
     fut = client.call_async(Trigger.Request())
-    assert _spin(ros, bridge, fut.done)
+    assert ros.spin_until(fut.done, bridge=bridge)
     assert fut.result().success, fut.result().message
-    assert _spin(ros, bridge, lambda: all(d.enabled for d in bridge.emulator.devices.values()))
+    assert ros.spin_until(lambda: all(d.enabled for d in bridge.emulator.devices.values()), bridge=bridge)
     estop = ros.node.create_publisher(Bool, ESTOP, USER_QOS)
-    assert _spin(ros, bridge, lambda: estop.get_subscription_count() > 0)
+    assert ros.spin_until(lambda: estop.get_subscription_count() > 0, bridge=bridge)
     estop.publish(Bool(data=True))
-    assert _spin(ros, bridge, lambda: bridge.core.state is State.ESTOP)
-    assert _spin(ros, bridge, lambda: not any(d.enabled for d in bridge.emulator.devices.values()))
+    assert ros.spin_until(lambda: bridge.core.state is State.ESTOP, bridge=bridge)
+    assert ros.spin_until(lambda: not any(d.enabled for d in bridge.emulator.devices.values()), bridge=bridge)
     assert not bridge.core.arm()[0]  # latched until ~/clear
 
 
@@ -85,7 +76,7 @@ def test_a_rogue_publisher_moves_nothing(ros):
         pub.publish(encode_joint_command(cmd))
         return bridge.refused and bridge.core.cycles > 200
 
-    assert _spin(ros, bridge, hammer, 20.0), f"refused {dict(bridge.refused)}"
+    assert ros.spin_until(hammer, 20.0, bridge=bridge), f"refused {dict(bridge.refused)}"
     assert "rogue" in next(iter(bridge.refused))
     assert "rogue" in bridge.diagnostic_values()["refused publishers"]
     assert abs(_hip_torque(bridge)) < 0.01  # the motor never got the 5 N*m
@@ -105,7 +96,8 @@ def test_a_command_from_an_allowlisted_node_is_taken(ros):
                                                       source="swing_generator")))
         return abs(_hip_torque(bridge) - 5.0) < 0.01
 
-    assert _spin(ros, bridge, send, 20.0), f"hip torque {_hip_torque(bridge)}, refused {dict(bridge.refused)}"
+    assert ros.spin_until(send, 20.0, bridge=bridge), \
+        f"hip torque {_hip_torque(bridge)}, refused {dict(bridge.refused)}"
     assert not bridge.refused
 
 
@@ -116,10 +108,11 @@ def test_lockstep_needs_the_emulator(ros):
 
 def test_realtime_cycles_on_the_wall_clock(ros):
     bridge = _bridge(ros, mode="realtime", control_period_s=0.002)
-    assert _spin(ros, bridge, lambda: bridge.core.cycles > 50)  # a bound, not a timing check
+    assert ros.spin_until(lambda: bridge.core.cycles > 50, bridge=bridge)  # a bound, not a timing check
     assert bridge.core.state is State.INACTIVE and bridge.core.late_cycles <= bridge.core.cycles
 
 
+@pytest.mark.slow  # starts the bridge process
 def test_a_bus_that_does_not_open_is_named_with_the_fix(repo_root, tmp_path):
     """No such CAN interface (this machine has none; the channel names are made up, so a machine with CAN
     is not touched either): exit status 1, the bus named, and how to bring it up."""
@@ -177,6 +170,7 @@ print(json.dumps({"status": status, "enabled at the Ctrl-C": seen.get("stopped a
 """
 
 
+@pytest.mark.slow  # starts the bridge process
 def test_a_second_ctrl_c_still_disables_every_motor():
     """Ctrl-C with the robot armed, and Ctrl-C again while the bridge stops: every motor still gets its
     disable frames (a KeyboardInterrupt inside destroy_node would skip them and leave the drives on)."""

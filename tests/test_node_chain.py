@@ -40,7 +40,7 @@ def graph(ros):
     ros.node.create_subscription(Float64MultiArray, PLAN,
                                  lambda m: plans.append(decode(WalkerPlan, m, PLAN)), PLAN_QOS)
     pub = ros.node.create_publisher(Float64MultiArray, STATE, CONTROL_QOS)
-    ros.spin_until(lambda: pub.get_subscription_count() >= 2 and ros.node.count_publishers(PHASE))
+    assert ros.spin_until(lambda: pub.get_subscription_count() >= 2 and ros.node.count_publishers(PHASE))
     return pub, phases, plans, ros.spin_until
 
 

@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 from geometry_msgs.msg import Twist
 from rclpy.parameter import Parameter
@@ -23,7 +24,7 @@ def graph(ros):
     pubs = {STATE: ros.node.create_publisher(Float64MultiArray, STATE, CONTROL_QOS),
             PHASE: ros.node.create_publisher(Float64MultiArray, PHASE, CONTROL_QOS),
             CMD_VEL: ros.node.create_publisher(Twist, CMD_VEL, USER_QOS)}
-    ros.spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()))
+    assert ros.spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()))
     return planner, pubs, plans, ros.spin_until
 
 
@@ -56,6 +57,8 @@ def test_cmd_vel_sets_the_next_target_and_bad_speeds_are_counted(graph):
 
 
 def test_nan_state_is_rejected_and_never_planned_from(graph):
+    """The touchdown's phase waits for its state (paired by stamp): the NaN state is not it, the valid one
+    sent after is -- the one plan comes from that."""
     planner, pubs, plans, spin_until = graph
     bad = encode(STATE_AT_TOUCHDOWN)
     bad.data[3] = float("nan")
@@ -63,8 +66,12 @@ def test_nan_state_is_rejected_and_never_planned_from(graph):
     assert spin_until(lambda: planner.rejected[STATE] == 1)
     assert planner.state is None
     pubs[PHASE].publish(encode(TOUCHDOWN))
-    spin_until(lambda: plans, timeout=0.5)
-    assert plans == []
+    pubs[STATE].publish(encode(STATE_AT_TOUCHDOWN))
+    assert spin_until(lambda: plans)
+    assert planner.plans_published == 1 and len(plans) == 1 and planner.rejected[STATE] == 1
+    plan = plans[0]
+    assert (plan.stamp_sec, plan.stamp_nanosec, plan.step_index) == (12, 500, 4)
+    assert math.isfinite(plan.target_energy_j) and np.all(np.isfinite(plan.constraint(1)[0]))
 
 
 def test_parameters_are_validated_on_set(graph):
@@ -124,6 +131,7 @@ def _cli(spin_until, *args):
     return proc.returncode, json.loads(out)
 
 
+@pytest.mark.slow  # the walker CLI
 def test_walker_stop_and_start_drive_the_gait_modes(graph):
     """Issue 7: ``walker stop`` -> the next touchdown plans the last step (FPE stride), the one after it
     stands; a second stop is refused; ``walker start`` -> the first step from standing at once."""

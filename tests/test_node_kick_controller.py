@@ -34,7 +34,7 @@ def graph(ros):
                                  lambda m: energies.append(decode(EnergyStatus, m, ENERGY)), CONTROL_QOS)
     pubs = {t: ros.node.create_publisher(Float64MultiArray, t, q)
             for t, q in ((STATE, CONTROL_QOS), (PHASE, CONTROL_QOS), (PLAN, PLAN_QOS))}
-    ros.spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()))
+    assert ros.spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()))
     return node, pubs, cmds, energies, ros.spin_until
 
 

@@ -21,7 +21,7 @@ def graph(ros):
                                  lambda m: phases.append(decode(WalkerPhase, m, PHASE)), CONTROL_QOS)
     ros.node.create_subscription(DiagnosticArray, DIAGNOSTICS, diags.append, DIAGNOSTICS_QOS)
     pub = ros.node.create_publisher(Float64MultiArray, STATE, CONTROL_QOS)
-    ros.spin_until(lambda: pub.get_subscription_count() and node.count_subscribers(PHASE))
+    assert ros.spin_until(lambda: pub.get_subscription_count() and node.count_subscribers(PHASE))
     return node, pub, phases, diags, ros.spin_until
 
 

@@ -7,6 +7,7 @@ import sys
 import time
 
 import numpy as np
+import pytest
 from conftest import stop_process
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -29,6 +30,7 @@ def _start(repo_root):
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
+@pytest.mark.slow  # starts the node process twice
 def test_kick_controller_restart_recovers(repo_root, ros):
     probe = ros.node
     plan_pub = probe.create_publisher(Float64MultiArray, PLAN, PLAN_QOS)  # transient local: for late joiners
@@ -51,14 +53,18 @@ def test_kick_controller_restart_recovers(repo_root, ros):
             ros.executor.spin_once(timeout_sec=0.01)
         return cond()
 
+    def answered_after(t_s: float) -> int:
+        """Commands for states stamped after ``t_s``: from a kick controller running then."""
+        return sum(c.stamp_sec + c.stamp_nanosec * 1e-9 > t_s + 1e-6 for c in cmds)
+
     proc = _start(repo_root)
     try:
         assert stream_until(lambda: len(cmds) >= 5), "no commands from the first kick_controller"
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
-        stream_until(lambda: False, timeout=0.5)
-        n = len(cmds)
+        dead_at = t[0]  # every state after this one was streamed with the first process gone
         proc = _start(repo_root)  # the plan is not published again
-        assert stream_until(lambda: len(cmds) >= n + 5), "the restarted kick_controller did not resume"
+        assert stream_until(lambda: answered_after(dead_at) >= 5), \
+            "the restarted kick_controller did not resume"
     finally:
         stop_process(proc)

@@ -22,7 +22,7 @@ def graph(ros):
     ros.node.create_subscription(Float64MultiArray, STATE,
                                  lambda m: states.append(decode(WalkerState, m, STATE)), CONTROL_QOS)
     pub = ros.node.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
-    ros.spin_until(lambda: pub.get_subscription_count() and node.count_subscribers(STATE))
+    assert ros.spin_until(lambda: pub.get_subscription_count() and node.count_subscribers(STATE))
     return node, pub, states, ros.spin_until
 
 
@@ -56,4 +56,6 @@ def test_bad_samples_are_rejected_and_counted(graph):
     missing = {k: v for k, v in POS.items() if k != "right_leg"}
     pub.publish(encode_joint_state(JointSample(2, 0, missing, {})))
     assert spin_until(lambda: node.rejected[JOINT_STATES] == 2)
-    assert states == []
+    pub.publish(encode_joint_state(JointSample(3, 0, POS, {})))  # a good one: the stream goes on
+    assert spin_until(lambda: states)
+    assert node.published == 1 and [(s.stamp_sec, s.stamp_nanosec) for s in states] == [(3, 0)]

@@ -3,14 +3,12 @@
 import os
 import signal
 import subprocess
-import time
 
 import pytest
 from conftest import run_python_json
 
 rclpy = pytest.importorskip("rclpy")
 from ament_index_python.packages import get_package_prefix, get_package_share_directory  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 
 NODES = ["energy_planner", "kick_controller", "phase_detector", "state_estimator", "swing_generator",
          "sim_bridge", "recorder", "hardware_bridge"]
@@ -34,34 +32,27 @@ def _start(args, env=None):
                             stderr=subprocess.PIPE, text=True, env=env)
 
 
+@pytest.mark.slow  # starts the node as ros2 run does
 @pytest.mark.parametrize("executor_kind", ["events", "single"])
 @pytest.mark.parametrize("stop_signal", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_node_runs_with_params_files_and_stops_cleanly(repo_root, stop_signal, executor_kind):
+def test_node_runs_with_params_files_and_stops_cleanly(repo_root, ros, stop_signal, executor_kind):
     """On either executor (walker_ros.runtime.make_executor), Ctrl-C and SIGTERM end the node with status 0:
     rclpy 7.1.6's EventsExecutor.spin() would not return, the spin_once loop does."""
     params = ["--ros-args", "--params-file", str(repo_root / "params/robot.yaml"),
               "--params-file", str(repo_root / "params/gait.yaml"), "-p", "target_speed_mps:=0.35"]
     proc = _start(params, {**os.environ, "WALKER_EXECUTOR": executor_kind})
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    probe = rclpy.create_node("run_probe", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(probe)
     try:
-        deadline = time.monotonic() + 20.0
-        while time.monotonic() < deadline and "energy_planner" not in probe.get_node_names():
-            executor.spin_once(timeout_sec=0.1)
+        def up() -> bool:
             assert proc.poll() is None, proc.communicate()
-        assert "energy_planner" in probe.get_node_names()
+            return "energy_planner" in ros.node.get_node_names()
+
+        assert ros.spin_until(up, timeout=20.0)
         proc.send_signal(stop_signal)
         assert proc.wait(timeout=20) == 0, proc.communicate()
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-        executor.shutdown()
-        probe.destroy_node()
-        rclpy.try_shutdown(context=context)
 
 
 CTRL_C_PROBE = """
@@ -105,6 +96,7 @@ print(json.dumps({"status": status, "done": done}))
 """
 
 
+@pytest.mark.slow  # starts the node as ros2 run does
 def test_ctrl_c_ends_a_node_between_callbacks_and_never_cuts_its_stop_short():
     """A Ctrl-C ends the spin at a callback's end (rclpy shuts the context down; no KeyboardInterrupt in
     the middle of the callback), a second Ctrl-C while the node stops (a bridge disabling its motors, the
@@ -138,6 +130,7 @@ print(json.dumps({"status": run_node(Probe, []), "made": made}))
 """
 
 
+@pytest.mark.slow  # starts the node as ros2 run does
 def test_ctrl_c_during_start_up_ends_the_process():
     """A Ctrl-C while ``rclpy.init`` runs (rclpy's handler not in yet) ends start-up at once, as it did
     before the node's Ctrl-C guard: the node is never made."""
@@ -156,6 +149,7 @@ def _run_to_exit(args, env=None) -> tuple[int, str]:
     return proc.returncode, err
 
 
+@pytest.mark.slow  # starts the node as ros2 run does
 def test_bad_params_file_names_the_key(tmp_path):
     bad = tmp_path / "gait.yaml"
     bad.write_text("/**:\n  ros__parameters:\n    la_iv_m: 2.0\n")
@@ -164,6 +158,7 @@ def test_bad_params_file_names_the_key(tmp_path):
     assert "la_iv_m: stride 2.0 m is longer than two legs" in err
 
 
+@pytest.mark.slow  # starts the node as ros2 run does
 def test_an_unknown_executor_is_named():
     status, err = _run_to_exit([], {**os.environ, "WALKER_EXECUTOR": "multi"})
     assert status == 2
