@@ -170,9 +170,15 @@ def test_the_launch_file_starts_executables_that_exist(repo_root):
     ros2/launch_ros, branch jazzy): it must compile and name only executables the package installs."""
     import ast
 
+    import msgs_py.topics
+
     source = (repo_root / "launch" / "walker.launch.py").read_text()
     tree = ast.parse(source)
     names = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)}
+    for imported in (a.name for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)  # the names it takes
+                     and n.module == "msgs_py.topics" for a in n.names):           # from the topic contract
+        value = getattr(msgs_py.topics, imported)
+        names |= set(value) if isinstance(value, tuple | list) else {value}
     share = get_package_share_directory("intermittent_walker")
     assert os.path.isfile(os.path.join(share, "launch", "walker.launch.py"))
     for exe in ("state_estimator", "phase_detector", "energy_planner", "kick_controller", "swing_generator",
