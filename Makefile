@@ -1,7 +1,7 @@
 SHELL := /bin/bash
 .SHELLFLAGS := -eu -o pipefail -c
 
-.PHONY: setup trial sweep reproduce test lint bench bench-latency clean
+.PHONY: setup trial sweep reproduce test test-fast lint bench bench-latency clean
 
 setup:
 	bash scripts/setup.sh
@@ -18,6 +18,10 @@ reproduce: setup
 
 test: setup
 	. scripts/env.sh && python -m pytest -q
+
+# the tests that start no process (no node, graph, trial or recorder process; see the `slow` marker)
+test-fast: setup
+	. scripts/env.sh && python -m pytest -q -m "not slow"
 
 lint: setup
 	. scripts/env.sh && ruff check .

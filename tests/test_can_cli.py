@@ -10,6 +10,8 @@ import sys
 import pytest
 import yaml
 
+pytestmark = pytest.mark.slow  # every test runs `walker can` in a process
+
 
 def walker_can(repo_root, *args, stdin: str | None = None):
     proc = subprocess.run([sys.executable, "-m", "trials.cli", "can", *args], cwd=repo_root, input=stdin,

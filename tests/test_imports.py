@@ -3,7 +3,10 @@
 import subprocess
 import sys
 
+import pytest
 
+
+@pytest.mark.slow  # a fresh interpreter
 def test_gait_imports_no_ros_mujoco_can():
     code = ("import sys, pkgutil, importlib, gait\n"
             "for m in pkgutil.iter_modules(gait.__path__): importlib.import_module('gait.' + m.name)\n"

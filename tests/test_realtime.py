@@ -19,6 +19,7 @@ def test_refusals_are_named_and_harmless():
     assert applied == [] and len(warnings) == 1 and "cpu_affinity '4095' refused" in warnings[0]
 
 
+@pytest.mark.slow  # a fresh interpreter / a node process
 def test_affinity_reaches_threads_started_before_it():
     """The DDS threads exist before the options are applied: every thread of the process is pinned."""
     code = """
@@ -38,6 +39,7 @@ print(json.dumps({"applied": applied, "masks": masks, "cpu": cpu}))
     assert got["applied"] == [f"cpu_affinity={got['cpu']}"] and got["masks"] == [[got["cpu"]]], got
 
 
+@pytest.mark.slow  # a fresh interpreter / a node process
 def test_niceness_reaches_every_thread():
     """The recorder's niceness: Linux keeps one per thread, and the DDS threads run before it is set."""
     code = """
@@ -57,6 +59,7 @@ print(json.dumps({"before": before, "nices": nices}))
     assert got["nices"] == [got["before"] + 3], got
 
 
+@pytest.mark.slow  # a fresh interpreter / a node process
 def test_sched_idle_reaches_every_thread():
     """The recorder's SCHED_IDLE: Linux keeps a policy per thread, and the DDS threads run before it is
     set; a thread made later inherits it."""
@@ -96,6 +99,7 @@ def test_bad_affinity_is_a_parameter_error():
         from_mapping(RealtimeParams, {"rt_priority": 120})
 
 
+@pytest.mark.slow  # a fresh interpreter / a node process
 def test_a_node_starts_with_realtime_options(repo_root):
     """SCHED_FIFO takes effect where allowed (root here) or is refused with a warning; either way the node
     is up and says which."""

@@ -9,6 +9,8 @@ import pytest
 import yaml
 from conftest import stop_process
 
+pytestmark = pytest.mark.slow  # every test runs a trial: the bridge, the graph and the recorder as processes
+
 
 def trial(repo_root, duration_s, *extra, robot="sim"):
     """The trial's JSON; its log (stderr) is in ``report["_log_tail"]`` for the failure messages."""

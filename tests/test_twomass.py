@@ -27,6 +27,7 @@ def energy_report(table_iv):
     return report["methods"]
 
 
+@pytest.mark.slow  # three 5 s two-mass runs (26 s)
 def test_condition_2_spring_leg_variation_matches_the_paper(energy_report):
     """Fig. 5: 0.0466 J (I) and 0.0380 J (II) in the paper; issue bound: < 0.06 J and < 0.03 J."""
     c2 = energy_report["condition_2"]
@@ -35,6 +36,7 @@ def test_condition_2_spring_leg_variation_matches_the_paper(energy_report):
     assert c2["II"]["max_min_J"] < 0.03
 
 
+@pytest.mark.slow  # three 5 s two-mass runs (26 s)
 def test_proposed_methods_stay_far_below_the_comparison(energy_report):
     comparison = energy_report["bezier"]
     for method in ("condition_1", "condition_2"):
@@ -45,6 +47,7 @@ def test_proposed_methods_stay_far_below_the_comparison(energy_report):
             assert ours * 10 < theirs, (method, phase, ours, theirs)  # an order of magnitude
 
 
+@pytest.mark.slow  # long two-mass runs (3-8 s)
 def test_walks_and_tracks_without_falling(table_iv):
     targets = [0.2, 0.3, 0.4]
     results = TwoMassSim(*table_iv, targets, "condition_2").run(6.0)
@@ -55,6 +58,7 @@ def test_walks_and_tracks_without_falling(table_iv):
         assert v.std() < 0.005
 
 
+@pytest.mark.slow  # long two-mass runs (3-8 s)
 def test_speed_follows_the_target_monotonically(table_iv):
     results = TwoMassSim(*table_iv, [0.1, 0.15, 0.25, 0.35, 0.5], "condition_2").run(5.0)
     means = [r.steady_speeds().mean() for r in results]
@@ -62,6 +66,7 @@ def test_speed_follows_the_target_monotonically(table_iv):
     assert np.all(np.diff(means) > 0.04)
 
 
+@pytest.mark.slow  # long two-mass runs (3-8 s)
 def test_deterministic(table_iv):
     a = TwoMassSim(*table_iv, [0.3], "condition_2").run(1.5)[0]
     b = TwoMassSim(*table_iv, [0.3], "condition_2").run(1.5)[0]
@@ -74,6 +79,7 @@ def test_unknown_method_is_refused(table_iv):
         TwoMassSim(*table_iv, [0.3], "spline")
 
 
+@pytest.mark.slow  # long two-mass runs (3-8 s)
 def test_cli_energy_json_contract(capsys):
     assert main(["reproduce", "energy", "--json", "--methods", "condition_2", "--duration", "3"]) == 0
     out = capsys.readouterr()
@@ -84,6 +90,7 @@ def test_cli_energy_json_contract(capsys):
     assert "[walker]" in out.err
 
 
+@pytest.mark.slow  # long two-mass runs (3-8 s)
 def test_cli_tracking_json_contract(capsys, tmp_path):
     argv = ["reproduce", "tracking", "--json", "--methods", "condition_2", "--targets", "0.25,0.35",
             "--duration", "4", "--offset", "none", "--plots", str(tmp_path)]
