@@ -50,9 +50,10 @@ def _graph(repo_root, log, domain: int):
 
 
 def _domain(rep: int) -> int:
-    """101..200, away from this run's own domain (conftest: 100 + pid % 100)."""
+    """200..231: outside the range of the test runs' own domains (conftest: 100..199), so no other run's
+    graph or recorder shares a repetition's domain; spread by this run's own domain and the repetition."""
     own = int(os.environ["ROS_DOMAIN_ID"])
-    return 101 + (own - 100 + 1 + rep) % 100
+    return 200 + (own + rep) % 32
 
 
 def _kill(proc) -> None:
