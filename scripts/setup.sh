@@ -39,11 +39,59 @@ venv_ok() {
         "$VENV/bin/python" -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else 1)' 2>/dev/null
 }
 
+# The ROS interface package (interfaces/walker_interfaces): generated and compiled with CMake and g++ from
+# the ROS 2 PyPI wheels, installed into the venv prefix where the ament index and rclpy find it. Rebuilt
+# when a file of it is newer than the last build. A failed build stops the setup with CMake's or the
+# compiler's own message.
+IFACE="$REPO_ROOT/interfaces/walker_interfaces"
+IFACE_STAMP="$VENV/.walker-interfaces-built"
+
+build_tools() {
+    local missing=()
+    command -v cmake >/dev/null 2>&1 || missing+=(cmake)
+    command -v g++ >/dev/null 2>&1 || missing+=(g++)
+    [[ ${#missing[@]} -eq 0 ]] && return 0
+    if [[ $(id -u) -eq 0 ]] && command -v apt-get >/dev/null 2>&1; then
+        log "installing ${missing[*]} with apt-get (to build the ROS interfaces)"
+        { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}"; } >&2 || {
+            log "ERROR: apt-get could not install ${missing[*]}"; exit 1; }
+    else
+        log "ERROR: ${missing[*]} not found; they build the ROS interfaces. On Debian/Ubuntu:"
+        log "       sudo apt-get install ${missing[*]}"
+        exit 1
+    fi
+}
+
+build_interfaces() {
+    if [[ -f "$IFACE_STAMP" ]] && [[ -z "$(find "$IFACE" -newer "$IFACE_STAMP" -not -path '*/build/*' \
+            -print -quit)" ]]; then
+        return 0
+    fi
+    build_tools
+    log "building the ROS interfaces (walker_interfaces: cmake, g++; ~1 min)"
+    local out
+    out="$(mktemp)"
+    if ! CMAKE_PREFIX_PATH="$VENV" AMENT_PREFIX_PATH="$VENV" "$VENV/bin/python" -m pip install \
+            --no-build-isolation --no-deps --force-reinstall "$IFACE" >"$out" 2>&1; then
+        grep -E -B2 -A8 'error|Error|ERROR' "$out" | tail -n 60 >&2 || tail -n 60 "$out" >&2
+        log "ERROR: building walker_interfaces failed (the output above; all of it in $out)"
+        exit 1
+    fi
+    rm -f "$out"
+    if ! AMENT_PREFIX_PATH="$VENV" "$VENV/bin/python" -c \
+            "from walker_interfaces.msg import WalkerState; from walker_interfaces.srv import Push" >&2; then
+        log "ERROR: walker_interfaces was built but does not import (above)"
+        exit 1
+    fi
+    touch "$IFACE_STAMP"
+}
+
 WANT_PKGS="$(package_set)"
 if venv_ok && [[ -f "$STAMP" && "$STAMP" -nt "$REPO_ROOT/pyproject.toml" ]] &&
     [[ "$(cat "$STAMP")" == "$WANT_PKGS" ]]; then
     log "already installed in $VENV (stamp newer than pyproject.toml); nothing to do"
     "$VENV/bin/python" "$REPO_ROOT/scripts/install_ros_layout.py"
+    build_interfaces
     exit 0
 fi
 
@@ -63,8 +111,10 @@ fi
 
 log "upgrading pip"
 "$VENV/bin/python" -m pip install --quiet --upgrade pip >&2
-log "installing intermittent-walker (editable) with [dev] extra; the first time downloads ~300 MB (ROS 2 wheels)"
-"$VENV/bin/python" -m pip install --quiet -e "$REPO_ROOT[dev]" >&2
+log "installing intermittent-walker (editable) with [dev,interfaces] extras; the first time downloads ~300 MB (ROS 2 wheels)"
+"$VENV/bin/python" -m pip install --quiet -e "$REPO_ROOT[dev,interfaces]" >&2
 "$VENV/bin/python" "$REPO_ROOT/scripts/install_ros_layout.py"   # ament index + lib/ executables
+rm -f "$IFACE_STAMP"   # a new venv: build the interfaces again
+build_interfaces
 printf '%s\n' "$WANT_PKGS" >"$STAMP"
 log "done: activate with '. scripts/env.sh'"

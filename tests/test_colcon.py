@@ -20,8 +20,13 @@ def test_colcon_build_installs_the_ros2_run_layout(repo_root, tmp_path):
         if (repo_root / rel).is_file():
             (src / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(repo_root / rel, src / rel)
-    out = subprocess.run([colcon, "build", "--event-handlers", "console_direct-"], cwd=tmp_path,
-                         capture_output=True, text=True, timeout=300)
+    # the ROS package and the interface package inside it, as the README tells a full ROS install to;
+    # CMake finds ament and the rosidl generators in the venv (a sourced ROS setup on a full install)
+    env = dict(os.environ, CMAKE_PREFIX_PATH=sys.prefix)
+    out = subprocess.run([colcon, "build", "--base-paths", "src/intermittent_walker",
+                          "src/intermittent_walker/interfaces/walker_interfaces",
+                          "--event-handlers", "console_direct-"], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
     prefix = tmp_path / "install" / "intermittent_walker"
     assert (prefix / "share/ament_index/resource_index/packages/intermittent_walker").is_file()
@@ -44,3 +49,15 @@ def test_colcon_build_installs_the_ros2_run_layout(repo_root, tmp_path):
     module, params, can = out.stdout.split()
     share = prefix / "share" / "intermittent_walker" / "params"
     assert module.startswith(str(site)) and params == str(share) and can == str(share / "can.yaml")
+
+    # the interface package: its definitions in share/, and its messages import from the install
+    iface = tmp_path / "install" / "walker_interfaces"
+    assert (iface / "share/walker_interfaces/msg/WalkerState.msg").is_file()
+    iface_site = next(iface.glob("lib/python3*/site-packages"))
+    env = dict(os.environ, PYTHONPATH=f"{iface_site}{os.pathsep}{site}",
+               LD_LIBRARY_PATH=f"{iface / 'lib'}{os.pathsep}{os.environ.get('LD_LIBRARY_PATH', '')}")
+    out = subprocess.run([sys.executable, "-c", "import walker_interfaces.msg as m; print(m.__file__); "
+                          "print(list(m.WalkerPhase.get_fields_and_field_types()))"],
+                         cwd=elsewhere, env=env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.stdout.splitlines()[0].startswith(str(iface)) and "contact_event" in out.stdout
