@@ -77,9 +77,13 @@ def test_a_child_deaf_to_sigint_and_sigterm_is_killed_after_both_graces():
 def test_a_grandchild_left_behind_goes_with_its_group():
     """The child exits at SIGINT and leaves a grandchild running in its group: the group's SIGKILL takes
     it."""
-    script = "trap 'exit 0' INT; sleep 60 & echo $!; wait"
+    # python, not sh: dash runs a trap only once a running `wait` returns if the signal came just before it
+    script = ("import os, signal, subprocess, sys, time\n"
+              "signal.signal(signal.SIGINT, lambda *_: os._exit(0))\n"
+              "print(subprocess.Popen(['sleep', '60']).pid, flush=True)\n"
+              "time.sleep(60)\n")
     with ProcessGroup(grace_s=10.0) as group:
-        proc = group.start(["sh", "-c", script], stdout=subprocess.PIPE, text=True)
+        proc = group.start([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
         grandchild = int(proc.stdout.readline())
         assert os.getpgid(grandchild) == proc.pid
     assert proc.returncode == 0
