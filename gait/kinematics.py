@@ -38,7 +38,7 @@ on a float (a float back) or on numpy arrays (the planner's batches); :func:`leg
 :func:`stance_leg_from_pendulum` take arrays with any leading shape, planar vectors with a last axis of
 size 2. The module imports only numpy, the standard library and :mod:`gait.params`.
 
-The vectorised versions of the per-sample functions, which the code ran on before, are the tests'
+Vectorised versions of the per-sample functions are the tests'
 oracle (tests/kinematics_oracle.py): tests/test_kinematics.py checks these against them over the
 joints' ranges to 1e-12, and tests/test_scalar_kinematics.py their call sites.
 """
