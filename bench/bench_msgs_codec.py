@@ -1,11 +1,14 @@
-"""Benchmark: the cost of one walker record on the wire, message objects against raw CDR.
+"""Benchmark: the cost of one walker record on the wire, the labelled Float64MultiArray against the typed
+walker_interfaces message, each as message objects and as raw CDR.
 
 For each record (msgs_py.records) it times, in µs per message:
 - ``publish side``: ``encode`` + rclpy's ``serialize_message`` (what ``publish(msg)`` does) against
-  ``to_cdr`` (what the nodes publish now);
-- ``take side``: rclpy's ``deserialize_message`` + ``decode`` (a typed subscription) against ``from_cdr``
-  (a raw subscription).
-No ROS graph runs; it is a figure, not a pass/fail test.
+  ``to_cdr`` (raw CDR); typed: ``to_msg`` + ``serialize_message`` against ``to_typed_cdr``;
+- ``take side``: rclpy's ``deserialize_message`` + ``decode`` (a subscription of message objects) against
+  ``from_cdr`` (a raw subscription); typed: ``deserialize_message`` + ``from_msg`` against
+  ``from_typed_cdr``.
+The ``typed_vs_labelled`` ratios compare the raw CDR paths (what the per-sample chain runs) in the same
+run: below 1, typed is cheaper. No ROS graph runs; it is a figure, not a pass/fail test.
 
     python bench/bench_msgs_codec.py [--number 20000] [--json]
 """
@@ -29,6 +32,7 @@ from msgs_py.records import (
     from_cdr,
     to_cdr,
 )
+from msgs_py.typed import from_msg, from_typed_cdr, message_class, to_msg, to_typed_cdr
 
 RECORDS = (WalkerState, WalkerPhase, WalkerPlan, EnergyStatus)
 
@@ -40,12 +44,22 @@ def _us(fn, number: int) -> float:
 def measure(cls, number: int) -> dict:
     record = cls(stamp_sec=12, stamp_nanosec=345)
     raw = to_cdr(record)
-    return {"record": cls.SCHEMA, "fields": len(encode(record).data), "bytes": len(raw),
+    typed, msg_cls = to_typed_cdr(record), message_class(cls)
+    row = {"record": cls.SCHEMA, "fields": len(encode(record).data), "bytes": len(raw),
             "publish_msg_us": _us(lambda: serialize_message(encode(record)), number),
             "publish_cdr_us": _us(lambda: to_cdr(record), number),
             "take_msg_us": _us(lambda: decode(cls, deserialize_message(raw, Float64MultiArray), "/t"),
                                number),
-            "take_cdr_us": _us(lambda: from_cdr(cls, raw, "/t"), number)}
+            "take_cdr_us": _us(lambda: from_cdr(cls, raw, "/t"), number),
+            "typed_bytes": len(typed),
+            "publish_typed_msg_us": _us(lambda: serialize_message(to_msg(record)), number),
+            "publish_typed_cdr_us": _us(lambda: to_typed_cdr(record), number),
+            "take_typed_msg_us": _us(lambda: from_msg(cls, deserialize_message(typed, msg_cls), "/t"),
+                                     number),
+            "take_typed_cdr_us": _us(lambda: from_typed_cdr(cls, typed, "/t"), number)}
+    row["typed_vs_labelled"] = {"publish": round(row["publish_typed_cdr_us"] / row["publish_cdr_us"], 2),
+                                "take": round(row["take_typed_cdr_us"] / row["take_cdr_us"], 2)}
+    return row
 
 
 def main() -> None:

@@ -1,0 +1,156 @@
+"""The walker records (msgs_py.records) as the typed messages of walker_interfaces, and their CDR.
+
+Each record has a message of the same name in ``walker_interfaces/msg`` with its fields in its order,
+``stamp_sec`` / ``stamp_nanosec`` as ``builtin_interfaces/Time stamp`` (tests/test_interfaces.py holds the
+two to each other). :func:`to_msg` and :func:`from_msg` convert message objects; :func:`to_typed_cdr` and
+:func:`from_typed_cdr` write and read the serialized bytes directly, for ``publish(bytes)`` and raw
+subscriptions on the per-sample chain, as :func:`msgs_py.records.to_cdr` does for the labelled arrays.
+
+The messages are flat (a Time, then bools, uint8, uint32 and float64), so their CDR is one fixed-size
+struct: the 4-byte encapsulation header (CDR, little endian), then each field aligned to its own size,
+counted from after the header, with zero padding, and the whole padded to a multiple of 4 bytes.
+:class:`TypedWire` builds that struct from the message's field types and checks it against rclpy's
+serializer; bytes of another size (another serializer's padding would still have the size) go through
+rclpy's deserializer and :func:`from_msg`.
+
+Reading never trusts the message: a NaN or infinite float, or a bool byte other than 0 and 1, raises
+:class:`~msgs_py.records.CodecError` naming the topic and the field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import operator
+import struct
+from typing import TypeVar
+
+from .records import CodecError, EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, _Record
+
+__all__ = ["TYPED", "TypedWire", "from_msg", "from_typed_cdr", "message_class", "to_msg", "to_typed_cdr"]
+
+#: record -> the name of its walker_interfaces message
+TYPED = {WalkerState: "WalkerState", WalkerPhase: "WalkerPhase", WalkerPlan: "WalkerPlan",
+         EnergyStatus: "EnergyStatus"}
+#: ROS field type -> (struct code, alignment)
+_CDR = {"boolean": ("B", 1), "uint8": ("B", 1), "uint32": ("I", 4), "int32": ("i", 4), "double": ("d", 8)}
+_HEADER = b"\x00\x01\x00\x00"  # CDR, little endian
+_STAMP = ("stamp_sec", "stamp_nanosec")
+
+_R = TypeVar("_R", bound=_Record)
+
+
+def message_class(cls: type[_Record]):
+    """The walker_interfaces message class of record class ``cls``."""
+    import walker_interfaces.msg
+
+    return getattr(walker_interfaces.msg, TYPED[cls])
+
+
+def _body_fields(cls: type[_Record]) -> list[dataclasses.Field]:
+    return [f for f in dataclasses.fields(cls) if f.name not in _STAMP]
+
+
+def to_msg(record: _Record):
+    """The record as its walker_interfaces message."""
+    msg = message_class(type(record))()
+    msg.stamp.sec, msg.stamp.nanosec = record.stamp_sec, record.stamp_nanosec
+    for f in _body_fields(type(record)):
+        setattr(msg, f.name, getattr(record, f.name))
+    return msg
+
+
+def from_msg(cls: type[_R], msg, topic: str) -> _R:
+    """The record of a walker_interfaces message; CodecError for a wrong type or a non-finite float."""
+    if type(msg) is not message_class(cls):
+        raise CodecError(topic, None, f"expected walker_interfaces/msg/{TYPED[cls]}, "
+                                      f"got {type(msg).__name__}")
+    values = {"stamp_sec": msg.stamp.sec, "stamp_nanosec": msg.stamp.nanosec}
+    for f in _body_fields(cls):
+        v = getattr(msg, f.name)
+        if isinstance(v, float) and not math.isfinite(v):
+            raise CodecError(topic, f.name, f"value is {v}: not a finite number")
+        values[f.name] = v
+    return cls(**values)
+
+
+class TypedWire:
+    """One record class's typed message as a fixed CDR struct (see the module docstring)."""
+
+    def __init__(self, cls: type[_Record]):
+        from rclpy.serialization import deserialize_message, serialize_message
+
+        self.cls = cls
+        self.msg_cls = message_class(cls)
+        types = list(self.msg_cls.get_fields_and_field_types().items())
+        if types[0] != ("stamp", "builtin_interfaces/Time"):
+            raise TypeError(f"{TYPED[cls]}: the first field must be the stamp")
+        fields = ["stamp_sec", "stamp_nanosec"] + [name for name, _ in types[1:]]
+        kinds = ["int32", "uint32"] + [t for _, t in types[1:]]
+        if fields != [f.name for f in dataclasses.fields(cls)]:
+            raise TypeError(f"{TYPED[cls]}: fields differ from the record's")
+        fmt, offset = "<", 0
+        for kind in kinds:
+            code, align = _CDR[kind]
+            pad = -offset % align
+            fmt += "x" * pad + code
+            offset += pad + struct.calcsize("<" + code)
+        fmt += "x" * (-offset % 4)  # the serialized message ends on a 4-byte boundary (Fast CDR)
+        self.struct = struct.Struct(fmt)
+        self.names = fields
+        self.getter = operator.attrgetter(*fields)
+        self.bools = [k for k, kind in enumerate(kinds) if kind == "boolean"]
+        self.floats = [k for k, kind in enumerate(kinds) if kind == "double"]
+        self.size = len(_HEADER) + self.struct.size
+        # rclpy's serializer is the judge: a probe with every field set must come out of it with this size
+        # and these values (it leaves padding bytes unset), and this image must deserialize to the probe
+        probe = cls(**{n: _probe_value(kind, k)
+                       for k, (n, kind) in enumerate(zip(fields, kinds, strict=True))})
+        theirs, image = serialize_message(to_msg(probe)), self.to_cdr(probe)
+        ours = self.struct.unpack_from(image, len(_HEADER))
+        if (len(theirs) != self.size or self.struct.unpack_from(theirs, len(_HEADER)) != ours
+                or deserialize_message(image, self.msg_cls) != to_msg(probe)):
+            raise RuntimeError(f"{TYPED[cls]}: the CDR image does not match rclpy's serializer")
+
+    def to_cdr(self, record: _Record) -> bytes:
+        return _HEADER + self.struct.pack(*self.getter(record))
+
+    def from_cdr(self, data: bytes, topic: str) -> _Record:
+        if len(data) != self.size or not data.startswith(_HEADER):
+            from rclpy.serialization import deserialize_message
+
+            try:
+                msg = deserialize_message(data, self.msg_cls)
+            except Exception as err:  # rclpy raises a bare RuntimeError for bytes it cannot read
+                raise CodecError(topic, None, f"not a {TYPED[self.cls]}: {err}") from err
+            return from_msg(self.cls, msg, topic)
+        values = list(self.struct.unpack_from(data, len(_HEADER)))
+        for k in self.floats:
+            if not math.isfinite(values[k]):
+                raise CodecError(topic, self.names[k], f"value is {values[k]}: not a finite number")
+        for k in self.bools:
+            if values[k] > 1:
+                raise CodecError(topic, self.names[k], f"boolean byte must be 0 or 1, got {values[k]}")
+            values[k] = values[k] == 1
+        return self.cls(*values)
+
+
+def _probe_value(kind: str, k: int):
+    return {"boolean": k % 2 == 1, "uint8": k % 5, "uint32": 1000 + k, "int32": 7 + k}.get(kind, 0.5 + k)
+
+
+@functools.cache
+def typed_wire(cls: type[_Record]) -> TypedWire:
+    """The (cached) :class:`TypedWire` of a record class."""
+    return TypedWire(cls)
+
+
+def to_typed_cdr(record: _Record) -> bytes:
+    """The record as the serialized bytes of its walker_interfaces message."""
+    return typed_wire(type(record)).to_cdr(record)
+
+
+def from_typed_cdr(cls: type[_R], data: bytes, topic: str) -> _R:
+    """:func:`from_msg` for a raw (serialized) message; the same checks, the same CodecError."""
+    return typed_wire(cls).from_cdr(data, topic)
