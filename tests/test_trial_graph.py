@@ -22,8 +22,9 @@ def trial(repo_root, duration_s, *extra, robot="sim"):
     finally:
         stop_process(proc, timeout=30)
     tail = "\n".join(line for line in err.splitlines()
-                     if any(word in line for word in ("WARN", "ERROR", "[walker]")))
-    assert proc.returncode == 0, tail[-3000:]
+                     if any(word in line for word in ("WARN", "ERROR", "[walker]"))
+                     or line.startswith("walker "))  # the CLI's own failure message
+    assert proc.returncode == 0, (tail or err)[-3000:]  # the log's warnings, else all of it (a traceback)
     report = json.loads(out)  # stdout holds only the JSON
     report["_log_tail"] = tail[-3000:]
     return report
