@@ -37,8 +37,14 @@ from msgs_py.typed import from_msg, from_typed_cdr, message_class, to_msg, to_ty
 RECORDS = (WalkerState, WalkerPhase, WalkerPlan, EnergyStatus)
 
 
-def _us(fn, number: int) -> float:
-    return round(1e6 * min(timeit.repeat(fn, number=number, repeat=3)) / number, 2)
+def _best_us(calls: dict, number: int, repeat: int = 5) -> dict:
+    """µs per call of each of ``calls`` (name -> function): the best of ``repeat`` rounds, the calls
+    interleaved within each round, so labelled and typed see the same machine load."""
+    best = dict.fromkeys(calls, float("inf"))
+    for _ in range(repeat):
+        for name, fn in calls.items():
+            best[name] = min(best[name], timeit.timeit(fn, number=number) / number)
+    return {name: round(1e6 * t, 2) for name, t in best.items()}
 
 
 def measure(cls, number: int) -> dict:
@@ -46,17 +52,16 @@ def measure(cls, number: int) -> dict:
     raw = to_cdr(record)
     typed, msg_cls = to_typed_cdr(record), message_class(cls)
     row = {"record": cls.SCHEMA, "fields": len(encode(record).data), "bytes": len(raw),
-            "publish_msg_us": _us(lambda: serialize_message(encode(record)), number),
-            "publish_cdr_us": _us(lambda: to_cdr(record), number),
-            "take_msg_us": _us(lambda: decode(cls, deserialize_message(raw, Float64MultiArray), "/t"),
-                               number),
-            "take_cdr_us": _us(lambda: from_cdr(cls, raw, "/t"), number),
-            "typed_bytes": len(typed),
-            "publish_typed_msg_us": _us(lambda: serialize_message(to_msg(record)), number),
-            "publish_typed_cdr_us": _us(lambda: to_typed_cdr(record), number),
-            "take_typed_msg_us": _us(lambda: from_msg(cls, deserialize_message(typed, msg_cls), "/t"),
-                                     number),
-            "take_typed_cdr_us": _us(lambda: from_typed_cdr(cls, typed, "/t"), number)}
+           "typed_bytes": len(typed)}
+    row.update(_best_us({
+        "publish_msg_us": lambda: serialize_message(encode(record)),
+        "publish_cdr_us": lambda: to_cdr(record),
+        "take_msg_us": lambda: decode(cls, deserialize_message(raw, Float64MultiArray), "/t"),
+        "take_cdr_us": lambda: from_cdr(cls, raw, "/t"),
+        "publish_typed_msg_us": lambda: serialize_message(to_msg(record)),
+        "publish_typed_cdr_us": lambda: to_typed_cdr(record),
+        "take_typed_msg_us": lambda: from_msg(cls, deserialize_message(typed, msg_cls), "/t"),
+        "take_typed_cdr_us": lambda: from_typed_cdr(cls, typed, "/t")}, number))
     row["typed_vs_labelled"] = {"publish": round(row["publish_typed_cdr_us"] / row["publish_cdr_us"], 2),
                                 "take": round(row["take_typed_cdr_us"] / row["take_cdr_us"], 2)}
     return row
@@ -64,7 +69,8 @@ def measure(cls, number: int) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--number", type=int, default=20000, help="calls per timing (best of 3)")
+    ap.add_argument("--number", type=int, default=20000,
+                    help="calls per timing (best of 5 interleaved rounds)")
     ap.add_argument("--json", action="store_true", help="print only the JSON")
     args = ap.parse_args()
     rows = [measure(cls, args.number) for cls in RECORDS]

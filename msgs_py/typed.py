@@ -102,6 +102,9 @@ class TypedWire:
         self.getter = operator.attrgetter(*fields)
         self.bools = [k for k, kind in enumerate(kinds) if kind == "boolean"]
         self.floats = [k for k, kind in enumerate(kinds) if kind == "double"]
+        # C-level gathers for the take path's checks (a per-sample cost)
+        self._floats_of = _gather(self.floats)
+        self._bools_of = _gather(self.bools)
         self.size = len(_HEADER) + self.struct.size
         # rclpy's serializer is the judge: a probe with every field set must come out of it with this size
         # and these values (it leaves padding bytes unset), and this image must deserialize to the probe
@@ -126,14 +129,25 @@ class TypedWire:
                 raise CodecError(topic, None, f"not a {TYPED[self.cls]}: {err}") from err
             return from_msg(self.cls, msg, topic)
         values = list(self.struct.unpack_from(data, len(_HEADER)))
-        for k in self.floats:
-            if not math.isfinite(values[k]):
-                raise CodecError(topic, self.names[k], f"value is {values[k]}: not a finite number")
-        for k in self.bools:
-            if values[k] > 1:
+        if not all(map(math.isfinite, self._floats_of(values))):
+            k = next(k for k in self.floats if not math.isfinite(values[k]))
+            raise CodecError(topic, self.names[k], f"value is {values[k]}: not a finite number")
+        if self.bools:
+            if max(self._bools_of(values)) > 1:
+                k = next(k for k in self.bools if values[k] > 1)
                 raise CodecError(topic, self.names[k], f"boolean byte must be 0 or 1, got {values[k]}")
-            values[k] = values[k] == 1
+            for k in self.bools:
+                values[k] = values[k] == 1
         return self.cls(*values)
+
+
+def _gather(indices: list[int]):
+    """A function of a list that returns the items at ``indices`` as a tuple (operator.itemgetter, which
+    returns a bare item for one index)."""
+    if len(indices) == 1:
+        k = indices[0]
+        return lambda values: (values[k],)
+    return operator.itemgetter(*indices) if indices else (lambda values: ())
 
 
 def _probe_value(kind: str, k: int):
