@@ -177,7 +177,9 @@ def test_a_recorder_that_falls_behind_counts_what_it_lost(repo_root, tmp_path, s
     counts them from the gaps in the publisher's sequence numbers: recorded + lost = sent, exactly."""
     wait_for_recorder, publish, sent, ros, wait_recorded, counts = stream
     out = tmp_path / "behind"
-    proc = start_recorder(repo_root, out, "-p", "queue_depth:=5")
+    # nice 19, not SCHED_IDLE: on a machine with no idle CPU a SCHED_IDLE recorder would not catch up
+    # within the test's deadline, and what is tested here is the accounting, not the scheduling
+    proc = start_recorder(repo_root, out, "-p", "queue_depth:=5", "-p", "sched_idle:=false")
     try:
         assert wait_for_recorder(), "the recorder did not subscribe"
         publish(20)

@@ -48,7 +48,7 @@ from msgs_py.topics import RECORDED, TAP
 from trials.bag import TRIAL_INFO_KEY, TRIAL_INFO_TOPIC, BagWriter, qos_of
 from walker_config import ParamError, spec
 from walker_ros.node import WalkerNode
-from walker_ros.realtime import set_niceness, set_sched_idle
+from walker_ros.realtime import leave_sched_idle, set_niceness, set_sched_idle
 from walker_ros.runtime import run_node
 
 DEFAULT_TOPICS = RECORDED
@@ -261,6 +261,10 @@ class Recorder(WalkerNode):
         return values
 
     def destroy_node(self) -> None:
+        # closing the bag is not background work: under SCHED_IDLE, on a machine whose CPUs are all busy,
+        # the recorder would get next to no CPU time to take its queues and write the metadata
+        with contextlib.suppress(OSError):
+            leave_sched_idle()
         if self._intake is not None:
             with contextlib.suppress(Exception):  # the context may be shut down already (Ctrl-C)
                 self._take_all()

@@ -76,6 +76,14 @@ def set_sched_idle() -> None:
         os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
 
 
+def leave_sched_idle() -> None:
+    """Put every SCHED_IDLE thread of the process back under SCHED_OTHER (at its niceness). Linux lets a
+    thread leave SCHED_IDLE within its RLIMIT_NICE; raises OSError where it refuses."""
+    for tid in _threads():
+        if os.sched_getscheduler(tid) == os.SCHED_IDLE:
+            os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+
+
 def apply_realtime(rt: RealtimeParams, warn: Callable[[str], None]) -> list[str]:
     """Apply ``rt`` to this process; return what took effect. Each refusal is one ``warn`` call."""
     applied = []
