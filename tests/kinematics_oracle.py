@@ -94,19 +94,8 @@ def forward(robot: RobotParams, boom_x, boom_z, pitch, hip_stance, len_stance, h
 def forward_velocity(robot: RobotParams, pitch, hip_stance, len_stance, hip_swing, len_swing,
                      d_boom_x, d_boom_z, d_pitch, d_hip_stance, d_len_stance, d_hip_swing, d_len_swing
                      ) -> tuple[np.ndarray, np.ndarray]:
-    """Velocities ``(dp_p, dp_a)`` (..., 2) of the two masses, the stance foot being fixed.
-
-    The hip velocity is the boom's, ``v_h = (d_boom_x, d_boom_z)``; the masses move relative to the hip:
-    with ``phi = pitch + hip``, ``dphi = d_pitch + d_hip``, ``d/dt(r u) = r' dl u + r dphi n``:
-
-    * ``dp_p = v_h + (m_a / m_p) (r'(l_s) dl_s u_s + r(l_s) dphi_s n_s)``  (``p_p - h = (l_s - lam) u_s``
-      and ``l - lam(l) = m_a r(l) / m_p``; ``dp_p = v_h`` with the mass at the foot),
-    * ``dp_a = v_h + r'(l_w) dl_w u_w + r(l_w) dphi_w n_w``.
-
-    With a fixed stance foot ``v_h = -(dl_s u_s + l_s dphi_s n_s)``, and these equal the time derivatives of
-    :func:`forward`'s ``p_p`` and ``p_a``; the boom rates are used because they are measured directly
-    (the spring-compression rate inside ``dl_s`` is the noisy one).
-    """
+    """Velocities ``(dp_p, dp_a)`` (..., 2) of the two masses, the stance foot being fixed: the array form of
+    :func:`gait.kinematics.forward_velocity`, whose docstring derives it."""
     pitch, q_s, l_s, q_w, l_w, dbx, dbz, dpitch, dq_s, dl_s, dq_w, dl_w = np.broadcast_arrays(
         *(np.asarray(v, float) for v in (pitch, hip_stance, len_stance, hip_swing, len_swing, d_boom_x,
                                           d_boom_z, d_pitch, d_hip_stance, d_len_stance, d_hip_swing,
@@ -184,14 +173,8 @@ def _count(bad: np.ndarray) -> str:
 
 def swing_leg_ik_velocity(robot: RobotParams, hip_rel, p_a, d_hip_rel, d_p_a, pitch=0.0, d_pitch=0.0
                           ) -> tuple[np.ndarray, np.ndarray]:
-    """Rates ``(d_hip_rad, d_length_mps)`` of the swing joints for CoM velocity ``d_p_a`` (relative to the
-    stance foot, like ``p_a``; ``d_hip_rel`` is the hip velocity, i.e. the boom velocity for a fixed foot).
-
-    ``d = p_a - hip_rel = r u``, ``dd = d_p_a - d_hip_rel = r' dl u + r dphi n``:
-    ``dphi = cross(d, dd) / |d|^2``, ``d_hip = dphi - d_pitch``, ``dl = dot(d, dd) / (|d| r')``
-    (0 when ``leg_com_length_ratio == 0``).
-    ``pitch`` is accepted for symmetry with :func:`swing_leg_ik`; the rates do not depend on it.
-    """
+    """Rates ``(d_hip_rad, d_length_mps)`` of the swing joints, (...,): the array form of
+    :func:`gait.kinematics.swing_leg_ik_velocity`, whose docstring derives it."""
     del pitch
     d = np.asarray(p_a, float) - np.asarray(hip_rel, float)
     dd = np.asarray(d_p_a, float) - np.asarray(d_hip_rel, float)
