@@ -50,7 +50,7 @@ from msgs_py.joints import JointCommand, JointSample
 from msgs_py.topics import ESTOP, JOINT_COMMANDS, JOINT_STATES, USER_QOS
 from walker_config import ParamError, spec
 from walker_ros.bridge import DEFAULT_SOURCES, BridgeNode, node_names
-from walker_ros.lockstep import CommandGate, ns
+from walker_ros.lockstep import ns
 from walker_ros.runtime import own_loop, run_node
 
 from .config import load_can_config
@@ -136,7 +136,7 @@ class HardwareBridge(BridgeNode):
         self._checked_count = 0  # publishers on /joint_commands at the last graph check
         self._trusted = 0  # of them, allowlisted nodes (each name once)
         self.create_timer(GRAPH_CHECK_S, self._check_publishers, clock=self._wall)
-        self.gate = CommandGate(p.allowlist, ns(p.control_period_s))
+        self.gate = self.make_gate(p.allowlist, ns(p.control_period_s))
         self.overruns = 0  # realtime: periods skipped because a cycle ended after the next one's start
         self._next_tick = time.monotonic()
         self.advance(math.inf)  # read every motor once: sample 0

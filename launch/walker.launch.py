@@ -30,7 +30,7 @@ def _nodes(context):
         raise RuntimeError(f"robot:={robot}: must be sim or can")
     params_dir = LaunchConfiguration("params_dir").perform(context)
     sim_time = robot == "sim"
-    common = {"use_sim_time": sim_time}
+    common = {"use_sim_time": sim_time, "lockstep": sim_time}  # the sim bridge's default mode is lockstep
     files = [os.path.join(params_dir, name) for name in CONTROLLER_PARAMS]
     speed = LaunchConfiguration("target_speed").perform(context)
     if speed:

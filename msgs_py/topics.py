@@ -1,21 +1,29 @@
 """Topic names and QoS profiles: the public contract of the node graph (DESIGN §4).
 
-Control streams (joint states, model state, phase, energy, joint commands) are best effort with depth 1:
-a late sample is worth less than the next one, and no publisher may block on a slow subscriber. Plans
-and diagnostics are reliable; the latest plan is transient-local so a node (re)started mid-walk gets it
-at once.
+Control streams (joint states, model state, phase, energy, joint commands, ``/odom``, ``/clock``): each
+publisher offers reliable delivery from a keep-last history of STREAM_DEPTH samples, so every reader
+chooses. A wall-clock loop reads them best effort (:data:`SAMPLE_QOS`): a late sample is worth less than
+the next one, a lost one is not waited for, and no publisher ever blocks on a slow subscriber (keep last).
+A lockstep graph reads them reliably (:data:`LOCKSTEP_SAMPLE_QOS`, the nodes' ``lockstep`` parameter): a
+sample lost on the way is sent again, so no period depends on the machine's load; and its observers (the
+recorder, the trial monitor) read them reliably too and report how far they have read on
+``/walker/observed``, which the sim's lockstep waits for (walker_ros.lockstep), so the sample they have
+not read yet is still in every publisher's history. Plans and diagnostics are reliable; the latest plan
+is transient-local so a node (re)started mid-walk gets it at once.
 """
 
 from __future__ import annotations
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 __all__ = [
     "CLOCK", "CMD_VEL", "COMMAND_QOS", "COMMAND_SOURCES", "CONTROLLERS", "CONTROL_QOS", "DIAGNOSTICS",
     "DIAGNOSTICS_QOS", "ENERGY", "ENERGY_PLANNER", "ESTOP", "JOINT_COMMANDS", "JOINT_STATES",
-    "KICK_CONTROLLER", "OBSERVER_QOS", "ODOM", "PHASE", "PHASE_DETECTOR", "PLAN", "PLAN_QOS", "RECORDED",
-    "SAMPLE_QOS", "STATE", "STATE_ESTIMATOR", "STEP_LENGTH", "SWING_GENERATOR", "TAP", "TAP_QOS",
-    "TOPIC_QOS", "TRIAL_INFO", "TRIAL_INFO_QOS", "TRIAL_OBSERVED", "USER_QOS",
+    "KICK_CONTROLLER", "LOCKSTEP_COMMAND_QOS", "LOCKSTEP_SAMPLE_QOS", "OBSERVED", "OBSERVED_QOS",
+    "OBSERVER_LEAD_MAX", "OBSERVER_QOS", "ODOM", "PHASE", "PHASE_DETECTOR", "PLAN", "PLAN_QOS", "RECORDED",
+    "SAMPLE_QOS", "STATE", "STATE_ESTIMATOR", "STEP_LENGTH", "STREAMS", "STREAM_DEPTH", "SWING_GENERATOR",
+    "TAP", "TAP_QOS", "TOPIC_QOS", "TRIAL_INFO", "TRIAL_INFO_QOS", "TRIAL_OBSERVED", "USER_QOS",
+    "command_qos", "sample_qos",
 ]
 
 JOINT_STATES = "/joint_states"
@@ -32,6 +40,9 @@ ODOM = "/odom"  # nav_msgs/Odometry: the sim's ground truth (the boom's encoders
 ESTOP = "/walker/estop"  # std_msgs/Bool: true disables every motor of the hardware bridge (latched there)
 TAP = "/walker/tap"  # a composed graph's control-rate topics, batched for observers (msgs_py.tap)
 TRIAL_INFO = "/walker/trial_info"  # std_msgs/String JSON, transient local: survives a SIGKILL
+#: std_msgs/Header from each observer of a lockstep graph: frame_id its node name, stamp the sample up to
+#: which it holds every control stream (msgs_py.stamps.StreamProgress); the sim's lockstep waits for it
+OBSERVED = "/walker/observed"
 
 #: the controller nodes' names (also their executables' names)
 STATE_ESTIMATOR = "state_estimator"
@@ -45,26 +56,40 @@ CONTROLLERS = (STATE_ESTIMATOR, PHASE_DETECTOR, ENERGY_PLANNER, KICK_CONTROLLER,
 #: the hardware bridge's allowlist
 COMMAND_SOURCES = (KICK_CONTROLLER, SWING_GENERATOR)
 
-CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
-                         durability=DurabilityPolicy.VOLATILE)
-#: what the per-sample chain subscribes with: best effort like the streams (so it matches their publishers)
-#: but 3 deep. The sim's lockstep has at most two samples in flight, so it never loses one (a lost sample
-#: would make the run depend on timing); on a real-time loop a node that falls behind works through at
-#: most 3 stale samples -- depth 8 measured 18 ms p50 at 1 kHz against 5.5 ms with depth 1 at 500 Hz.
+#: what the sim's lockstep lets an observer fall behind at most (periods, the bridges'
+#: ``observer_lead``), and what each control stream's publisher keeps for it -- with room for the
+#: samples in flight
+OBSERVER_LEAD_MAX = 100
+STREAM_DEPTH = 128
+#: every control stream's publisher: reliable for the readers that ask for it (a lockstep graph and its
+#: observers), best effort for the others; keep last, so it never blocks
+CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
+                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+#: what the per-sample chain subscribes with on a wall-clock loop: best effort, 3 deep. A node that falls
+#: behind works through at most 3 stale samples -- depth 8 measured 18 ms p50 at 1 kHz against 5.5 ms
+#: with depth 1 at 500 Hz.
 SAMPLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=3, reliability=ReliabilityPolicy.BEST_EFFORT,
                         durability=DurabilityPolicy.VOLATILE)
-#: what the bridges subscribe /joint_commands with: two publishers send one message each per sample, so
-#: depth 1 would drop one
+#: ... and in lockstep: reliable (a lost sample is sent again, never answered by a lockstep timeout); the
+#: lockstep has at most two samples in flight, and a paused sim republishes its sample, so 8 deep holds all
+LOCKSTEP_SAMPLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=8,
+                                 reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+#: what the bridges subscribe /joint_commands with (best effort on a wall-clock loop, reliable in
+#: lockstep): two publishers send one message each per sample, so depth 1 would drop one
 COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+LOCKSTEP_COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                                  reliability=ReliabilityPolicy.RELIABLE)
 PLAN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                              reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 USER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
-#: an observer of the control-rate streams that must miss no sample (the trial monitor): best effort like
-#: the streams, with a queue of 2 s at 1 kHz
-OBSERVER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2000,
-                          reliability=ReliabilityPolicy.BEST_EFFORT)
+#: an observer of the control streams that must miss no sample (the trial monitor): reliable, with a
+#: queue of 2 s at 1 kHz
+OBSERVER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2000, reliability=ReliabilityPolicy.RELIABLE)
+#: the observers' acknowledgements: reliable, a few deep (each supersedes the one before)
+OBSERVED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
 #: latched like the plan: a recorder that joins late (or a bag cut by a SIGKILL) still has the metadata
 TRIAL_INFO_QOS = PLAN_QOS
 #: reliable, so no batch is lost; 100 deep on a keep-last writer, so a slow recorder never blocks the loop
@@ -75,8 +100,8 @@ TAP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=Rel
 TOPIC_QOS = {
     JOINT_STATES: CONTROL_QOS, STATE: CONTROL_QOS, PHASE: CONTROL_QOS, ENERGY: CONTROL_QOS,
     JOINT_COMMANDS: CONTROL_QOS, PLAN: PLAN_QOS, DIAGNOSTICS: DIAGNOSTICS_QOS, CMD_VEL: USER_QOS,
-    STEP_LENGTH: USER_QOS, CLOCK: qos_profile_sensor_data, ODOM: CONTROL_QOS, TRIAL_INFO: TRIAL_INFO_QOS,
-    ESTOP: USER_QOS, TAP: TAP_QOS,
+    STEP_LENGTH: USER_QOS, CLOCK: CONTROL_QOS, ODOM: CONTROL_QOS, TRIAL_INFO: TRIAL_INFO_QOS,
+    ESTOP: USER_QOS, TAP: TAP_QOS, OBSERVED: OBSERVED_QOS,
 }
 
 #: what the recorder writes by default (a trial's bag)
@@ -84,3 +109,16 @@ RECORDED = (JOINT_STATES, JOINT_COMMANDS, STATE, PHASE, PLAN, ENERGY, TRIAL_INFO
             DIAGNOSTICS, CLOCK, ODOM)
 #: what a graph trial's recorder must listen to before the sim runs
 TRIAL_OBSERVED = (JOINT_STATES, JOINT_COMMANDS, STATE, PHASE, ENERGY, ODOM, CLOCK, TRIAL_INFO)
+#: the control streams: one message per sample (two on /joint_commands, one per source), each stamped
+#: with its sample's time -- what an observer's acknowledgement covers (msgs_py.stamps)
+STREAMS = (JOINT_STATES, JOINT_COMMANDS, STATE, PHASE, ENERGY, ODOM, CLOCK)
+
+
+def sample_qos(lockstep: bool) -> QoSProfile:
+    """What a node of the per-sample chain subscribes the control streams with."""
+    return LOCKSTEP_SAMPLE_QOS if lockstep else SAMPLE_QOS
+
+
+def command_qos(lockstep: bool) -> QoSProfile:
+    """What a bridge subscribes ``/joint_commands`` with."""
+    return LOCKSTEP_COMMAND_QOS if lockstep else COMMAND_QOS

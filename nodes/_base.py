@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 from gait.planner import StepPlan
 from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState
-from msgs_py.topics import PHASE, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
+from msgs_py.topics import PHASE, PLAN, PLAN_QOS, STATE
 from walker_ros.node import WalkerNode
 
 from ._convert import PlanGate, StampPairs, step_plan
@@ -33,6 +33,6 @@ class CommandNode(WalkerNode):
             self.plan_gate.plan(plan.step_index)
 
         self.subscribe_record(WalkerPlan, PLAN, PLAN_QOS, on_plan)
-        self.subscribe_record(WalkerPhase, PHASE, SAMPLE_QOS, pairs.add_b)
-        self.subscribe_record(WalkerState, STATE, SAMPLE_QOS, pairs.add_a)
+        self.subscribe_record(WalkerPhase, PHASE, self.sample_qos, pairs.add_b)
+        self.subscribe_record(WalkerState, STATE, self.sample_qos, pairs.add_a)
 

@@ -37,14 +37,13 @@ from msgs_py.topics import (
     PHASE,
     PLAN,
     PLAN_QOS,
-    SAMPLE_QOS,
     STATE,
     STEP_LENGTH,
     USER_QOS,
 )
 from nodes._convert import StampPairs, model_state
 from walker_config import ParamError
-from walker_ros.node import WalkerNode
+from walker_ros.node import NodeConfig, StreamParams, WalkerNode
 from walker_ros.runtime import run_node
 
 MAX_SPEED_MPS = 2.0
@@ -66,7 +65,7 @@ def plan_record(plan: StepPlan, **meta) -> WalkerPlan:
 
 class EnergyPlanner(WalkerNode):
     def __init__(self, **kwargs):
-        super().__init__(ENERGY_PLANNER, (RobotParams, GaitParams), **kwargs)
+        super().__init__(ENERGY_PLANNER, (RobotParams, GaitParams, StreamParams), **kwargs)
         self._planner = self._make_planner(self.config)
         self.target_speed = self.config[GaitParams].target_speed_mps
         self.on_config(self._apply_config)
@@ -78,8 +77,8 @@ class EnergyPlanner(WalkerNode):
         # plan from the very sample that touched down (the stance foot switches at that sample): each state
         # meets the phase computed from it, in whichever order the two topics arrive
         self._pairs = StampPairs(self._on_sample)
-        self.subscribe_record(WalkerState, STATE, SAMPLE_QOS, self._on_state)
-        self.subscribe_record(WalkerPhase, PHASE, SAMPLE_QOS, self._pairs.add_b)
+        self.subscribe_record(WalkerState, STATE, self.sample_qos, self._on_state)
+        self.subscribe_record(WalkerPhase, PHASE, self.sample_qos, self._pairs.add_b)
         self.create_subscription(Twist, CMD_VEL, self._on_cmd_vel, USER_QOS)
         self.stride: float | None = None  # /walker/step_length: the stride of the steps planned from now on
         self.create_subscription(Float64, STEP_LENGTH, self._on_step_length, USER_QOS)
@@ -94,15 +93,15 @@ class EnergyPlanner(WalkerNode):
             return response
         return handle
 
-    def _apply_config(self, config: tuple) -> None:
+    def _apply_config(self, config: NodeConfig) -> None:
         """A parameter change: new planner; a new ``target_speed_mps`` sets the target (as /cmd_vel does)."""
         self._planner = self._make_planner(config)
         if config[GaitParams].target_speed_mps != self.config[GaitParams].target_speed_mps:
             self.target_speed = config[GaitParams].target_speed_mps
 
     @staticmethod
-    def _make_planner(config: tuple) -> StepPlanner:
-        robot, gait = config
+    def _make_planner(config: NodeConfig) -> StepPlanner:
+        robot, gait = config[RobotParams], config[GaitParams]
         return StepPlanner(robot, gait)
 
     def _on_state(self, state: WalkerState) -> None:

@@ -25,13 +25,15 @@ from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState
 from msgs_py.topics import CONTROL_QOS, ENERGY, JOINT_COMMANDS, KICK_CONTROLLER
 from nodes._base import CommandNode
 from nodes._convert import joint_command, model_state
+from walker_ros.node import StreamParams
 from walker_ros.realtime import RealtimeParams
 from walker_ros.runtime import run_node
 
 
 class KickController(CommandNode):
     def __init__(self, **kwargs):
-        super().__init__(KICK_CONTROLLER, (RobotParams, GaitParams, RealtimeParams), **kwargs)
+        super().__init__(KICK_CONTROLLER, (RobotParams, GaitParams, RealtimeParams, StreamParams),
+                         **kwargs)
         self.core = KickCore(self.config[RobotParams], self.config[GaitParams])
         # live gains; the law keeps its state
         self.on_config(lambda config: self.core.configure(config[GaitParams]))

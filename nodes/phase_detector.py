@@ -26,15 +26,16 @@ from gait.params import ContactParams, GaitParams, RobotParams
 from gait.phase import Event, PhaseTracker
 from gait.planner import GaitMode, StepPlanner
 from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState
-from msgs_py.topics import CONTROL_QOS, PHASE, PHASE_DETECTOR, PLAN, PLAN_QOS, SAMPLE_QOS, STATE
-from walker_ros.node import WalkerNode
+from msgs_py.topics import CONTROL_QOS, PHASE, PHASE_DETECTOR, PLAN, PLAN_QOS, STATE
+from walker_ros.node import NodeConfig, StreamParams, WalkerNode
 from walker_ros.realtime import RealtimeParams
 from walker_ros.runtime import run_node
 
 
 class PhaseDetector(WalkerNode):
     def __init__(self, **kwargs):
-        super().__init__(PHASE_DETECTOR, (RobotParams, GaitParams, RealtimeParams, ContactParams), **kwargs)
+        super().__init__(PHASE_DETECTOR, (RobotParams, GaitParams, RealtimeParams, ContactParams,
+                                         StreamParams), **kwargs)
         robot, gait = self.config[RobotParams], self.config[GaitParams]
         theta_iii = float(StepPlanner(robot, gait).events(gait.target_speed_mps).theta_iii)
         self.tracker = PhaseTracker(theta_iii, gait.liftoff_lean_fraction, hold=True)  # until the first plan
@@ -42,10 +43,10 @@ class PhaseDetector(WalkerNode):
         self.on_config(self._apply_config)
         self.events_seen = 0
         self._pub = self.create_record_publisher(PHASE, CONTROL_QOS)
-        self.subscribe_record(WalkerState, STATE, SAMPLE_QOS, self._on_state)
+        self.subscribe_record(WalkerState, STATE, self.sample_qos, self._on_state)
         self.subscribe_record(WalkerPlan, PLAN, PLAN_QOS, self._on_plan)
 
-    def _apply_config(self, config: tuple) -> None:
+    def _apply_config(self, config: NodeConfig) -> None:
         self.tracker.liftoff_fraction = config[GaitParams].liftoff_lean_fraction
         self.contact.params = config[ContactParams]
 

@@ -16,23 +16,24 @@ from gait.estimator import StateEstimator
 from gait.params import EstimatorParams, RobotParams
 from msgs_py.joints import joint_state_from_cdr
 from msgs_py.records import WalkerState
-from msgs_py.topics import CONTROL_QOS, JOINT_STATES, SAMPLE_QOS, STATE, STATE_ESTIMATOR
-from walker_ros.node import WalkerNode
+from msgs_py.topics import CONTROL_QOS, JOINT_STATES, STATE, STATE_ESTIMATOR
+from walker_ros.node import NodeConfig, StreamParams, WalkerNode
 from walker_ros.realtime import RealtimeParams
 from walker_ros.runtime import run_node
 
 
 class StateEstimatorNode(WalkerNode):
     def __init__(self, **kwargs):
-        super().__init__(STATE_ESTIMATOR, (RobotParams, EstimatorParams, RealtimeParams), **kwargs)
+        super().__init__(STATE_ESTIMATOR, (RobotParams, EstimatorParams, RealtimeParams, StreamParams),
+                         **kwargs)
         self._estimator = self._make(self.config)
         self.on_config(lambda cfg: setattr(self, "_estimator", self._make(cfg)))
         self.published = 0
         self._pub = self.create_record_publisher(STATE, CONTROL_QOS)
-        self.create_tapped_subscription(JointState, JOINT_STATES, self._on_joint_states, SAMPLE_QOS)
+        self.create_tapped_subscription(JointState, JOINT_STATES, self._on_joint_states, self.sample_qos)
 
     @staticmethod
-    def _make(config: tuple) -> StateEstimator:
+    def _make(config: NodeConfig) -> StateEstimator:
         robot, est = config[RobotParams], config[EstimatorParams]
         return StateEstimator.from_params(robot, est)
 

@@ -23,13 +23,15 @@ from msgs_py.records import WalkerPhase, WalkerState
 from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, SWING_GENERATOR
 from nodes._base import CommandNode
 from nodes._convert import joint_command, model_state
+from walker_ros.node import StreamParams
 from walker_ros.realtime import RealtimeParams
 from walker_ros.runtime import run_node
 
 
 class SwingGenerator(CommandNode):
     def __init__(self, **kwargs):
-        super().__init__(SWING_GENERATOR, (RobotParams, SwingParams, RealtimeParams), **kwargs)
+        super().__init__(SWING_GENERATOR, (RobotParams, SwingParams, RealtimeParams, StreamParams),
+                         **kwargs)
         self.core = SwingCore(self.config[RobotParams], self.config[SwingParams])
         self.on_config(lambda config: setattr(self, "core", SwingCore(config[RobotParams],
                                                                       config[SwingParams])))

@@ -20,7 +20,10 @@ A command stamped after the latest sample answers nothing published (e.g. one in
 and is dropped. Start-up (and after ``~/reset``): until every source has sent a command the physics does
 not advance and sample 0 is republished every 0.05 s; the start push acts from the first physics step.
 After ``lockstep_timeout_s`` (wall) without every source the bridge steps anyway with the held commands,
-counts a timeout and warns, naming the missing source(s). ``mode: realtime``: a wall timer at
+counts a timeout and warns, naming the missing source(s). In lockstep ``/joint_commands`` is read
+reliably, as the controllers read the samples with ``lockstep: true``, so no period runs on held commands
+because a message was lost; observers named in ``lockstep_observers`` (``walker trial`` names its recorder
+and monitor) hold the plant back too (walker_ros.lockstep). ``mode: realtime``: a wall timer at
 ``control_period_s / speed_factor`` applies the latest commands, steps and publishes; nothing waits.
 
 Services: ``~/reset`` (Trigger), ``~/pause`` (SetBool), ``~/step`` (Trigger: ``step_count`` periods while
@@ -47,7 +50,8 @@ from msgs_py.joints import JointCommand, JointSample
 from msgs_py.topics import JOINT_COMMANDS, JOINT_STATES, ODOM
 from walker_config import ParamError, spec
 from walker_ros.bridge import DEFAULT_SOURCES, REPUBLISH_S, BridgeNode, node_names
-from walker_ros.lockstep import CommandGate, ns
+from walker_ros.lockstep import ns
+from walker_ros.node import NodeConfig
 from walker_ros.runtime import own_loop, run_node
 
 from .falls import FallMonitor
@@ -144,15 +148,17 @@ class SimBridge(BridgeNode):
         self._falls = FallMonitor()
         self.rejected.clear()
         p = self.params
-        self.gate = CommandGate(p.sources, ns(p.control_period_s), ns(self.sim.time_s))
+        self.gate = self.make_gate(p.sources, ns(p.control_period_s), ns(self.sim.time_s))
         self._push_armed = True
         self._waiting_logged_at = -math.inf
 
-    def _apply_config(self, config: tuple) -> None:
+    def _apply_config(self, config: NodeConfig) -> None:
         new, old = config[SimBridgeParams], self.params
         if (new.mode, new.control_period_s, new.speed_factor) != (old.mode, old.control_period_s,
                                                                    old.speed_factor):
             self._make_timer(new)
+        if new.mode != old.mode:
+            self.subscribe_commands(new.mode == "lockstep")
         self.gate.sources, self.gate.period_ns = new.sources, ns(new.control_period_s)
 
     def _make_timer(self, p: SimBridgeParams) -> None:

@@ -7,6 +7,7 @@ set at import time, before any test module can import rclpy.
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import os
 import sys
@@ -99,6 +100,23 @@ def stop_process(proc, timeout: float = 20.0) -> None:
     from walker_ros.processes import stop
 
     stop([proc], grace_s=timeout)
+
+
+@contextlib.contextmanager
+def cpu_hog(n: int | None = None):
+    """``n`` busy-loop processes of the test's own (default: one per CPU), at the test's own priority, for
+    the ``with`` block; ended by their PIDs afterwards, also when the block fails."""
+    import subprocess
+
+    procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
+             for _ in range(n or os.cpu_count() or 2)]
+    try:
+        yield procs
+    finally:
+        for proc in procs:
+            proc.kill()
+        for proc in procs:
+            proc.wait(timeout=30)
 
 
 def run_python_json(code: str):

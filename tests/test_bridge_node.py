@@ -55,7 +55,8 @@ class Harness:
         self.answered = {s: set() for s in SOURCES}
         self.hip_effort = {}  # stamp ns -> left_hip effort sent in the answer to that sample
         self.pubs = {s: node.create_publisher(JointState, JOINT_COMMANDS, CONTROL_QOS) for s in SOURCES}
-        self.raw = node.create_publisher(JointState, JOINT_COMMANDS, DEEP)
+        self.raw = node.create_publisher(JointState, JOINT_COMMANDS, CONTROL_QOS)  # a lockstep bridge reads
+        # its commands reliably: a best-effort publisher would not match
         node.create_subscription(JointState, JOINT_STATES, self._on_sample, DEEP)
         node.create_subscription(Clock, CLOCK, lambda m: self.clock.append(
             m.clock.sec + m.clock.nanosec * 1e-9), TOPIC_QOS[CLOCK])

@@ -32,7 +32,7 @@ from msgs_py.records import (
     from_cdr,
     to_cdr,
 )
-from msgs_py.topics import CONTROL_QOS, PLAN_QOS, TOPIC_QOS
+from msgs_py.topics import CONTROL_QOS, OBSERVER_LEAD_MAX, PLAN_QOS, TOPIC_QOS, command_qos, sample_qos
 
 RECORDS = (WalkerState, WalkerPhase, WalkerPlan, EnergyStatus)
 finite = st.floats(allow_nan=False, allow_infinity=False, min_value=-1e9, max_value=1e9)
@@ -278,6 +278,11 @@ def test_a_truncated_joint_state_is_refused():
 
 
 def test_qos_contract():
-    assert CONTROL_QOS.depth == 1 and CONTROL_QOS.reliability.name == "BEST_EFFORT"
+    # the control streams' publishers offer reliable delivery from a keep-last history that holds what the
+    # lockstep lets an observer fall behind; the chain reads best effort on a wall clock, reliably in lockstep
+    assert CONTROL_QOS.reliability.name == "RELIABLE" and CONTROL_QOS.history.name == "KEEP_LAST"
+    assert CONTROL_QOS.depth >= OBSERVER_LEAD_MAX + 8
+    for qos in (sample_qos, command_qos):
+        assert qos(False).reliability.name == "BEST_EFFORT" and qos(True).reliability.name == "RELIABLE"
     assert PLAN_QOS.durability.name == "TRANSIENT_LOCAL" and PLAN_QOS.reliability.name == "RELIABLE"
     assert set(TOPIC_QOS) >= {"/joint_states", "/walker/state", "/walker/plan", "/joint_commands"}

@@ -31,8 +31,11 @@ def test_a_default_trial_runs_the_sim_bridge_paused_in_lockstep_and_the_separate
     c = cfg()
     assert bridge_command(c) == [sys.executable, "-m", "sim_bridge.bridge_node", "--ros-args",
                                  "-p", "use_sim_time:=true", "--params-file", "/p/sim.yaml",
-                                 "-p", "mode:=lockstep", "-p", "start_paused:=true"]
-    assert graph_command(c) == [sys.executable, "-m", "trials.cli", "graph",
+                                 "-p", "mode:=lockstep", "-p", "start_paused:=true",
+                                 "-p", "lockstep_observers:=walker_trial_monitor"]  # no bag: no recorder
+    with_bag = bridge_command(cfg(record=Path("/o/bag")))
+    assert with_bag[-1] == "lockstep_observers:=walker_trial_monitor,recorder"
+    assert graph_command(c) == [sys.executable, "-m", "trials.cli", "graph", "--lockstep",
                                 "--params-file", "/p/robot.yaml", "--params-file", "/p/gait.yaml",
                                 "--params-file", "/p/swing.yaml",
                                 "--ros-args", "-p", "use_sim_time:=true", "-p", "target_speed_mps:=0.3"]
@@ -56,6 +59,7 @@ def test_the_can_emulated_robot_runs_the_hardware_bridge_without_the_sim_params(
                                  "-p", "control_period_s:=0.001",
                                  "-p", f"lockstep_timeout_s:={CAN_LOCKSTEP_TIMEOUT_S}",
                                  "-p", "mode:=lockstep", "-p", "start_paused:=true",
+                                 "-p", "lockstep_observers:=walker_trial_monitor",
                                  "-p", "lockstep_timeout_s:=0.05"]  # bridge_args after the defaults: they win
     assert c.bridge == ("hardware_bridge.bridge_node", "hardware_bridge")
 

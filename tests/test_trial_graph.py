@@ -7,7 +7,7 @@ import sys
 
 import pytest
 import yaml
-from conftest import stop_process
+from conftest import cpu_hog, stop_process
 
 pytestmark = pytest.mark.slow  # every test runs a trial: the bridge, the graph and the recorder as processes
 
@@ -40,10 +40,11 @@ def test_the_robot_walks_through_the_multiprocess_graph(repo_root, tmp_path):
     assert all(0.2 < s["midstance_speed"] < 0.45 for s in steps)  # walking, near the target from the start
     assert all(abs(s["step_length"] - 0.3) < 0.03 for s in steps[1:])
     assert {"index", "t", "midstance_speed", "step_length", "period"} <= set(steps[0])
-    assert report["unmatched_phase_samples"] <= 3  # of ~3000: best effort may drop one under load
+    assert report["unmatched_phase_samples"] == 0  # lockstep loses no sample (msgs_py.topics)
     bridge = report["diagnostics"]["/sim_bridge"]
-    # a sample best effort drops under load is answered by no one: the lockstep steps on after its timeout
-    assert int(bridge["lockstep timeouts"]) <= 3, (bridge, report["_log_tail"])
+    assert bridge["lockstep timeouts"] == "0", (bridge, report["_log_tail"])
+    assert bridge["observer timeouts"] == "0", (bridge, report["_log_tail"])
+    assert bridge["observers"] == "walker_trial_monitor, recorder"
     assert bridge["latency p99 periods"] == "1", bridge
 
     # the trial's bag: Jazzy's default format, readable by rosbags and by the mcap library; its report has
@@ -74,7 +75,7 @@ def test_a_composed_trial_walks_as_the_separate_graph_and_records_through_the_ta
     separate = trial(repo_root, 3, "--no-record")
     assert report["mode"] == "composed lockstep" and report["fell"] is False
     assert report["steps"] and report["steps"] == separate["steps"]
-    assert report["unmatched_phase_samples"] <= 3
+    assert report["unmatched_phase_samples"] == 0
     recorder = report["diagnostics"]["/recorder"]
     assert recorder["from the tap"] == ", ".join(sorted(
         ["/joint_commands", "/joint_states", "/walker/energy", "/walker/phase", "/walker/state"]))
@@ -91,6 +92,53 @@ def test_a_composed_trial_walks_as_the_separate_graph_and_records_through_the_ta
     assert counts["/joint_commands"] >= 2 * 2900  # both controllers, every sample
     summary = json.loads((tmp_path / "t" / "report" / "summary.json").read_text())
     assert summary["steps"] == report["steps"] and not summary["missing_topics"]
+
+
+def sample_stamps_ms(bag) -> dict[str, set[int]]:
+    """Per control stream (``/joint_commands`` per source), the sample stamps (ms) the bag holds."""
+    from msgs_py.topics import JOINT_COMMANDS, STREAMS
+    from trials.bag import read_bag
+
+    messages, _ = read_bag(bag)
+    out: dict[str, set[int]] = {}
+    for m in messages:
+        if m.topic not in STREAMS:
+            continue
+        if hasattr(m.msg, "header"):
+            stamp, source = m.msg.header.stamp, m.msg.header.frame_id
+            ns = stamp.sec * 10**9 + stamp.nanosec
+        elif hasattr(m.msg, "clock"):
+            ns, source = m.msg.clock.sec * 10**9 + m.msg.clock.nanosec, ""
+        else:  # a labelled record: stamp_sec, stamp_nanosec first
+            ns, source = int(m.msg.data[0]) * 10**9 + int(m.msg.data[1]), ""
+        key = f"{m.topic} {source}" if m.topic == JOINT_COMMANDS else m.topic
+        out.setdefault(key, set()).add(round(ns / 1e6))
+    return out
+
+
+def test_a_lockstep_trial_is_the_same_and_records_every_sample_with_both_cpus_busy(repo_root, tmp_path):
+    """Issue 20's lossless lockstep: with a busy loop of the test's own on every CPU, at the graph's
+    priority, the trial's per-step figures are the quiet run's, bit for bit, no period ran on held
+    commands, and the bag holds every sample of every control stream (the recorder's acknowledgements hold
+    the plant back), so the report's steps are the trial's."""
+    quiet = trial(repo_root, 3, "--out", str(tmp_path / "quiet"))
+    with cpu_hog():
+        loaded = trial(repo_root, 3, "--out", str(tmp_path / "loaded"))
+    assert loaded["steps"] and loaded["steps"] == quiet["steps"]
+    for name, report in (("quiet", quiet), ("loaded", loaded)):
+        bridge, recorder = report["diagnostics"]["/sim_bridge"], report["diagnostics"]["/recorder"]
+        assert bridge["lockstep timeouts"] == "0" and bridge["observer timeouts"] == "0", (name, bridge)
+        assert report["unmatched_phase_samples"] == 0, name
+        assert not [k for k in recorder if k.startswith("lost")], (name, recorder)
+        summary = json.loads((tmp_path / name / "report" / "summary.json").read_text())
+        assert summary["steps"] == report["steps"], name
+        streams = sample_stamps_ms(tmp_path / name / "bag")
+        assert len(streams) == 8, sorted(streams)  # 7 streams, /joint_commands from two sources
+        for key, stamps in streams.items():
+            first, last = min(stamps), max(stamps)
+            assert first <= 1 and last >= 2990, (name, key, first, last)
+            missing = set(range(first, last + 1)) - stamps
+            assert not missing, (name, key, sorted(missing))
 
 
 def test_lockstep_trials_through_the_graph_are_deterministic(repo_root):

@@ -26,6 +26,13 @@ gap in a topic's publication sequence numbers (one publisher, batched intake) is
 graph, which keeps every CPU busy, run it with ``sched_idle:=false`` and a niceness (``walker trial``
 does).
 
+Lockstep: the recorder reads every topic whose publishers offer reliable delivery reliably (the control
+streams do, msgs_py.topics), and acknowledges on ``/walker/observed`` the sample up to which it holds
+every control stream (walker_ros.observer). A lockstep sim bridge that names ``recorder`` in its
+``lockstep_observers`` (``walker trial`` does) never runs more than ``observer_lead`` periods ahead, so
+the publishers still hold whatever the recorder has not read: the bag has every sample, however busy the
+machine.
+
 Crash safety: SIGINT/SIGTERM close the bag (``metadata.yaml`` written); the pending chunk is flushed every
 ``flush_interval_s``, so after a SIGKILL everything but the last interval is readable (trials.bag).
 
@@ -43,11 +50,13 @@ from dataclasses import dataclass
 import rclpy
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from msgs_py.stamps import StreamProgress
 from msgs_py.tap import TAP_TOPICS, TapError, unpack
 from msgs_py.topics import RECORDED, TAP
 from trials.bag import TRIAL_INFO_KEY, TRIAL_INFO_TOPIC, BagWriter, qos_of
 from walker_config import ParamError, spec
 from walker_ros.node import WalkerNode
+from walker_ros.observer import ObserverAcks
 from walker_ros.realtime import leave_sched_idle, set_niceness, set_sched_idle
 from walker_ros.runtime import run_node
 
@@ -115,6 +124,10 @@ class Recorder(WalkerNode):
         self._last_ns: dict[str, int] = {}  # per topic, the time of the last message recorded directly
         self._tapped: set[str] = set()  # topics taken from a composed graph's /walker/tap
         self._wanted = p.topic_list
+        # how far every control stream is in the bag, acknowledged on /walker/observed: a lockstep bridge
+        # that names this recorder in lockstep_observers never runs further ahead (walker_ros.lockstep)
+        self.progress = StreamProgress()
+        self.acks = ObserverAcks(self, self.progress)
         self.get_logger().info(f"recording into {self.bag.paths[0]}: {', '.join(self._wanted)}")
         # Batched intake: the subscriptions live on a node no executor spins, and a timer takes whatever
         # has queued up -- one wake-up per period instead of one per message (rclpy's per-callback cost is
@@ -209,6 +222,8 @@ class Recorder(WalkerNode):
             if topic in self._tapped and t_ns > self._last_ns.get(topic, -1):
                 self.bag.write(topic, t_ns, payload)
                 self.recorded[topic] += 1
+                self.progress.take(topic, payload)
+        self.acks.update()
 
     def _take_all(self) -> None:
         for topic, sub in list(self._subs.items()):
@@ -222,6 +237,7 @@ class Recorder(WalkerNode):
                     if seq:
                         self._count_lost(topic, seq)
                     write(data, info.get("received_timestamp") or self.get_clock().now().nanoseconds)
+        self.acks.update()
 
     def _count_lost(self, topic: str, seq: int) -> None:
         """Count a gap in a topic's publication sequence numbers as messages lost: its queue (or the
@@ -245,6 +261,9 @@ class Recorder(WalkerNode):
             self.bag.write(topic, t_ns, data)
             self.recorded[topic] += 1
             self._last_ns[topic] = t_ns
+            self.progress.take(topic, data)
+            if self._intake is None:  # one callback per message: acknowledge here (else once per take)
+                self.acks.update()
             if topic == TRIAL_INFO_TOPIC:
                 from rosbags.typesys import Stores, get_typestore
 

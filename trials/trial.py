@@ -45,7 +45,8 @@ from gait.phase import Event, Phase
 from gait.planner import GaitMode
 from gait.steps import StopWatch
 from gait.terrain import Terrain
-from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, from_cdr
+from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, from_cdr, stamp_ns
+from msgs_py.stamps import StreamProgress
 from msgs_py.tap import TAP_TOPICS
 from msgs_py.topics import (
     CLOCK,
@@ -71,16 +72,20 @@ from trials.bag import trial_info
 from trials.batch import START_STANDING_AT_S, Push, TrialResult, TrialSchedule
 from trials.matcher import StepMatcher
 from trials.recorder import subscribes as recorder_subscribes
+from walker_ros.observer import ObserverAcks
 from walker_ros.processes import ProcessGroup, python_env
 from walker_ros.realtime import set_niceness
 from walker_ros.runtime import make_executor
 
 STARTUP_TIMEOUT_S = 120.0
 CAN_LOCKSTEP_TIMEOUT_S = 5.0  # --robot can-emulated: the hardware bridge's wait for the controllers (wall)
-#: the niceness of the trial's observers (this monitor, the recorder) in lockstep: the graph waits for nothing
-#: but the bridge, so they go ahead of it in the scheduler and keep every sample (needs CAP_SYS_NICE)
+#: the niceness of the trial's observers (this monitor, the recorder) in lockstep: they miss nothing either
+#: way (the bridge waits for their acknowledgements, walker_ros.lockstep), and ahead of the graph in the
+#: scheduler they seldom make it wait (needs CAP_SYS_NICE)
 OBSERVER_NICE = -5
 STOP_GRACE_S = 20.0  # > the graph runner's own SIGINT/SIGTERM escalation (2 x trials.graph.STOP_GRACE_S)
+MONITOR = "walker_trial_monitor"  # the monitor's node name
+RECORDER = "recorder"  # the recorder's (trials.recorder)
 #: what the monitor must have heard of before the sim is unpaused
 STREAMS = ("phase", "state", "odom", "energy")
 
@@ -130,8 +135,10 @@ def bridge_command(cfg: GraphTrialConfig) -> list[str]:
         # by a busy machine: a lockstep timeout counts as a missed period, and two of them trip the watchdog
         cmd += ["-p", "emulate:=true", "-p", "arm_ramp_s:=0.0", "-p", "control_period_s:=0.001",
                 "-p", f"lockstep_timeout_s:={CAN_LOCKSTEP_TIMEOUT_S}"]
-    cmd += ["-p", f"mode:={'realtime' if cfg.realtime else 'lockstep'}", "-p", "start_paused:=true",
-            *cfg.bridge_args]
+    cmd += ["-p", f"mode:={'realtime' if cfg.realtime else 'lockstep'}", "-p", "start_paused:=true"]
+    if not cfg.realtime:  # the monitor and the recorder miss no sample, however busy the machine is
+        cmd += ["-p", f"lockstep_observers:={','.join(observers(cfg))}"]
+    cmd += list(cfg.bridge_args)
     if cfg.floor_friction is not None:  # the floor, and the phase detector's friction cone (A.10) with it
         cmd += ["-p", f"floor_friction:={cfg.floor_friction}"]
     if cfg.start == "standing":
@@ -141,10 +148,17 @@ def bridge_command(cfg: GraphTrialConfig) -> list[str]:
     return cmd
 
 
+def observers(cfg: GraphTrialConfig) -> tuple[str, ...]:
+    """The trial's observers, by node name: its monitor, and its recorder if it records."""
+    return (MONITOR, *((RECORDER,) if cfg.record is not None else ()))
+
+
 def graph_command(cfg: GraphTrialConfig) -> list[str]:
     """``walker graph``'s command line (``--composed`` with ``cfg.composed``): the params files, sim time,
     the target speed, and the floor friction, start and terrain the bridge has too."""
     cmd = [sys.executable, "-m", "trials.cli", "graph"] + (["--composed"] if cfg.composed else [])
+    if not cfg.realtime:
+        cmd += ["--lockstep"]
     for f in cfg.params_files:
         cmd += ["--params-file", str(f)]
     cmd += ["--ros-args", "-p", "use_sim_time:=true", "-p", f"target_speed_mps:={cfg.speed}"]
@@ -158,9 +172,10 @@ def graph_command(cfg: GraphTrialConfig) -> list[str]:
 
 
 def recorder_command(cfg: GraphTrialConfig) -> list[str]:
-    """The recorder's command line, into ``cfg.record``. In lockstep the graph waits for nothing but the
-    bridge, so the recorder runs ahead of it in the scheduler (OBSERVER_NICE) and keeps every sample;
-    wall-paced, it yields the CPU to the control loop (its default, SCHED_IDLE)."""
+    """The recorder's command line, into ``cfg.record``. In lockstep the bridge waits for its
+    acknowledgements, so it keeps every sample, and it runs ahead of the graph in the scheduler
+    (OBSERVER_NICE) so that seldom costs a wait; wall-paced, it yields the CPU to the control loop (its
+    default, SCHED_IDLE)."""
     if cfg.record is None:
         raise ValueError("recorder_command: the trial records no bag (cfg.record is None)")
     sched = [] if cfg.realtime else ["-p", "sched_idle:=false", "-p", f"nice:={OBSERVER_NICE}"]
@@ -185,7 +200,7 @@ class TrialMonitor(Node):
 
     def __init__(self, cfg: GraphTrialConfig, log: Callable[[str], None], context,
                  on_step: Callable | None = None):
-        super().__init__("walker_trial_monitor", context=context)
+        super().__init__(MONITOR, context=context)
         self.cfg, self.say, self.on_step = cfg, log, on_step
         self.bridge_name = cfg.bridge[1]
         # the nodes' executor: the monitor must keep up with the lockstep graph
@@ -196,8 +211,10 @@ class TrialMonitor(Node):
                 set_niceness(OBSERVER_NICE)
             except OSError as err:
                 log(f"nice {OBSERVER_NICE} refused by the OS ({err.strerror}): on a loaded machine the "
-                    "summary may miss samples")
-        deep = OBSERVER_QOS  # every sample of the streams
+                    "graph will wait for this monitor more often")
+        deep = OBSERVER_QOS  # every sample of the streams, reliably
+        self.progress = StreamProgress()  # acknowledged on /walker/observed: the lockstep waits for it
+        self.acks = ObserverAcks(self, self.progress)
         self.latest: dict[str, object] = {}
         self.sim_t = -1.0  # the last /clock, s
         self.matcher = StepMatcher(cfg.speed, until_s=cfg.duration_s, terrain=Terrain.parse(cfg.terrain))
@@ -229,15 +246,21 @@ class TrialMonitor(Node):
                          for kind in ("start", "stop")}
 
     # -- the streams
+    def _seen(self, topic: str, stamp: int) -> None:
+        self.progress.note(topic, stamp)
+        self.acks.update()
+
     def _on_state(self, data: bytes) -> None:
         r = from_cdr(WalkerState, data, STATE)
         self.latest["state"] = r
         self.matcher.state(r)
+        self._seen(STATE, r.stamp_ns)
 
     def _on_energy(self, data: bytes) -> None:
         r = from_cdr(EnergyStatus, data, ENERGY)
         self.latest["energy"] = r
         self.matcher.energy(r)
+        self._seen(ENERGY, r.stamp_ns)
 
     def _on_plan(self, data: bytes) -> None:
         self.latest["plan"] = from_cdr(WalkerPlan, data, PLAN)
@@ -249,13 +272,17 @@ class TrialMonitor(Node):
         odom = self.latest.get("odom")
         self.stops.sample(ph.stamp_s, self.latest.get("plan"), Event(ph.event),
                           math.nan if odom is None else float(odom.twist.twist.linear.x))
+        self._seen(PHASE, ph.stamp_ns)
 
     def _on_odom(self, m) -> None:
         self.latest["odom"] = m
-        self.matcher.odom(m.header.stamp.sec, m.header.stamp.nanosec, float(m.twist.twist.linear.x))
+        sec, nanosec = m.header.stamp.sec, m.header.stamp.nanosec
+        self.matcher.odom(sec, nanosec, float(m.twist.twist.linear.x))
+        self._seen(ODOM, stamp_ns(sec, nanosec))
 
     def _on_clock(self, m) -> None:
         self.sim_t = m.clock.sec + m.clock.nanosec * 1e-9
+        self._seen(CLOCK, stamp_ns(m.clock.sec, m.clock.nanosec))
 
     def _on_diagnostics(self, msg) -> None:
         for st in msg.status:

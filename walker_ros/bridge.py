@@ -11,6 +11,9 @@ rejected, the rest held in the lockstep's walker_ros.lockstep.CommandGate), the 
 * ``apply_command(cmd)`` -- act on one decoded command, raising ``COMMAND_ERROR`` to have it rejected;
 * ``run_cycle(upto_ns)`` -- one control period: :meth:`~BridgeNode.apply_held`, then step the physics or
   run the bus cycle;
+* ``params.mode`` -- ``lockstep`` or ``realtime``: in lockstep ``/joint_commands`` is read reliably (a lost
+  command is sent again instead of timing the period out) and the observers named in
+  ``lockstep_observers`` are waited for (walker_ros.lockstep); on a wall-clock loop best effort;
 
 and may override ``admits`` (whose commands are decoded at all), ``hold`` (keep or ignore one in time)
 and ``odom_frames``.
@@ -19,7 +22,6 @@ and ``odom_frames``.
 from __future__ import annotations
 
 import abc
-import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,6 +29,7 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
 from std_srvs.srv import SetBool, Trigger
 
 from msgs_py.joints import JointCommand, JointSample, decode_joint_command, encode_joint_state
@@ -34,13 +37,16 @@ from msgs_py.odom import ground_truth
 from msgs_py.records import CodecError, stamp_ns
 from msgs_py.topics import (
     CLOCK,
-    COMMAND_QOS,
     COMMAND_SOURCES,
     CONTROL_QOS,
     JOINT_COMMANDS,
     JOINT_STATES,
+    OBSERVED,
+    OBSERVED_QOS,
+    OBSERVER_LEAD_MAX,
     ODOM,
     TOPIC_QOS,
+    command_qos,
 )
 from walker_config import spec
 
@@ -74,6 +80,16 @@ class BridgeParams:
                               "listens")
     floor_friction: float = spec(0.0, "1", "the floor's sliding friction (start-up; 0: the model's, 1.0)",
                                  lo=0.0, hi=10.0)
+    lockstep_observers: str = spec("", "", f"lockstep: comma-separated node names (header.frame_id of "
+                                   f"{OBSERVED}) of observers -- a recorder, a trial monitor -- the plant "
+                                   "never runs more than observer_lead periods ahead of, so they miss no "
+                                   "sample however busy the machine is (start-up only)")
+    observer_lead: int = spec(64, "periods", "lockstep: how far the plant may run past the slowest "
+                              "observer's acknowledgement (>= 16: observers acknowledge every 5 ms of "
+                              "sample time)", lo=16, hi=OBSERVER_LEAD_MAX)
+    observer_timeout_s: float = spec(10.0, "s", "lockstep: wall time to wait for an observer that lags "
+                                     "before running on without it (counted, warned; waited for again once "
+                                     "it catches up)", lo=0.0, lo_open=True)
 
 
 def node_names(text: str) -> tuple[str, ...]:
@@ -98,11 +114,26 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)  # timers never run on /clock (the plant's)
         self._js_pub = self.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
         self._clock_pub = self._odom_pub = None
-        self._cmd_sub = self.create_subscription(JointState, JOINT_COMMANDS, self._on_command, COMMAND_QOS)
+        self._cmd_sub = None
+        self.subscribe_commands(self.params.mode == "lockstep")
+        self.create_subscription(Header, OBSERVED, self._on_observed, OBSERVED_QOS)
 
     @property
     def bridge_params(self) -> BridgeParams:
         return self.config[BridgeParams]
+
+    def make_gate(self, sources: tuple[str, ...], period_ns: int, first_ns: int = 0) -> CommandGate:
+        """The lockstep's gate for ``sources``, with this bridge's observers (BridgeParams)."""
+        bp = self.bridge_params
+        return CommandGate(sources, period_ns, first_ns, observers=node_names(bp.lockstep_observers),
+                           lead=bp.observer_lead)
+
+    def subscribe_commands(self, lockstep: bool) -> None:
+        """(Re)subscribe ``/joint_commands``: reliably in lockstep, best effort on a wall-clock loop."""
+        if self._cmd_sub is not None:
+            self.destroy_subscription(self._cmd_sub)
+        self._cmd_sub = self.create_subscription(JointState, JOINT_COMMANDS, self._on_command,
+                                                 command_qos(lockstep))
 
     def attach_plant(self, sim) -> None:
         """Run on the simulated plant ``sim``: with every sample its time on ``/clock`` and its ground
@@ -161,6 +192,9 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
             return
         self.hold(cmd)
 
+    def _on_observed(self, msg: Header) -> None:
+        self.gate.observed(msg.frame_id, stamp_ns(msg.stamp.sec, msg.stamp.nanosec))
+
     def apply_held(self, upto_ns: float | None) -> None:
         """Apply, in arrival order, the held commands stamped ``<= upto_ns`` (all for ``math.inf``, none
         for ``None``: no sample answered yet); one the backend cannot take is rejected."""
@@ -186,11 +220,12 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
         the previous sample (or the wait timed out: warned). Returns as :meth:`poll`."""
         gate = self.gate
         if self.paused and self.step_budget <= 0:
-            if time.monotonic() - gate.published_at >= REPUBLISH_S:  # late subscribers still get the sample
+            if gate.now() - gate.published_at >= REPUBLISH_S:  # late subscribers still get the sample
                 self.publish_sample()
             return REPUBLISH_S
-        timeout_s = self.bridge_params.lockstep_timeout_s
-        wait = gate.due(timeout_s)
+        bp = self.bridge_params
+        timeout_s = bp.lockstep_timeout_s
+        wait = gate.due(timeout_s, bp.observer_timeout_s)
         if wait > 0:
             return wait
         if gate.timed_out:
@@ -198,6 +233,11 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
                 f"lockstep: no command from {', '.join(gate.missing)} for the sample at "
                 f"{gate.prev_ns * 1e-9:.4f} s within {timeout_s} s; stepping with the held "
                 f"commands ({gate.timeouts} timeouts)", throttle_duration_sec=1.0)
+        if gate.observers_timed_out:
+            self.get_logger().warning(
+                f"lockstep: observer(s) {', '.join(gate.observers_timed_out)} more than {bp.observer_lead} "
+                f"periods behind for {bp.observer_timeout_s} s (no {OBSERVED} acknowledgement); running on "
+                "without them until they catch up -- what they record may have gaps")
         self.advance(gate.prev_ns)
         return 0.0
 
@@ -223,7 +263,7 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
     def _srv_pause(self, request, response):
         self.paused = bool(request.data)
         self.step_budget = 0
-        self.gate.published_at = time.monotonic()  # the lockstep timeout counts from now
+        self.gate.published_at = self.gate.now()  # the lockstep timeout counts from now
         response.success, response.message = True, "paused" if self.paused else "running"
         return response
 

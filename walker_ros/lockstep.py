@@ -7,13 +7,21 @@ advance once every source has sent a command stamped ``>= t_{k-1}`` -- the comma
 has passed without one (counted). Commands wait in arrival order until taken for the period they answer
 (:meth:`CommandGate.take`); one stamped after the latest sample answers nothing published and is dropped.
 Every command adds its sensor->command latency, in periods, to a histogram.
+
+Observers (a recorder, a trial monitor: ``observers``) are waited for too: each acknowledges the sample up
+to which it has read every control stream (:meth:`CommandGate.observed`, from ``/walker/observed``), and
+the plant may run at most ``lead`` periods past the slowest -- so what an observer has not read yet is
+still in the publishers' histories (msgs_py.topics.STREAM_DEPTH), and a reliable reader loses nothing
+however long the machine keeps it from running. One that has not caught up within the observer timeout
+(it died, or it never started) is counted and no longer waited for, until it catches up again.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections import Counter, deque
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from typing import Any
 
 __all__ = ["CommandGate", "ns"]
@@ -23,15 +31,25 @@ QUEUE_MAX = 1000  # commands held for a later period
 
 
 class CommandGate:
-    """Stamps, sources and held commands of one bridge; ``now`` is ``time.monotonic()``."""
+    """Stamps, sources, observers and held commands of one bridge; ``now`` is its wall clock (seconds,
+    ``time.monotonic``)."""
 
-    def __init__(self, sources: Iterable[str], period_ns: int, first_ns: int = 0):
+    def __init__(self, sources: Iterable[str], period_ns: int, first_ns: int = 0, *,
+                 observers: Iterable[str] = (), lead: int = 0, now: Callable[[], float] = time.monotonic):
+        self.now = now
         self.sources = tuple(sources)
+        self.observers = tuple(observers)
+        self.lead = lead  # periods the plant may run past the slowest observer's acknowledgement
+        self.acked: dict[str, int] = {}  # observer -> the sample (ns) up to which it has read everything
+        self.unwatched: set[str] = set()  # observers that timed out, not waited for until they catch up
+        self.behind: tuple[str, ...] = ()  # the observers the last due() waited for
+        self.observer_timeouts = 0
+        self.observers_timed_out: tuple[str, ...] = ()  # who the last due() stopped waiting for
         self.period_ns = period_ns
         self.latest: dict[str, int] = {}  # source -> newest command stamp (ns)
         self.prev_ns: int | None = None  # stamp of sample k-1 (None: k = 0)
         self.cur_ns = first_ns  # stamp of sample k, the latest published
-        self.published_at = time.monotonic()
+        self.published_at = self.now()
         self.timeouts = 0
         self.timed_out = False  # the last due() returned 0 because the wait timed out
         self.missing: tuple[str, ...] = ()
@@ -39,6 +57,7 @@ class CommandGate:
         self.latency: Counter[int] = Counter()
         self.skipped: Counter[str] = Counter()  # source -> samples it answered none of (a newer one instead)
         self._held: deque[tuple[int, Any]] = deque()
+        self._timeout_of: int | None = None  # the sample whose command wait timed out
 
     # -- samples ---------------------------------------------------------------------------------------
     def stepped(self) -> None:
@@ -48,7 +67,7 @@ class CommandGate:
     def published(self, ns: int) -> None:
         """Sample ``ns`` went out now (also a republished one: the timeout counts from it)."""
         self.cur_ns = ns
-        self.published_at = time.monotonic()
+        self.published_at = self.now()
 
     # -- commands --------------------------------------------------------------------------------------
     def receive(self, source: str, stamp_ns: int) -> bool:
@@ -80,24 +99,52 @@ class CommandGate:
     def clear(self) -> None:
         self._held.clear()
 
+    # -- observers -------------------------------------------------------------------------------------
+    def observed(self, observer: str, stamp_ns: int) -> None:
+        """``observer`` has read every control stream up to the sample stamped ``stamp_ns`` (another
+        name: ignored)."""
+        if observer not in self.observers:
+            return
+        if stamp_ns > self.acked.get(observer, -1):
+            self.acked[observer] = stamp_ns
+        if observer in self.unwatched and not self._behind(observer):
+            self.unwatched.discard(observer)
+
+    def _behind(self, observer: str) -> bool:
+        acked = self.acked.get(observer)
+        return acked is None or acked < self.cur_ns - self.lead * self.period_ns
+
     # -- the wait --------------------------------------------------------------------------------------
     def absent(self) -> list[str]:
         """Sources that have sent nothing yet."""
         return [s for s in self.sources if s not in self.latest]
 
-    def due(self, timeout_s: float) -> float:
-        """Seconds to wait before the next step; 0: step now (every source answered sample k-1, or the wait
-        timed out: counted, ``timed_out`` set, ``missing`` names who)."""
+    def due(self, timeout_s: float, observer_timeout_s: float = math.inf) -> float:
+        """Seconds to wait before the next step; 0: step now -- every source answered sample k-1 (or the
+        wait timed out: counted, ``timed_out`` set, ``missing`` names who) and every observer is within
+        ``lead`` periods of sample k (or ``observer_timeout_s`` passed: counted,
+        ``observers_timed_out`` names who)."""
         self.timed_out = False
+        self.observers_timed_out = ()
         self.missing = () if self.prev_ns is None else tuple(
             s for s in self.sources if self.latest.get(s, -1) < self.prev_ns)
-        if not self.missing:
+        if self.missing:
+            left = self.published_at + timeout_s - self.now()
+            if left > 0:
+                return left
+            if self._timeout_of != self.cur_ns:  # counted once per sample, also while observers hold it
+                self.timeouts += 1
+                self._timeout_of = self.cur_ns
+            self.timed_out = True
+        self.behind = tuple(o for o in self.observers if o not in self.unwatched and self._behind(o))
+        if not self.behind:
             return 0.0
-        left = self.published_at + timeout_s - time.monotonic()
+        left = self.published_at + observer_timeout_s - self.now()
         if left > 0:
             return left
-        self.timeouts += 1
-        self.timed_out = True
+        self.observer_timeouts += len(self.behind)
+        self.observers_timed_out, self.behind = self.behind, ()
+        self.unwatched.update(self.observers_timed_out)
         return 0.0
 
     def quantile(self, q: float) -> int | None:
@@ -119,7 +166,10 @@ class CommandGate:
                 "commands dropped": str(self.dropped),
                 "samples skipped": ", ".join(f"{k} {v}" for k, v in sorted(self.skipped.items())),
                 "latency p50 periods": "" if p50 is None else str(p50),
-                "latency p99 periods": "" if p99 is None else str(p99)}
+                "latency p99 periods": "" if p99 is None else str(p99),
+                **({"observers": ", ".join(self.observers), "observer timeouts": str(self.observer_timeouts),
+                    "waiting now for observers": ", ".join(self.behind),
+                    "observers not waited for": ", ".join(sorted(self.unwatched))} if self.observers else {})}
 
 
 def ns(t_s: float) -> int:

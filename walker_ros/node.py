@@ -6,13 +6,15 @@ Parameters: each field of a parameter dataclass becomes a ROS parameter with its
 description and range (the same table that validates the YAML files), and a set that the dataclass
 refuses -- wrong type, out of range, a stride longer than two legs -- is refused with the reason, so
 ``ros2 param set /energy_planner la_iv_m 2.0`` answers ``la_iv_m: stride 2.0 m is longer than two legs``.
-The node's configuration is read by class: ``self.config[GaitParams]``.
+The node's configuration is read by class: ``self.config[GaitParams]``. A node of the per-sample chain
+adds :class:`StreamParams` and subscribes the control streams with :attr:`WalkerNode.sample_qos`.
 """
 
 from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -23,15 +25,26 @@ from std_msgs.msg import Float64MultiArray
 
 from gait.params import RobotParams
 from msgs_py.records import CodecError, from_cdr
-from msgs_py.topics import DIAGNOSTICS, DIAGNOSTICS_QOS
+from msgs_py.topics import DIAGNOSTICS, DIAGNOSTICS_QOS, sample_qos
 from walker_config import ParamError, from_mapping, param_specs
+from walker_config import spec as param
 
 from .intra import IntraProcess, RecordPublisher, TappedPublisher
 
-__all__ = ["NodeConfig", "WalkerNode"]
+__all__ = ["NodeConfig", "StreamParams", "WalkerNode"]
 
 _T = TypeVar("_T")
 _BIG = 1e300  # ROS ranges need both ends
+
+
+@dataclass(frozen=True)
+class StreamParams:
+    """How a node of the per-sample chain reads the control streams (msgs_py.topics.sample_qos)."""
+
+    lockstep: bool = param(False, "", "the graph runs in the sim's lockstep: read the control streams "
+                           "reliably, so a sample lost on the way is sent again instead of the bridge's "
+                           "lockstep timing out; false (a wall-clock loop, the robot): best effort, a lost "
+                           "sample is not waited for (start-up only)")
 
 
 class NodeConfig:
@@ -109,6 +122,13 @@ class WalkerNode(Node):
         """Call ``callback(new_config)`` on every accepted parameter change, while ``self.config`` still
         holds the old one."""
         self._on_config.append(callback)
+
+    @property
+    def sample_qos(self):
+        """The QoS this node subscribes the control streams with: reliable with ``lockstep`` (StreamParams),
+        else best effort."""
+        stream = self.config.get(StreamParams)
+        return sample_qos(stream is not None and stream.lockstep)
 
     # -- records ---------------------------------------------------------------------------------------
     def create_record_publisher(self, topic: str, qos) -> RecordPublisher:

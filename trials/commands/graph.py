@@ -13,6 +13,10 @@ def add_parser(sub) -> None:
     gr.add_argument("--no-intra-process", dest="intra_process", action="store_false",
                     help="with --composed: the nodes exchange the walker topics over DDS, as separate "
                          "processes do, instead of in-process (walker_ros/intra.py)")
+    gr.add_argument("--lockstep", action="store_true",
+                    help="beside a sim bridge in lockstep (its default mode): every node reads the control "
+                         "streams reliably (-p lockstep:=true), so no period depends on a lost sample; "
+                         "without it, best effort, for a wall-clock loop (the robot)")
     add_params_files(gr)
     gr.epilog = "Everything after --ros-args goes to every node, e.g. --ros-args -p use_sim_time:=true"
     gr.set_defaults(run=run)
@@ -26,6 +30,7 @@ def run(args) -> int:
         if not f.is_file():
             print(f"walker graph: params file {f} not found", file=sys.stderr)
             return 2
+    ros_args = [*args.ros_args, *(["-p", "lockstep:=true"] if args.lockstep else [])]
     if not args.composed:
-        return run_separate(files, args.ros_args)
-    return run_composed(files, args.ros_args, intra_process=args.intra_process)
+        return run_separate(files, ros_args)
+    return run_composed(files, ros_args, intra_process=args.intra_process)

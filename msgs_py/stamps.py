@@ -1,0 +1,109 @@
+"""How far an observer has read the control streams (msgs_py.topics.STREAMS): the stamp of each stream's
+newest message, read from its serialized bytes, and the sample up to which it holds all of them.
+
+An observer of a lockstep graph (the recorder, the trial monitor) reports :meth:`StreamProgress.acked_ns`
+on ``/walker/observed``; the sim's lockstep lets the plant run at most ``observer_lead`` periods past it
+(walker_ros.lockstep.CommandGate), so every sample the observer has not read yet is still in its
+publisher's history (msgs_py.topics.STREAM_DEPTH) when a reliable reader asks for it again.
+
+The stamp of each stream is where its type keeps it: the header's at the front of the CDR image
+(``sensor_msgs/JointState``, ``nav_msgs/Odometry``, ``std_msgs/Header``), the time of
+``rosgraph_msgs/Clock``, or the first two values of a labelled record (msgs_py.records). ``/joint_commands``
+has one publisher per command source (``header.frame_id``), each its own stream.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Callable
+
+from .records import EnergyStatus, WalkerPhase, WalkerState, wire
+from .topics import CLOCK, ENERGY, JOINT_COMMANDS, JOINT_STATES, ODOM, PHASE, STATE
+
+__all__ = ["STALE_NS", "StreamProgress", "stamp_reader"]
+
+#: a stream this far (sample time) behind the newest has stopped (its node died, or the sim was reset):
+#: it no longer holds the acknowledgement back. A live one never lags more than the lockstep's lead.
+STALE_NS = 1_000_000_000
+
+_TIME = struct.Struct("<iI")  # builtin_interfaces/Time, after the 4-byte CDR encapsulation header
+_HEADER_AT = 4
+_FRAME_ID = struct.Struct("<I")  # the header's frame_id: its length (with the NUL), then its bytes
+_LABELLED = struct.Struct("<dd")  # a labelled record's stamp_sec and stamp_nanosec, as float64
+
+
+def _header(data: bytes) -> int:
+    sec, nanosec = _TIME.unpack_from(data, _HEADER_AT)
+    return sec * 1_000_000_000 + nanosec
+
+
+def _labelled(cls) -> Callable[[bytes], int]:
+    w = wire(cls)
+    at, prefix = len(w.prefix), w.prefix
+
+    def read(data: bytes) -> int:
+        if not data.startswith(prefix):
+            return w.from_cdr(data, "").stamp_ns  # another layout: the full decode (rare)
+        sec, nanosec = _LABELLED.unpack_from(data, at)
+        return int(sec) * 1_000_000_000 + int(nanosec)
+
+    return read
+
+
+def _frame_id(data: bytes) -> str:
+    (n,) = _FRAME_ID.unpack_from(data, _HEADER_AT + _TIME.size)
+    start = _HEADER_AT + _TIME.size + _FRAME_ID.size
+    return data[start:start + max(n - 1, 0)].decode("utf-8", "replace")
+
+
+_READERS: dict[str, Callable[[], Callable[[bytes], int]]] = {
+    JOINT_STATES: lambda: _header, JOINT_COMMANDS: lambda: _header, ODOM: lambda: _header,
+    CLOCK: lambda: _header, STATE: lambda: _labelled(WalkerState), PHASE: lambda: _labelled(WalkerPhase),
+    ENERGY: lambda: _labelled(EnergyStatus),
+}
+
+
+def stamp_reader(topic: str) -> Callable[[bytes], int] | None:
+    """The sample stamp (ns) of a serialized message on control stream ``topic``; None for another topic."""
+    make = _READERS.get(topic)
+    return None if make is None else make()
+
+
+class StreamProgress:
+    """The newest stamp of each control stream an observer has taken, and :meth:`acked_ns`: the sample up
+    to which it has them all."""
+
+    def __init__(self, stale_ns: int = STALE_NS):
+        self.stale_ns = stale_ns
+        self.latest: dict[str, int] = {}  # stream (a topic, or "/joint_commands <source>") -> stamp, ns
+        self._readers: dict[str, Callable[[bytes], int] | None] = {}
+        self.unreadable = 0  # messages whose stamp could not be read (too short, a foreign layout)
+
+    def note(self, stream: str, stamp_ns: int) -> None:
+        """Stream ``stream`` delivered the sample stamped ``stamp_ns``."""
+        if stamp_ns > self.latest.get(stream, -1):
+            self.latest[stream] = stamp_ns
+
+    def take(self, topic: str, data: bytes) -> None:
+        """A serialized message of ``topic``, as taken (any other topic than the control streams: ignored)."""
+        try:
+            read = self._readers[topic]
+        except KeyError:
+            read = self._readers[topic] = stamp_reader(topic)
+        if read is None:
+            return
+        try:
+            stamp = read(data)
+            stream = f"{topic} {_frame_id(data)}" if topic == JOINT_COMMANDS else topic
+        except (struct.error, ValueError, OverflowError):
+            self.unreadable += 1
+            return
+        self.note(stream, stamp)
+
+    def acked_ns(self) -> int | None:
+        """The oldest newest-stamp among the live streams (those within ``stale_ns`` of the newest one);
+        None before any."""
+        if not self.latest:
+            return None
+        newest = max(self.latest.values())
+        return min(v for v in self.latest.values() if v >= newest - self.stale_ns)

@@ -1,0 +1,52 @@
+"""An observer's side of the lockstep: its acknowledgements on ``/walker/observed`` (msgs_py.topics).
+
+An observer (the recorder, the trial monitor) feeds every control-stream message it takes into a
+msgs_py.stamps.StreamProgress and calls :meth:`ObserverAcks.update`; this publishes a ``std_msgs/Header``
+(``frame_id`` the node's name, ``stamp`` the sample up to which it holds every stream) each time that has
+moved :data:`ACK_EVERY_NS` of sample time, and again every ``republish_s`` of wall time (a sim reset, a
+bridge started later). A bridge that names the observer in ``lockstep_observers`` never runs further than
+its ``observer_lead`` ahead of it (walker_ros.lockstep.CommandGate).
+"""
+
+from __future__ import annotations
+
+from rclpy.clock import Clock, ClockType
+from std_msgs.msg import Header
+
+from msgs_py.stamps import StreamProgress
+from msgs_py.topics import OBSERVED, OBSERVED_QOS
+
+__all__ = ["ACK_EVERY_NS", "ObserverAcks"]
+
+#: sample time between two acknowledgements: below the smallest lead the bridges allow (16 periods of the
+#: shortest control period, 0.5 ms), so a bridge waiting for an observer always gets the next one
+ACK_EVERY_NS = 5_000_000
+
+
+class ObserverAcks:
+    """The acknowledgements of ``node`` (its name is the observer's), from ``progress``."""
+
+    def __init__(self, node, progress: StreamProgress, *, republish_s: float = 0.2):
+        self.node, self.progress = node, progress
+        self.name = node.get_name()
+        self.sent_ns: int | None = None
+        self.sent = 0
+        self._pub = node.create_publisher(Header, OBSERVED, OBSERVED_QOS)
+        node.create_timer(republish_s, self.republish, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def update(self) -> None:
+        """Acknowledge if the progress moved ACK_EVERY_NS since the last acknowledgement."""
+        acked = self.progress.acked_ns()
+        if acked is not None and (self.sent_ns is None or acked - self.sent_ns >= ACK_EVERY_NS):
+            self._send(acked)
+
+    def republish(self) -> None:
+        acked = self.progress.acked_ns()
+        if acked is not None:
+            self._send(acked)
+
+    def _send(self, acked: int) -> None:
+        msg = Header(frame_id=self.name)
+        msg.stamp.sec, msg.stamp.nanosec = divmod(acked, 1_000_000_000)
+        self._pub.publish(msg)
+        self.sent_ns, self.sent = acked, self.sent + 1
