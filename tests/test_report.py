@@ -161,3 +161,25 @@ def test_a_split_recording_reads_back_whole(tmp_path):
 
     messages, _ = read_bag(tmp_path / "bag")
     assert [m.timestamp_ns for m in messages] == [k * 1_000_000 for k, *_ in samples]
+
+
+def test_a_step_computed_across_a_sample_gap_is_marked_and_left_out_of_the_means(tmp_path):
+    """Issue 20: where a recording lost samples (a realtime recorder that fell behind), the report marks
+    every step whose figures were computed across the gap and leaves it out of the segment's mean, instead
+    of reporting a figure the walk did not have."""
+    samples = synthetic_walk(n_steps=8)
+    lost = set(range(5 * 600 + 240, 5 * 600 + 262))  # 22 samples around a midstance (t = 3.24 s)
+    write_bag(tmp_path / "bag", [s for s in samples if s[0] not in lost],
+              info={"robot": "synthetic", "target_speed": 0.3, "pushes": []})
+    summary, _ = report(tmp_path / "bag", tmp_path / "out")
+    assert summary["gaps"]["samples_missing"] == len(lost)
+    assert summary["steps_across_gaps"] == [4]  # the step from the touchdown at 3.0 s
+    whole = expected_steps(samples)
+    kept = [s.midstance_speed for s in whole[3:] if s.index != 4]  # steady: after the first three
+    seg = summary["segments"][0]
+    assert seg["steady_steps"] == len(kept) and seg["mean"] == pytest.approx(sum(kept) / len(kept))
+    assert "left out of the means: 4" in (tmp_path / "out" / "summary.md").read_text()
+
+    write_bag(tmp_path / "whole", samples, info={"robot": "synthetic", "target_speed": 0.3, "pushes": []})
+    summary, _ = report(tmp_path / "whole", tmp_path / "out2")
+    assert summary["steps_across_gaps"] == [] and summary["gaps"]["samples_missing"] == 0

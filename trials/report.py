@@ -17,7 +17,8 @@ Writes into ``--out`` (default ``<bag>_report``):
   that of the ``/joint_states`` sample it answers;
 * ``summary.md`` and ``summary.json`` -- the steps (the same records as ``walker trial --json``),
   mean/SD midstance speed per target segment, energy variation per phase, falls, contact events
-  (slip, early lift-off, fall: gait.contact), pushes, latency p50/p99, gaps in the sample streams, the
+  (slip, early lift-off, fall: gait.contact), pushes, latency p50/p99, gaps in the sample streams (and
+  ``steps_across_gaps``: the steps computed across one, left out of the means), the
   touchdown losses, the gait modes planned (stop, standing, start, steps on stairs), the stop's and the
   start's figures, and the topics that were missing. Bags of the older ``walker_state/1``,
   ``walker_phase/1`` and ``walker_plan/1`` schemas are read too (no force estimates, no contact
@@ -29,6 +30,7 @@ A bag without some topic still reports what it can and lists what is missing.
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import json
 import math
 from collections import defaultdict
@@ -64,6 +66,10 @@ NEEDED = {PHASE: "steps and phases", STATE: "steps and trajectories",
           ODOM: "midstance speeds", ENERGY: "energy and kick",
           JOINT_STATES: "sample gaps", JOINT_COMMANDS: "latency", DIAGNOSTICS: "falls",
           TRIAL_INFO: "trial metadata (robot, target, pushes)"}
+#: a missing sample this many periods before a step's touchdown or after the next one still marks it
+GAP_MARGIN_PERIODS = 5
+
+
 def _decode_all(messages):
     """Typed records per topic; malformed ones counted."""
     out = defaultdict(list)
@@ -109,6 +115,9 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
     matcher.drain(final=True)
     steps = matcher.log.steps
 
+    missing_s, period_s = _missing_samples(rec)
+    across = _steps_across(steps, missing_s, GAP_MARGIN_PERIODS * period_s)
+
     segments = []
     def same(a, b) -> bool:
         return (a == b) or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
@@ -119,7 +128,9 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
         segments[-1]["steps"].append(s)
     seg_rows = []
     for seg in segments:
-        steady = steady_speeds(seg["steps"])
+        # a step computed across a gap is not a figure of the walk: out of the means (still skipped first)
+        steady = steady_speeds([dataclasses.replace(s, midstance_speed=math.nan) if s.index in across else s
+                                for s in seg["steps"]])
         mean, sd = mean_sd(steady)
         seg_rows.append({"target": seg["target"], "steps": len(seg["steps"]), "steady_steps": len(steady),
                          "mean": mean, "sd": sd,
@@ -156,6 +167,7 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
         states = {s.stamp_ns for _, s in rec["state"]}
         if states:
             gaps["states_missing"] = len(set(js) - states)
+    gaps["samples_missing"] = len(missing_s)
     # latency: sensor -> command as seen by the recorder (receive times of the command and of the sample
     # it answers), and the sim bridge's own figure (it measures every tick)
     age_ms = _command_ages_ms(rec)
@@ -185,13 +197,53 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
         "energy_variation_per_phase": energy_variation, "falls": falls,
         "contact_events": matcher.contact_events, "pushes": trial.get("pushes", []),
         "step_length_schedule": trial.get("step_length_schedule", []),
-        "latency": latency, "gaps": gaps, "unmatched_phase_samples": matcher.unmatched,
+        "latency": latency, "gaps": gaps, "steps_across_gaps": sorted(across),
+        "unmatched_phase_samples": matcher.unmatched,
         "terrain": trial.get("terrain") or "flat",
         "gait_modes": _gait_modes(rec), "stop": _stop(rec, trial), "start": _start(steps, trial),
         "touchdown_losses": _touchdown_losses(rec, robot),
         "steps": [s.as_dict() for s in steps],
     }
     return summary, rec
+
+
+def _missing_samples(rec: dict) -> tuple[list[float], float]:
+    """The sample times (s) missing from any of the streams the step figures come from (state, phase,
+    odometry, energy), over the span they all cover, and the sample period (s): a sample the recording
+    lost (a realtime recorder that fell behind) in one stream, or in all of them at once."""
+    streams = [{stamp_ns(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in rec[ODOM]},
+               *({r.stamp_ns for _, r in rec[key]} for key in ("state", "phase", "energy"))]
+    streams = [st for st in streams if len(st) > 2]
+    if not streams:
+        return [], 0.0
+    union = np.array(sorted(set().union(*streams)), dtype=np.int64)
+    d = np.diff(union)
+    period = int(np.median(d[d > 0])) if (d > 0).any() else 0
+    if period <= 0:
+        return [], 0.0
+    first, last = max(min(st) for st in streams), min(max(st) for st in streams)
+    grid = first + period * np.arange((last - first) // period + 1, dtype=np.int64)
+    present = np.array(sorted(set.intersection(*streams)), dtype=np.int64)
+    # a stamp counts as present within a tenth of a period (the grid of a wall-clock bridge jitters)
+    at = np.clip(np.searchsorted(present, grid), 1, max(len(present) - 1, 1))
+    near = np.minimum(np.abs(present[at] - grid), np.abs(present[at - 1] - grid)) if len(present) > 1 \
+        else np.full(len(grid), period)
+    missing = grid[near > period // 10]
+    return [float(t) * 1e-9 for t in missing], period * 1e-9
+
+
+def _steps_across(steps, missing_s: list[float], margin_s: float) -> set[int]:
+    """The indices of the steps with a missing sample from ``margin_s`` before their touchdown to
+    ``margin_s`` after the next one (their figures -- touchdown, midstance, length -- came across it)."""
+    if not missing_s:
+        return set()
+    out = set()
+    for k, step in enumerate(steps):
+        end = steps[k + 1].t if k + 1 < len(steps) else math.inf
+        lo = bisect.bisect_left(missing_s, step.t - margin_s)
+        if lo < len(missing_s) and missing_s[lo] <= end + margin_s:
+            out.add(step.index)
+    return out
 
 
 def _gait_modes(rec: dict) -> list[dict]:
@@ -300,6 +352,9 @@ def _markdown(s: dict) -> str:
     for k, v in s["energy_variation_per_phase"].items():
         lines.append(f"| {k} | {num(v['mean_J'])} | {num(v['max_J'])} | {v['phases']} |")
     lines += ["", f"latency: {json.dumps(s['latency'])}", f"gaps: {json.dumps(s['gaps'])}"]
+    if s["steps_across_gaps"]:
+        lines += ["", "steps computed across a sample gap (the recording lost samples), left out of the "
+                  "means: " + ", ".join(map(str, s["steps_across_gaps"]))]
     for f in s["falls"]:
         lines.append(f"- fall / error: {f['node']}: {f['message']}")
     if s["contact_events"]:
@@ -355,6 +410,10 @@ def _plots(summary: dict, rec: dict, out: Path) -> list[Path]:
         ax.plot([s["index"] for s in steps], [s["midstance_speed"] for s in steps], "o-", label="midstance")
         ax.step([s["index"] for s in steps], [s["target_speed"] for s in steps], "k--", where="mid",
                 label="target")
+        gapped = [s for s in steps if s["index"] in set(summary["steps_across_gaps"])]
+        if gapped:
+            ax.plot([s["index"] for s in gapped], [s["midstance_speed"] for s in gapped], "x", color="red",
+                    markersize=10, label="across a sample gap (not in the means)")
         ax.set(xlabel="step", ylabel="speed [m/s]", title="Midstance speed per step (seed 1 Fig 8a)")
         ax.legend()
         save(fig, "speed_per_step.png")
