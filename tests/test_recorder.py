@@ -35,10 +35,16 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 pytestmark = pytest.mark.slow  # every test starts a recorder process
 
 
-def start_recorder(repo_root, out, *extra):
+#: how the tests run the recorder: normal scheduling. What they check is the bag and the accounting; its
+#: default, SCHED_IDLE, takes only CPU time nothing else wants, which a machine busy with other work does
+#: not have (test_by_default_every_thread_of_the_recorder_runs_under_sched_idle checks the default)
+NORMAL = ("-p", "sched_idle:=false", "-p", "nice:=0")
+
+
+def start_recorder(repo_root, out, *extra, sched=NORMAL):
     return subprocess.Popen([sys.executable, "-m", "trials.recorder", "--ros-args", "-p", f"out:={out}",
-                             *extra], cwd=repo_root, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True)
+                             *sched, *extra], cwd=repo_root, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
 
 
 class RecorderCounts:
@@ -110,11 +116,8 @@ def test_a_recording_opens_with_rosbags_and_mcap(repo_root, tmp_path, stream):
     proc = start_recorder(repo_root, out)
     try:
         assert wait_for_recorder(), "the recorder did not subscribe"
-        # by default every thread of the recorder (its DDS threads too) runs under SCHED_IDLE
-        threads = os.listdir(f"/proc/{proc.pid}/task")
-        assert {os.sched_getscheduler(int(t)) for t in threads} == {os.SCHED_IDLE}
         publish(300)
-        assert wait_recorded(300) and wait_recorded(270, STATE), counts.values
+        assert wait_recorded(300) and wait_recorded(300, STATE), counts.values
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=30) == 0
     finally:
@@ -143,10 +146,26 @@ def test_a_recording_opens_with_rosbags_and_mcap(repo_root, tmp_path, stream):
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
         schemas = {c.topic: reader.get_summary().schemas[c.schema_id].name
                    for c in reader.get_summary().channels.values()}
-    assert counts["/joint_states"] == 300 and counts[STATE] >= 270  # best effort on loopback: ~all
+    assert counts["/joint_states"] == 300 and counts[STATE] == 300  # a control stream: reliable, all
     assert counts[TRIAL_INFO_TOPIC] == 1 and schemas[STATE] == "std_msgs/msg/Float64MultiArray"
     _, info = read_bag(out)
     assert info["trial"]["robot"] == "synthetic" and not info["recovered"]
+
+
+def test_by_default_every_thread_of_the_recorder_runs_under_sched_idle(repo_root, tmp_path, ros):
+    """Its DDS threads too, which run before the node sets the policy (walker_ros.realtime)."""
+    proc = start_recorder(repo_root, tmp_path / "idle", sched=())
+    try:
+        def idle() -> bool:
+            try:
+                policies = {os.sched_getscheduler(int(t)) for t in os.listdir(f"/proc/{proc.pid}/task")}
+            except (FileNotFoundError, ProcessLookupError):  # a thread that just ended
+                return False
+            return policies == {os.SCHED_IDLE}
+
+        assert ros.spin_until(idle, timeout=120.0), "not every thread runs under SCHED_IDLE"
+    finally:
+        stop_process(proc)
 
 
 def test_sigkill_leaves_a_readable_bag(repo_root, tmp_path, stream):
@@ -177,9 +196,7 @@ def test_a_recorder_that_falls_behind_counts_what_it_lost(repo_root, tmp_path, s
     counts them from the gaps in the publisher's sequence numbers: recorded + lost = sent, exactly."""
     wait_for_recorder, publish, sent, ros, wait_recorded, counts = stream
     out = tmp_path / "behind"
-    # nice 19, not SCHED_IDLE: on a machine with no idle CPU a SCHED_IDLE recorder would not catch up
-    # within the test's deadline, and what is tested here is the accounting, not the scheduling
-    proc = start_recorder(repo_root, out, "-p", "queue_depth:=5", "-p", "sched_idle:=false")
+    proc = start_recorder(repo_root, out, "-p", "queue_depth:=5")
     try:
         assert wait_for_recorder(), "the recorder did not subscribe"
         publish(20)

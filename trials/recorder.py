@@ -109,12 +109,12 @@ class Recorder(WalkerNode):
     def __init__(self, **kwargs):
         super().__init__("recorder", (RecorderParams,), **kwargs)
         p: RecorderParams = self.config[RecorderParams]
-        self._schedule(p)
         out = p.out or time.strftime("bags/walker_%Y%m%d_%H%M%S")
         try:
             self.bag = BagWriter(out, split_size_mb=p.split_size_mb, split_duration_s=p.split_duration_s)
-        except FileExistsError as err:
+        except FileExistsError as err:  # refused before SCHED_IDLE: at once, however busy the machine
             raise ParamError(f"out: {err}") from err
+        self._schedule(p)
         self.recorded: dict[str, int] = {}
         self.lost: dict[str, int] = {}  # per topic, messages its publisher sent that never reached the bag
         self._seq: dict[str, int] = {}  # per topic, the publication sequence number last taken
