@@ -13,6 +13,8 @@ from seed 2's foot-placement estimation (gait.fpe), and its touchdown plans stan
 ``/walker/plan``: no lift-off, no kick); ``~/start`` -- standing, the first step at once (the rear leg
 turns the hip forward over the front foot, then it falls into the gait). With ``start_standing: true``
 the first plan stands. The response says what was done, or why not (``success: false``).
+``~/set_target_speed`` (walker_interfaces/srv/SetTargetSpeed): the target speed, as ``/cmd_vel``, with an
+answer (refused, named, outside [0, 2] m/s).
 
     ros2 run intermittent_walker energy_planner --ros-args --params-file params/robot.yaml \\
         --params-file params/gait.yaml
@@ -25,6 +27,7 @@ import math
 from geometry_msgs.msg import Twist
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
+from walker_interfaces.srv import SetTargetSpeed
 
 from gait.controller import GaitSequencer, plan_from
 from gait.params import GaitParams, RobotParams
@@ -84,6 +87,7 @@ class EnergyPlanner(WalkerNode):
         self.create_subscription(Float64, STEP_LENGTH, self._on_step_length, USER_QOS)
         self.create_service(Trigger, "~/stop", self._srv(self.sequencer.request_stop))
         self.create_service(Trigger, "~/start", self._srv(self.sequencer.request_start))
+        self.create_service(SetTargetSpeed, "~/set_target_speed", self._srv_set_target_speed)
         self.last_stop_stride: float | None = None
 
     def _srv(self, request):
@@ -109,11 +113,29 @@ class EnergyPlanner(WalkerNode):
         self._pairs.add_a(state)
 
     def _on_cmd_vel(self, msg: Twist) -> None:
-        v = msg.linear.x
+        try:
+            self._set_target(msg.linear.x, "linear.x")
+        except ValueError as err:
+            self.reject(CMD_VEL, err)
+
+    def _set_target(self, v: float, name: str) -> None:
+        """The target speed of the steps planned from the next on (ValueError, naming ``name``, if it is not
+        a speed in [0, MAX_SPEED_MPS])."""
         if not (math.isfinite(v) and 0.0 <= v <= MAX_SPEED_MPS):
-            self.reject(CMD_VEL, ValueError(f"linear.x = {v} m/s outside [0, {MAX_SPEED_MPS}]"))
-            return
-        self.target_speed = v
+            raise ValueError(f"{name} = {v} m/s outside [0, {MAX_SPEED_MPS}]")
+        self.target_speed = float(v)
+
+    def _srv_set_target_speed(self, request, response):
+        """walker_interfaces/srv/SetTargetSpeed: as ``/cmd_vel``, with an answer."""
+        try:
+            self._set_target(request.speed_mps, "speed_mps")
+        except ValueError as err:
+            response.success, response.message = False, str(err)
+        else:
+            response.success = True
+            response.message = f"target {self.target_speed:.3f} m/s from the next planned step"
+        self.get_logger().info(f"~/set_target_speed: {response.message}")
+        return response
 
     def _on_step_length(self, msg: Float64) -> None:
         try:

@@ -27,13 +27,14 @@ and monitor) hold the plant back too (walker_ros.lockstep). ``mode: realtime``: 
 ``control_period_s / speed_factor`` applies the latest commands, steps and publishes; nothing waits.
 
 Services: ``~/reset`` (Trigger), ``~/pause`` (SetBool), ``~/step`` (Trigger: ``step_count`` periods while
-paused), ``~/push`` (Trigger: ``push_force_n`` for ``push_duration_s`` on the torso). A fall (torso below
+paused), ``~/push`` (walker_interfaces/srv/Push: ``force_n`` for ``duration_s`` on the torso; an empty
+request uses ``push_force_n`` and ``push_duration_s``). A fall (torso below
 ``fall_height_m``, or a loaded foot sliding faster than ``slip_speed_mps``) makes the joints limp (hip
 efforts 0, leg velocities 0), ignores the controllers until ``~/reset`` and reports ERROR on
 ``/diagnostics``.
 
     ros2 run intermittent_walker sim_bridge --ros-args --params-file params/sim.yaml
-    ros2 service call /sim_bridge/push std_srvs/srv/Trigger
+    ros2 service call /sim_bridge/push walker_interfaces/srv/Push "{force_n: -10.0, duration_s: 0.15}"
 """
 
 from __future__ import annotations

@@ -48,6 +48,10 @@ def _compile(model_path: str | Path, terrain: Terrain) -> mujoco.MjModel:
     return spec.compile()
 
 
+#: sim times this close count as equal (MuJoCo sums its steps: 3000 x 0.5 ms is not exactly 1.5 s)
+TIME_EPS_S = 1e-9
+
+
 class SimCommandError(ValueError):
     """A command the model cannot take: unknown joint, wrong kind, or a non-finite value."""
 
@@ -107,6 +111,7 @@ class WalkerSim:
         self._leg_rate = dict.fromkeys(LEGS, 0.0)
         self._push_force_n = 0.0
         self._push_until_s = -math.inf
+        self._scheduled: list[tuple[float, float, float]] = []  # pushes ahead: (start s, force N, duration s)
         self.reset(keyframe)
 
     def _id(self, kind, name: str) -> int:
@@ -131,6 +136,7 @@ class WalkerSim:
             mujoco.mj_resetDataKeyframe(self.model, self.data, self._id(mujoco.mjtObj.mjOBJ_KEY, keyframe))
         self._leg_rate = dict.fromkeys(LEGS, 0.0)
         self._push_until_s = -math.inf
+        self._scheduled = []
         self._history.clear()
         self._rng = np.random.default_rng(self.sensor_model.seed)
         mujoco.mj_forward(self.model, self.data)
@@ -157,11 +163,18 @@ class WalkerSim:
         for joint, value in (velocity or {}).items():
             self._leg_rate[joint] = float(value)
 
-    def push(self, force_n: float, duration_s: float) -> str:
-        """Horizontal force on the torso (+ = forward) for ``duration_s`` from now (seed 1 Fig 8e: ±10 N);
-        returns what it did, e.g. ``push 10.0 N for 0.15 s at t = 1.2340 s`` (the bridges' ``~/push``)."""
-        if not (math.isfinite(force_n) and math.isfinite(duration_s) and duration_s >= 0):
-            raise SimCommandError(f"push: force {force_n} N for {duration_s} s")
+    def push(self, force_n: float, duration_s: float, at_s: float | None = None) -> str:
+        """Horizontal force on the torso (+ = forward) for ``duration_s`` from now (seed 1 Fig 8e: ±10 N),
+        or from the first physics step at or after sim time ``at_s`` (a time already past: now); it replaces
+        a push still acting. Returns what it did, e.g. ``push 10.0 N for 0.15 s at t = 1.2340 s`` (the
+        bridges' ``~/push``)."""
+        if not (math.isfinite(force_n) and math.isfinite(duration_s) and duration_s >= 0
+                and (at_s is None or math.isfinite(at_s))):
+            raise SimCommandError(f"push: force {force_n} N for {duration_s} s at {at_s}")
+        if at_s is not None and at_s > self.time_s + TIME_EPS_S:
+            self._scheduled.append((float(at_s), float(force_n), float(duration_s)))
+            self._scheduled.sort()
+            return f"push {force_n} N for {duration_s} s at t = {at_s:.4f} s"
         self._push_force_n = float(force_n)
         self._push_until_s = self.time_s + duration_s
         return f"push {force_n} N for {duration_s} s at t = {self.time_s:.4f} s"
@@ -173,6 +186,9 @@ class WalkerSim:
             for joint, rate in self._leg_rate.items():
                 if rate:
                     self._set_ctrl(joint, self.data.ctrl[self._act[joint]] + rate * self.dt_s)
+            while self._scheduled and self._scheduled[0][0] <= self.time_s + TIME_EPS_S:
+                _, force, duration = self._scheduled.pop(0)
+                self.push(force, duration)
             xfrc[self._torso, 0] = self._push_force_n if self.time_s < self._push_until_s else 0.0
             mujoco.mj_step(self.model, self.data)
 

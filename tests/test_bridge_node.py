@@ -21,6 +21,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
+from walker_interfaces.srv import Push as PushSrv
 
 from msgs_py.joints import JointCommand, decode_joint_state, encode_joint_command
 from msgs_py.topics import CLOCK, CONTROL_QOS, JOINT_COMMANDS, JOINT_STATES, ODOM, TOPIC_QOS
@@ -230,7 +231,12 @@ def test_services_pause_step_push_reset(harness):
     t_push = bridge.sim.time_s
     assert h.spin_until(lambda: h.odom_at(t_push) is not None)
     assert abs(h.odom_at(t_push).twist.twist.linear.x) < 1e-3
-    assert h.call(Trigger, "push", Trigger.Request()).success
+    for bad, name in (({"force_n": math.nan}, "force_n"), ({"force_n": 2000.0}, "force_n"),
+                      ({"force_n": 10.0, "duration_s": -1.0}, "duration_s")):
+        answer = h.call(PushSrv, "push", PushSrv.Request(**bad))
+        assert not answer.success and answer.message.startswith(name), answer.message
+    answer = h.call(PushSrv, "push", PushSrv.Request())  # empty: the push_force_n and push_duration_s
+    assert answer.success and answer.message.startswith("push 10.0 N for 0.15 s"), answer.message
     assert bridge.set_parameters([Parameter("step_count", value=150)])[0].successful  # live
     assert h.call(Trigger, "step", Trigger.Request()).success
     assert h.spin_until(lambda: h.odom_at(t_push + 0.15) is not None, timeout=15.0)

@@ -56,6 +56,27 @@ def test_cmd_vel_sets_the_next_target_and_bad_speeds_are_counted(graph):
     assert planner.target_speed == pytest.approx(0.42)
 
 
+def test_set_target_speed_answers_and_refuses_a_speed_out_of_range(graph, ros):
+    """walker_interfaces/srv/SetTargetSpeed: /cmd_vel's target with an answer."""
+    from walker_interfaces.srv import SetTargetSpeed
+
+    planner, pubs, plans, spin_until = graph
+    client = ros.node.create_client(SetTargetSpeed, "/energy_planner/set_target_speed")
+    assert spin_until(client.service_is_ready)
+
+    def ask(v):
+        future = client.call_async(SetTargetSpeed.Request(speed_mps=v))
+        assert spin_until(future.done)
+        return future.result()
+
+    answer = ask(0.37)
+    assert answer.success and "0.370" in answer.message and planner.target_speed == pytest.approx(0.37)
+    for bad in (-0.1, 2.5, math.nan):
+        answer = ask(bad)
+        assert not answer.success and answer.message.startswith("speed_mps"), answer.message
+    assert planner.target_speed == pytest.approx(0.37)
+
+
 def test_nan_state_is_rejected_and_never_planned_from(graph):
     """The touchdown's phase waits for its state (paired by stamp): the NaN state is not it, the valid one
     sent after is -- the one plan comes from that."""

@@ -57,6 +57,26 @@ def test_push_moves_the_torso_forward_while_it_lasts():
     assert sim.data.xfrc_applied[sim._torso, 0] == 0.0
 
 
+def test_a_push_scheduled_ahead_acts_as_one_asked_at_its_time():
+    """``push(..., at_s)``: from the first physics step at or after ``at_s`` the same as ``push`` called
+    then (a bridge's ~/push ahead of time: the push lands at its sim time, whoever asked and when)."""
+    ahead, then = WalkerSim(), WalkerSim()
+    assert ahead.push(-10.0, 0.1, at_s=0.05) == "push -10.0 N for 0.1 s at t = 0.0500 s"
+    for k in range(600):  # 0.3 s
+        if k == 100:  # t = 0.05 s
+            then.push(-10.0, 0.1)
+        for sim in (ahead, then):
+            sim.step()
+        assert ahead.data.xfrc_applied[ahead._torso, 0] == then.data.xfrc_applied[then._torso, 0], k
+    assert np.array_equal(ahead.data.qvel, then.data.qvel)
+    assert ahead.data.xfrc_applied[ahead._torso, 0] == 0.0
+    past = WalkerSim()
+    past.step(10)
+    assert past.push(5.0, 0.1, at_s=0.001).endswith(f"at t = {past.time_s:.4f} s")  # in the past: now
+    with pytest.raises(SimCommandError, match="push"):
+        past.push(5.0, 0.1, at_s=math.nan)
+
+
 def test_bad_commands_are_named():
     sim = WalkerSim()
     with pytest.raises(SimCommandError, match=r"'left_knee': no effort command \(one for left_hip"):

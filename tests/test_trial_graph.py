@@ -142,8 +142,14 @@ def test_a_lockstep_trial_is_the_same_and_records_every_sample_with_both_cpus_bu
 
 
 def test_lockstep_trials_through_the_graph_are_deterministic(repo_root):
-    a, b = trial(repo_root, 1.2, "--no-record"), trial(repo_root, 1.2, "--no-record")
-    assert a["steps"] and a["steps"] == b["steps"]  # bit for bit, across six processes each
+    """Bit for bit, across six processes each, with a push: the bridge starts a timed push at its sim time
+    itself (walker_interfaces/srv/Push at_s), whenever the monitor asked."""
+    a = trial(repo_root, 1.2, "--no-record", "--push", "0.55:-10:0.1")
+    b = trial(repo_root, 1.2, "--no-record", "--push", "0.55:-10:0.1")
+    assert a["steps"] and a["steps"] == b["steps"]
+    assert "push -10.0 N for 0.1 s at t = 0.5500 s" in a["_log_tail"], a["_log_tail"]
+    calm = trial(repo_root, 1.2, "--no-record")
+    assert calm["steps"][0]["midstance_speed"] > a["steps"][0]["midstance_speed"] + 0.02  # it did push
 
 
 @pytest.mark.slow

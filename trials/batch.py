@@ -109,6 +109,11 @@ class TrialSchedule:
             due.append(self._strides.pop(0)[1])
         return due
 
+    def timed_pushes(self) -> list[Push]:
+        """Every push due at a sim time, in order, at once (a plant that starts each at its time itself)."""
+        due, self._timed = self._timed, []
+        return due
+
     def pushes_due(self, t_s: float, midstance_of: int | None = None) -> list[Push]:
         """Pushes whose time has come, and the one for the step ``midstance_of`` is at the midstance of."""
         due = []

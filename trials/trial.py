@@ -12,9 +12,11 @@ nothing in lockstep, and feeds trials.matcher.StepMatcher -- the same per-step s
 ``walker sweep`` writes and ``walker report`` computes from the bag. With ``record``, a recorder process
 (trials.recorder) writes the bag; the monitor publishes the trial metadata on ``/walker/trial_info``
 first, and the sim only starts once the recorder listens to every stream (msgs_py.topics.TRIAL_OBSERVED).
-Pushes go through the bridge's ``~/push`` service (force and duration set as its parameters first), so
-their start lands within a few control periods of the asked time; ``/cmd_vel`` changes are published when
-sim time reaches them. Every child is stopped on the way out, also on Ctrl-C and on failure: the bridge and
+Pushes go through the bridge's ``~/push`` service (walker_interfaces/srv/Push: force, duration and start),
+the timed ones asked before the sim runs, so each starts exactly at its sim time, as in the batch runner;
+a push at a step's midstance is asked when the monitor sees the midstance (the sim may be up to the
+lockstep's observer lead further on by then); ``/cmd_vel`` changes are published when sim time reaches
+them. Every child is stopped on the way out, also on Ctrl-C and on failure: the bridge and
 the graph first, the recorder last, so it has everything.
 """
 
@@ -33,13 +35,11 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import Parameter as ParamMsg
-from rcl_interfaces.msg import ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
+from walker_interfaces.srv import Push as PushSrv
 
 from gait.phase import Event, Phase
 from gait.planner import GaitMode
@@ -238,9 +238,8 @@ class TrialMonitor(Node):
         self.info = self.create_publisher(String, TRIAL_INFO, TRIAL_INFO_QOS)  # reliable, transient local
         self.info.publish(String(data=trial_info(**cfg.info)))
         bridge = self.bridge_name
-        self.push_cli = self.create_client(Trigger, f"/{bridge}/push")
+        self.push_cli = self.create_client(PushSrv, f"/{bridge}/push")
         self.pause_cli = self.create_client(SetBool, f"/{bridge}/pause")
-        self.param_cli = self.create_client(SetParameters, f"/{bridge}/set_parameters")
         self.arm_cli = self.create_client(Trigger, f"/{bridge}/arm")
         self.gait_cli = {kind: self.create_client(Trigger, f"/{ENERGY_PLANNER}/{kind}")
                          for kind in ("start", "stop")}
@@ -307,13 +306,14 @@ class TrialMonitor(Node):
             self.stops.request(self.sim_t)
 
     def push_now(self, p: Push) -> None:
-        """The bridge's push: its force and duration parameters, then ``~/push``."""
-        req = SetParameters.Request(parameters=[
-            ParamMsg(name=n, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=v))
-            for n, v in (("push_force_n", p.force_n), ("push_duration_s", p.duration_s))])
-        self._call(self.param_cli, req, 5.0)
-        self._call(self.push_cli, Trigger.Request(), 5.0)
-        self.say(f"t = {self.sim_t:.3f} s: push {p.force_n:+.1f} N for {p.duration_s} s")
+        """The bridge's ``~/push`` (walker_interfaces/srv/Push): at its sim time ``p.t_s``, or now (a push
+        at a step's midstance)."""
+        at_s = p.t_s if p.t_s is not None else 0.0
+        request = PushSrv.Request(force_n=p.force_n, duration_s=p.duration_s, at_s=at_s)
+        res = self._call(self.push_cli, request, 5.0)
+        if res is None or not res.success:
+            raise RuntimeError(f"/{self.bridge_name}/push: {'no answer' if res is None else res.message}")
+        self.say(f"t = {self.sim_t:.3f} s: {res.message}")
 
     # -- the trial, in order: wait_until_up, start_walking, walk, wind_down, finish
     def wait_until_up(self, procs: Sequence[subprocess.Popen], recorder_topics: Sequence[str] | None) -> None:
@@ -345,6 +345,8 @@ class TrialMonitor(Node):
                 why = res.message if res is not None else "no answer"
                 raise RuntimeError(f"/{bridge}/arm refused: {why}")
             self.say(res.message)
+        for p in self.schedule.timed_pushes():  # the bridge starts each at its sim time, exactly
+            self.push_now(p)
         res = self._call(self.pause_cli, SetBool.Request(data=False), 10.0)
         if not (res is not None and res.success):
             raise RuntimeError(f"the bridge did not answer /{bridge}/pause")

@@ -22,6 +22,7 @@ and ``odom_frames``.
 from __future__ import annotations
 
 import abc
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,7 +31,8 @@ from rclpy.clock import Clock, ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
-from std_srvs.srv import SetBool, Trigger
+from std_srvs.srv import SetBool
+from walker_interfaces.srv import Push as PushSrv
 
 from msgs_py.joints import JointCommand, JointSample, decode_joint_command, encode_joint_state
 from msgs_py.odom import ground_truth
@@ -48,7 +50,7 @@ from msgs_py.topics import (
     TOPIC_QOS,
     command_qos,
 )
-from walker_config import spec
+from walker_config import param_specs, spec
 
 from .lockstep import CommandGate
 from .node import WalkerNode
@@ -72,9 +74,9 @@ class BridgeParams:
     start_push_n: float = spec(60.0, "N", "forward push on the torso from the first physics step (0: none)",
                                lo=-1000.0, hi=1000.0)
     start_push_s: float = spec(0.2, "s", "duration of the start push", lo=0.0, hi=10.0)
-    push_force_n: float = spec(10.0, "N", "~/push: horizontal force on the torso (+ = forward)",
-                               lo=-1000.0, hi=1000.0)
-    push_duration_s: float = spec(0.15, "s", "~/push: duration", lo=0.0, hi=10.0)
+    push_force_n: float = spec(10.0, "N", "~/push with an empty request: horizontal force on the torso "
+                               "(+ = forward)", lo=-1000.0, hi=1000.0)
+    push_duration_s: float = spec(0.15, "s", "~/push with an empty request: duration", lo=0.0, hi=10.0)
     start_paused: bool = spec(False, "", "start paused (sample 0 is still published and answered, the "
                               "bus still polled): a recorder or monitor unpauses with ~/pause false once it "
                               "listens")
@@ -142,7 +144,7 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
         self._clock_pub = self.create_publisher(ClockMsg, CLOCK, TOPIC_QOS[CLOCK])
         self._odom_pub = self.create_publisher(Odometry, ODOM, CONTROL_QOS)
         self.create_service(SetBool, "~/pause", self._srv_pause)
-        self.create_service(Trigger, "~/push", self._srv_push)
+        self.create_service(PushSrv, "~/push", self._srv_push)
         self.paused = self.bridge_params.start_paused
 
     # -- the backend -----------------------------------------------------------------------------------
@@ -268,7 +270,25 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
         return response
 
     def _srv_push(self, request, response):
+        """walker_interfaces/srv/Push: ``force_n`` for ``duration_s``, from sim time ``at_s`` (0 or a time
+        past: now); with force and duration 0 the ``push_force_n`` and ``push_duration_s`` parameters. A
+        value outside their ranges is refused, named."""
         p = self.bridge_params
-        response.success, response.message = True, self.sim.push(p.push_force_n, p.push_duration_s)
+        asked = {"force_n": request.force_n, "duration_s": request.duration_s}
+        if not any(asked.values()):
+            asked = {"force_n": p.push_force_n, "duration_s": p.push_duration_s}
+        specs = param_specs(BridgeParams)
+        for (name, value), param in zip(asked.items(), ("push_force_n", "push_duration_s"), strict=True):
+            lo, hi = specs[param]["lo"], specs[param]["hi"]
+            if not (math.isfinite(value) and lo <= value <= hi):
+                response.success, response.message = False, f"{name} = {value} outside [{lo}, {hi}]"
+                self.get_logger().warning(f"~/push refused: {response.message}")
+                return response
+        at_s = request.at_s
+        if not math.isfinite(at_s):
+            response.success, response.message = False, f"at_s = {at_s}: not a sim time"
+            return response
+        response.success = True
+        response.message = self.sim.push(asked["force_n"], asked["duration_s"], at_s=at_s or None)
         self.get_logger().info(response.message)
         return response
