@@ -21,8 +21,9 @@ __all__ = [
     "DIAGNOSTICS_QOS", "ENERGY", "ENERGY_PLANNER", "ESTOP", "JOINT_COMMANDS", "JOINT_STATES",
     "KICK_CONTROLLER", "LOCKSTEP_COMMAND_QOS", "LOCKSTEP_SAMPLE_QOS", "OBSERVED", "OBSERVED_QOS",
     "OBSERVER_LEAD_MAX", "OBSERVER_QOS", "ODOM", "PHASE", "PHASE_DETECTOR", "PLAN", "PLAN_QOS", "RECORDED",
-    "SAMPLE_QOS", "STATE", "STATE_ESTIMATOR", "STEP_LENGTH", "STREAMS", "STREAM_DEPTH", "SWING_GENERATOR",
-    "TAP", "TAP_QOS", "TOPIC_QOS", "TRIAL_INFO", "TRIAL_INFO_QOS", "TRIAL_OBSERVED", "USER_QOS",
+    "ROBOT_DESCRIPTION", "SAMPLE_QOS", "STATE", "STATE_ESTIMATOR", "STEP_LENGTH", "STREAMS", "STREAM_DEPTH",
+    "SWING_GENERATOR", "TAP", "TAP_QOS", "TOPIC_QOS", "TRIAL_INFO", "TRIAL_INFO_QOS", "TRIAL_OBSERVED",
+    "USER_QOS",
     "command_qos", "sample_qos",
 ]
 
@@ -40,6 +41,8 @@ ODOM = "/odom"  # nav_msgs/Odometry: the sim's ground truth (the boom's encoders
 ESTOP = "/walker/estop"  # std_msgs/Bool: true disables every motor of the hardware bridge (latched there)
 TAP = "/walker/tap"  # a composed graph's control-rate topics, batched for observers (msgs_py.tap)
 TRIAL_INFO = "/walker/trial_info"  # std_msgs/String JSON, transient local: survives a SIGKILL
+#: std_msgs/String, transient local: the robot's URDF, made from the MuJoCo model (sim_bridge.urdf)
+ROBOT_DESCRIPTION = "/robot_description"
 #: std_msgs/Header from each observer of a lockstep graph: frame_id its node name, stamp the sample up to
 #: which it holds every control stream (msgs_py.stamps.StreamProgress); the sim's lockstep waits for it
 OBSERVED = "/walker/observed"
@@ -101,7 +104,7 @@ TOPIC_QOS = {
     JOINT_STATES: CONTROL_QOS, STATE: CONTROL_QOS, PHASE: CONTROL_QOS, ENERGY: CONTROL_QOS,
     JOINT_COMMANDS: CONTROL_QOS, PLAN: PLAN_QOS, DIAGNOSTICS: DIAGNOSTICS_QOS, CMD_VEL: USER_QOS,
     STEP_LENGTH: USER_QOS, CLOCK: CONTROL_QOS, ODOM: CONTROL_QOS, TRIAL_INFO: TRIAL_INFO_QOS,
-    ESTOP: USER_QOS, TAP: TAP_QOS, OBSERVED: OBSERVED_QOS,
+    ESTOP: USER_QOS, TAP: TAP_QOS, OBSERVED: OBSERVED_QOS, ROBOT_DESCRIPTION: PLAN_QOS,
 }
 
 #: what the recorder writes by default (a trial's bag)

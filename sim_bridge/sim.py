@@ -192,6 +192,12 @@ class WalkerSim:
             xfrc[self._torso, 0] = self._push_force_n if self.time_s < self._push_until_s else 0.0
             mujoco.mj_step(self.model, self.data)
 
+    def urdf(self) -> str:
+        """The robot as a URDF made from this model (sim_bridge.urdf): the bridges' ``/robot_description``."""
+        from .urdf import from_model
+
+        return from_model(self.model)
+
     def sensors(self) -> SimSample:
         """The joint encoders and actuator forces now, as copies."""
         q, v = self.data.qpos, self.data.qvel

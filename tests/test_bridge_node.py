@@ -330,3 +330,18 @@ def test_process_refuses_a_bad_parameter_and_runs_with_the_params_file(repo_root
         assert proc.wait(timeout=20) == 0
     finally:
         stop_process(proc)
+
+
+def test_the_robot_description_is_latched_for_late_subscribers(harness):
+    """/robot_description: the URDF made from the model (sim_bridge.urdf), transient local, so RViz or
+    Foxglove started after the bridge still gets it."""
+    from std_msgs.msg import String
+
+    from msgs_py.topics import ROBOT_DESCRIPTION
+
+    h = harness()
+    got = []
+    h.ros.node.create_subscription(String, ROBOT_DESCRIPTION, lambda m: got.append(m.data),
+                                   TOPIC_QOS[ROBOT_DESCRIPTION])
+    assert h.spin_until(lambda: got)
+    assert got[0] == h.bridge.sim.urdf() and '<joint name="left_hip" type="revolute">' in got[0]

@@ -30,7 +30,7 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Header
+from std_msgs.msg import Header, String
 from std_srvs.srv import SetBool
 from walker_interfaces.srv import Push as PushSrv
 
@@ -47,6 +47,7 @@ from msgs_py.topics import (
     OBSERVED_QOS,
     OBSERVER_LEAD_MAX,
     ODOM,
+    ROBOT_DESCRIPTION,
     TOPIC_QOS,
     command_qos,
 )
@@ -139,10 +140,13 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
 
     def attach_plant(self, sim) -> None:
         """Run on the simulated plant ``sim``: with every sample its time on ``/clock`` and its ground
-        truth on ``/odom``; ``~/pause`` and ``~/push``; paused from the start if ``start_paused``."""
+        truth on ``/odom``; its URDF on ``/robot_description`` (latched); ``~/pause`` and ``~/push``; paused
+        from the start if ``start_paused``."""
         self.sim = sim
         self._clock_pub = self.create_publisher(ClockMsg, CLOCK, TOPIC_QOS[CLOCK])
         self._odom_pub = self.create_publisher(Odometry, ODOM, CONTROL_QOS)
+        self._description_pub = self.create_publisher(String, ROBOT_DESCRIPTION, TOPIC_QOS[ROBOT_DESCRIPTION])
+        self._description_pub.publish(String(data=sim.urdf()))  # latched: for RViz, Foxglove, late joiners
         self.create_service(SetBool, "~/pause", self._srv_pause)
         self.create_service(PushSrv, "~/push", self._srv_push)
         self.paused = self.bridge_params.start_paused
