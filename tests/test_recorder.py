@@ -261,7 +261,7 @@ def test_walker_record_cli(repo_root, tmp_path, stream):
     wait_for_recorder, publish, sent, ros, wait_recorded, _ = stream
     out = tmp_path / "cli"
     proc = subprocess.Popen([sys.executable, "-m", "trials.cli", "record", "--out", str(out), "--topics",
-                             "/joint_states", STATE, TRIAL_INFO_TOPIC], cwd=repo_root,
+                             "/joint_states", STATE, TRIAL_INFO_TOPIC, "--ros-args", *NORMAL], cwd=repo_root,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         assert wait_for_recorder(), "walker record did not subscribe"
