@@ -24,6 +24,7 @@ from .topics import JOINT_COMMANDS, JOINT_STATES
 __all__ = [
     "ACTUATED_JOINTS", "BOOM_JOINTS", "JOINT_NAMES", "SPRING_JOINTS", "JointCommand", "JointSample",
     "decode_joint_command", "decode_joint_state", "encode_joint_command", "encode_joint_state",
+    "header_from_cdr", "stamp_from_cdr",
 ]
 
 ACTUATED_JOINTS = ("left_hip", "left_leg", "right_hip", "right_leg")
@@ -204,31 +205,46 @@ def joint_command_cdr(cmd: JointCommand) -> bytes:
     return joint_state_cdr(cmd.stamp_sec, cmd.stamp_nanosec, cmd.source, names, columns)
 
 
+def _string_at(data: bytes, off: int) -> tuple[str, int]:
+    """The CDR string at ``off`` (4-aligned from there, counted after the encapsulation header) and the
+    offset after it; ValueError (also UnicodeDecodeError), IndexError or struct.error if there is none."""
+    off += -(off - 4) % 4
+    (n,) = _U32.unpack_from(data, off)
+    if n == 0 or data[off + 3 + n] != 0:
+        raise ValueError("string without its NUL")
+    return data[off + 4:off + 3 + n].decode(), off + 4 + n
+
+
+def stamp_from_cdr(data: bytes) -> tuple[int, int]:
+    """``(sec, nanosec)`` of the builtin_interfaces/Time a little-endian CDR message starts with (a
+    std_msgs/Header's stamp: JointState, Odometry; rosgraph_msgs/Clock); ValueError or struct.error for
+    bytes that are not one."""
+    if data[:2] != _ENCAPSULATION[:2]:
+        raise ValueError("not little-endian CDR")
+    return _STAMP.unpack_from(data, 4)
+
+
+def header_from_cdr(data: bytes) -> tuple[int, int, str]:
+    """``(sec, nanosec, frame_id)`` of the std_msgs/Header a little-endian CDR message starts with; the
+    errors of :func:`stamp_from_cdr` and :func:`_string_at`."""
+    sec, nanosec = stamp_from_cdr(data)
+    return sec, nanosec, _string_at(data, 12)[0]
+
+
 def _read_cdr(data: bytes) -> tuple[int, int, str, list[str], tuple]:
     """(sec, nanosec, frame_id, names, columns) of a little-endian JointState; ValueError (also
     UnicodeDecodeError), IndexError or struct.error for bytes that are not one."""
-    if data[:2] != _ENCAPSULATION[:2]:
-        raise ValueError("not little-endian CDR")
-    sec, nanosec = _STAMP.unpack_from(data, 4)
-    off = 12
-
-    def string() -> str:
-        nonlocal off
-        off += -(off - 4) % 4
-        (n,) = _U32.unpack_from(data, off)
-        if n == 0 or data[off + 3 + n] != 0:
-            raise ValueError("string without its NUL")
-        text = data[off + 4:off + 3 + n].decode()
-        off += 4 + n
-        return text
-
-    frame_id = string()
+    sec, nanosec = stamp_from_cdr(data)
+    frame_id, off = _string_at(data, 12)
     off += -(off - 4) % 4
     (count,) = _U32.unpack_from(data, off)
     off += 4
     if count > len(data):
         raise ValueError("name count past the message's end")
-    names = [string() for _ in range(count)]
+    names = []
+    for _ in range(count):
+        name, off = _string_at(data, off)
+        names.append(name)
     columns = []
     for _ in range(3):
         off += -(off - 4) % 4

@@ -14,10 +14,12 @@ has one publisher per command source (``header.frame_id``), each its own stream.
 
 from __future__ import annotations
 
+import functools
 import struct
 from collections.abc import Callable
 
-from .records import EnergyStatus, WalkerPhase, WalkerState, wire
+from .joints import header_from_cdr, stamp_from_cdr
+from .records import EnergyStatus, WalkerPhase, WalkerState, stamp_ns, wire
 from .topics import CLOCK, ENERGY, JOINT_COMMANDS, JOINT_STATES, ODOM, PHASE, STATE
 
 __all__ = ["STALE_NS", "StreamProgress", "stamp_reader"]
@@ -26,15 +28,11 @@ __all__ = ["STALE_NS", "StreamProgress", "stamp_reader"]
 #: it no longer holds the acknowledgement back. A live one never lags more than the lockstep's lead.
 STALE_NS = 1_000_000_000
 
-_TIME = struct.Struct("<iI")  # builtin_interfaces/Time, after the 4-byte CDR encapsulation header
-_HEADER_AT = 4
-_FRAME_ID = struct.Struct("<I")  # the header's frame_id: its length (with the NUL), then its bytes
 _LABELLED = struct.Struct("<dd")  # a labelled record's stamp_sec and stamp_nanosec, as float64
 
 
 def _header(data: bytes) -> int:
-    sec, nanosec = _TIME.unpack_from(data, _HEADER_AT)
-    return sec * 1_000_000_000 + nanosec
+    return stamp_ns(*stamp_from_cdr(data))
 
 
 def _labelled(cls) -> Callable[[bytes], int]:
@@ -45,15 +43,9 @@ def _labelled(cls) -> Callable[[bytes], int]:
         if not data.startswith(prefix):
             return w.from_cdr(data, "").stamp_ns  # another layout: the full decode (rare)
         sec, nanosec = _LABELLED.unpack_from(data, at)
-        return int(sec) * 1_000_000_000 + int(nanosec)
+        return stamp_ns(int(sec), int(nanosec))
 
     return read
-
-
-def _frame_id(data: bytes) -> str:
-    (n,) = _FRAME_ID.unpack_from(data, _HEADER_AT + _TIME.size)
-    start = _HEADER_AT + _TIME.size + _FRAME_ID.size
-    return data[start:start + max(n - 1, 0)].decode("utf-8", "replace")
 
 
 _READERS: dict[str, Callable[[], Callable[[bytes], int]]] = {
@@ -63,6 +55,7 @@ _READERS: dict[str, Callable[[], Callable[[bytes], int]]] = {
 }
 
 
+@functools.cache
 def stamp_reader(topic: str) -> Callable[[bytes], int] | None:
     """The sample stamp (ns) of a serialized message on control stream ``topic``; None for another topic."""
     make = _READERS.get(topic)
@@ -76,7 +69,6 @@ class StreamProgress:
     def __init__(self, stale_ns: int = STALE_NS):
         self.stale_ns = stale_ns
         self.latest: dict[str, int] = {}  # stream (a topic, or "/joint_commands <source>") -> stamp, ns
-        self._readers: dict[str, Callable[[bytes], int] | None] = {}
         self.unreadable = 0  # messages whose stamp could not be read (too short, a foreign layout)
 
     def note(self, stream: str, stamp_ns: int) -> None:
@@ -86,16 +78,13 @@ class StreamProgress:
 
     def take(self, topic: str, data: bytes) -> None:
         """A serialized message of ``topic``, as taken (any other topic than the control streams: ignored)."""
-        try:
-            read = self._readers[topic]
-        except KeyError:
-            read = self._readers[topic] = stamp_reader(topic)
+        read = stamp_reader(topic)
         if read is None:
             return
         try:
             stamp = read(data)
-            stream = f"{topic} {_frame_id(data)}" if topic == JOINT_COMMANDS else topic
-        except (struct.error, ValueError, OverflowError):
+            stream = f"{topic} {header_from_cdr(data)[2]}" if topic == JOINT_COMMANDS else topic
+        except (struct.error, ValueError, IndexError, OverflowError):
             self.unreadable += 1
             return
         self.note(stream, stamp)
