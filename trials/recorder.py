@@ -61,6 +61,7 @@ from walker_ros.realtime import leave_sched_idle, set_niceness, set_sched_idle
 from walker_ros.runtime import run_node
 
 DEFAULT_TOPICS = RECORDED
+NAME = "recorder"  # the node's name (what a lockstep bridge's lockstep_observers names)
 
 
 @dataclass(frozen=True)
@@ -97,7 +98,7 @@ class RecorderParams:
 
 def subscribes(node, topic: str) -> bool:
     """Whether a recorder node (named ``recorder*``) subscribes ``topic``, as ``node`` sees the graph."""
-    return any(i.node_name.startswith("recorder") for i in node.get_subscriptions_info_by_topic(topic))
+    return any(i.node_name.startswith(NAME) for i in node.get_subscriptions_info_by_topic(topic))
 
 
 def _msg_class(type_name: str):
@@ -107,7 +108,7 @@ def _msg_class(type_name: str):
 
 class Recorder(WalkerNode):
     def __init__(self, **kwargs):
-        super().__init__("recorder", (RecorderParams,), **kwargs)
+        super().__init__(NAME, (RecorderParams,), **kwargs)
         p: RecorderParams = self.config[RecorderParams]
         out = p.out or time.strftime("bags/walker_%Y%m%d_%H%M%S")
         try:
@@ -223,7 +224,8 @@ class Recorder(WalkerNode):
                 self.bag.write(topic, t_ns, payload)
                 self.recorded[topic] += 1
                 self.progress.take(topic, payload)
-        self.acks.update()
+        if self._intake is None:  # one callback per batch: acknowledge here (else once per take)
+            self.acks.update()
 
     def _take_all(self) -> None:
         for topic, sub in list(self._subs.items()):

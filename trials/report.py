@@ -160,7 +160,7 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
     if len(js) > 2:
         d = np.diff(js)
         d = d[d > 0]
-        period = float(np.median(d)) if len(d) else 0.0
+        period = _period_ns(js)
         missing = int(sum(round(x / period) - 1 for x in d if period and x > 1.5 * period))
         gaps["joint_states_period_s"] = period * 1e-9
         gaps["joint_states_missing"] = missing
@@ -207,6 +207,13 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
     return summary, rec
 
 
+def _period_ns(stamps) -> float:
+    """The sample period of sorted stamps (ns): the median step between two distinct ones; 0 without."""
+    d = np.diff(np.asarray(stamps, dtype=np.int64))
+    d = d[d > 0]
+    return float(np.median(d)) if len(d) else 0.0
+
+
 def _missing_samples(rec: dict) -> tuple[list[float], float]:
     """The sample times (s) missing from any of the streams the step figures come from (state, phase,
     odometry, energy), over the span they all cover, and the sample period (s): a sample the recording
@@ -216,9 +223,7 @@ def _missing_samples(rec: dict) -> tuple[list[float], float]:
     streams = [st for st in streams if len(st) > 2]
     if not streams:
         return [], 0.0
-    union = np.array(sorted(set().union(*streams)), dtype=np.int64)
-    d = np.diff(union)
-    period = int(np.median(d[d > 0])) if (d > 0).any() else 0
+    period = int(_period_ns(sorted(set().union(*streams))))
     if period <= 0:
         return [], 0.0
     first, last = max(min(st) for st in streams), min(max(st) for st in streams)

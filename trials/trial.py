@@ -71,6 +71,7 @@ from msgs_py.topics import (
 from trials.bag import trial_info
 from trials.batch import START_STANDING_AT_S, Push, TrialResult, TrialSchedule
 from trials.matcher import StepMatcher
+from trials.recorder import NAME as RECORDER
 from trials.recorder import subscribes as recorder_subscribes
 from walker_ros.observer import ObserverAcks
 from walker_ros.processes import ProcessGroup, python_env
@@ -85,7 +86,6 @@ CAN_LOCKSTEP_TIMEOUT_S = 5.0  # --robot can-emulated: the hardware bridge's wait
 OBSERVER_NICE = -5
 STOP_GRACE_S = 20.0  # > the graph runner's own SIGINT/SIGTERM escalation (2 x trials.graph.STOP_GRACE_S)
 MONITOR = "walker_trial_monitor"  # the monitor's node name
-RECORDER = "recorder"  # the recorder's (trials.recorder)
 #: what the monitor must have heard of before the sim is unpaused
 STREAMS = ("phase", "state", "odom", "energy")
 
