@@ -50,10 +50,15 @@ class Step:
 
 class StepLog:
     """Feed :meth:`sample` with every sample (or every sample that arrives: phase changes are detected
-    from the phase value, so a dropped sample shifts a figure by one period, never loses a step)."""
+    from the phase value, so a dropped sample shifts a figure by one period, never loses a step).
 
-    def __init__(self, terrain=None) -> None:
+    ``keep``: only the last ``keep`` steps stay in :attr:`steps` (a node that runs for hours); indices
+    still count every step."""
+
+    def __init__(self, terrain=None, keep: int | None = None) -> None:
         self.terrain = terrain  # gait.terrain.Terrain: each step's terrain_height
+        self.keep = keep
+        self.count = 0  # steps started
         self.steps: list[Step] = []
         self._phase: Phase | None = None
         self._e_touchdown = math.nan
@@ -65,12 +70,15 @@ class StepLog:
             return
         if phase == Phase.DS:  # touchdown: a new step
             last = self.steps[-1] if self.steps else None
-            step = Step(len(self.steps), t, stance_foot_x, target_speed=target_speed,
+            step = Step(self.count, t, stance_foot_x, target_speed=target_speed,
                         terrain_height=self.terrain.height(stance_foot_x) if self.terrain else 0.0)
             if last is not None:
                 last.period = t - last.t
                 step.step_length = stance_foot_x - last.stance_foot_x
             self.steps.append(step)
+            self.count += 1
+            if self.keep is not None and len(self.steps) > self.keep:
+                del self.steps[:-self.keep]
             self._e_touchdown = energy_j
         elif not self.steps:
             return  # the first step starts at the first touchdown

@@ -217,7 +217,8 @@ def _string_at(data: bytes, off: int) -> tuple[str, int]:
 
 def stamp_from_cdr(data: bytes) -> tuple[int, int]:
     """``(sec, nanosec)`` of the builtin_interfaces/Time a little-endian CDR message starts with (a
-    std_msgs/Header's stamp: JointState, Odometry; rosgraph_msgs/Clock); ValueError or struct.error for
+    std_msgs/Header's stamp: JointState, Odometry; rosgraph_msgs/Clock; a walker_interfaces record's
+    stamp); ValueError or struct.error for
     bytes that are not one."""
     if data[:2] != _ENCAPSULATION[:2]:
         raise ValueError("not little-endian CDR")

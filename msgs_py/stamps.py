@@ -8,19 +8,19 @@ publisher's history (msgs_py.topics.STREAM_DEPTH) when a reliable reader asks fo
 
 The stamp of each stream is where its type keeps it: the header's at the front of the CDR image
 (``sensor_msgs/JointState``, ``nav_msgs/Odometry``, ``std_msgs/Header``), the time of
-``rosgraph_msgs/Clock``, or the first two values of a labelled record (msgs_py.records). ``/joint_commands``
-has one publisher per command source (``header.frame_id``), each its own stream.
+``rosgraph_msgs/Clock``, and the walker's typed records (msgs_py.typed), whose ``stamp`` is their first
+field: the same bytes as a header's stamp. ``/joint_commands`` has one publisher per command source
+(``header.frame_id``), each its own stream.
 """
 
 from __future__ import annotations
 
-import functools
 import struct
 from collections.abc import Callable
 
 from .joints import header_from_cdr, stamp_from_cdr
-from .records import EnergyStatus, WalkerPhase, WalkerState, stamp_ns, wire
-from .topics import CLOCK, ENERGY, JOINT_COMMANDS, JOINT_STATES, ODOM, PHASE, STATE
+from .records import stamp_ns
+from .topics import JOINT_COMMANDS, STREAMS
 
 __all__ = ["STALE_NS", "StreamProgress", "stamp_reader"]
 
@@ -28,38 +28,15 @@ __all__ = ["STALE_NS", "StreamProgress", "stamp_reader"]
 #: it no longer holds the acknowledgement back. A live one never lags more than the lockstep's lead.
 STALE_NS = 1_000_000_000
 
-_LABELLED = struct.Struct("<dd")  # a labelled record's stamp_sec and stamp_nanosec, as float64
 
-
-def _header(data: bytes) -> int:
+def _stamp(data: bytes) -> int:
+    """The stamp at the front of the CDR image (a header's, a Clock's time, a typed record's stamp)."""
     return stamp_ns(*stamp_from_cdr(data))
 
 
-def _labelled(cls) -> Callable[[bytes], int]:
-    w = wire(cls)
-    at, prefix = len(w.prefix), w.prefix
-
-    def read(data: bytes) -> int:
-        if not data.startswith(prefix):
-            return w.from_cdr(data, "").stamp_ns  # another layout: the full decode (rare)
-        sec, nanosec = _LABELLED.unpack_from(data, at)
-        return stamp_ns(int(sec), int(nanosec))
-
-    return read
-
-
-_READERS: dict[str, Callable[[], Callable[[bytes], int]]] = {
-    JOINT_STATES: lambda: _header, JOINT_COMMANDS: lambda: _header, ODOM: lambda: _header,
-    CLOCK: lambda: _header, STATE: lambda: _labelled(WalkerState), PHASE: lambda: _labelled(WalkerPhase),
-    ENERGY: lambda: _labelled(EnergyStatus),
-}
-
-
-@functools.cache
 def stamp_reader(topic: str) -> Callable[[bytes], int] | None:
     """The sample stamp (ns) of a serialized message on control stream ``topic``; None for another topic."""
-    make = _READERS.get(topic)
-    return None if make is None else make()
+    return _stamp if topic in STREAMS else None
 
 
 class StreamProgress:

@@ -32,16 +32,17 @@ import struct
 import time
 from collections.abc import Callable
 
+from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState
 from msgs_py.topics import ENERGY, JOINT_COMMANDS, JOINT_STATES, PHASE, STATE, TAP, TAP_QOS
+from msgs_py.typed import type_name
 
 __all__ = ["TAP", "TAP_PERIOD_S", "TAP_QOS", "TAP_TOPICS", "TapBatch", "TapError", "pack", "unpack"]
 
 TAP_PERIOD_S = 0.01  # a batch every 10 ms (wall time): 10 samples at 1 kHz, about 30 kB
 JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"
-RECORD_TYPE = "std_msgs/msg/Float64MultiArray"
 #: topic -> type of what the tap carries
-TAP_TOPICS = {JOINT_STATES: JOINT_STATE_TYPE, JOINT_COMMANDS: JOINT_STATE_TYPE,
-              STATE: RECORD_TYPE, PHASE: RECORD_TYPE, ENERGY: RECORD_TYPE}
+TAP_TOPICS = {JOINT_STATES: JOINT_STATE_TYPE, JOINT_COMMANDS: JOINT_STATE_TYPE, STATE: type_name(WalkerState),
+              PHASE: type_name(WalkerPhase), ENERGY: type_name(EnergyStatus)}
 
 _MAGIC = b"WTAP1"
 _ENTRY = struct.Struct("<BqI")
@@ -56,8 +57,8 @@ class TapError(ValueError):
 def pack(topics: list[tuple[str, str]], entries: list[tuple[int, int, bytes]]) -> bytes:
     """The serialized tap message of ``entries`` (topic index into ``topics``, time ns, CDR bytes)."""
     head = bytearray(_MAGIC) + bytes([len(topics)])
-    for name, type_name in topics:
-        for text in (name.encode(), type_name.encode()):
+    for name, msgtype in topics:
+        for text in (name.encode(), msgtype.encode()):
             head += bytes([len(text)]) + text
     body = b"".join(_ENTRY.pack(k, t_ns, len(data)) + data for k, t_ns, data in entries)
     return _CDR_PREFIX + struct.pack("<I", len(head) + len(body)) + bytes(head) + body

@@ -21,9 +21,9 @@ __all__ = [
     "DIAGNOSTICS_QOS", "ENERGY", "ENERGY_PLANNER", "ESTOP", "JOINT_COMMANDS", "JOINT_STATES",
     "KICK_CONTROLLER", "LOCKSTEP_COMMAND_QOS", "LOCKSTEP_SAMPLE_QOS", "OBSERVED", "OBSERVED_QOS",
     "OBSERVER_LEAD_MAX", "OBSERVER_QOS", "ODOM", "PHASE", "PHASE_DETECTOR", "PLAN", "PLAN_QOS", "RECORDED",
-    "ROBOT_DESCRIPTION", "SAMPLE_QOS", "STATE", "STATE_ESTIMATOR", "STEP_LENGTH", "STREAMS", "STREAM_DEPTH",
-    "SWING_GENERATOR", "TAP", "TAP_QOS", "TOPIC_QOS", "TRIAL_INFO", "TRIAL_INFO_QOS", "TRIAL_OBSERVED",
-    "USER_QOS",
+    "ROBOT_DESCRIPTION", "SAMPLE_QOS", "STATE", "STATE_ESTIMATOR", "STEPS", "STEPS_QOS", "STEP_LENGTH",
+    "STREAMS", "STREAM_DEPTH", "SWING_GENERATOR", "TAP", "TAP_QOS", "TOPIC_QOS", "TRIAL_INFO",
+    "TRIAL_INFO_QOS", "TRIAL_OBSERVED", "USER_QOS",
     "command_qos", "sample_qos",
 ]
 
@@ -32,6 +32,7 @@ STATE = "/walker/state"
 PHASE = "/walker/phase"
 PLAN = "/walker/plan"
 ENERGY = "/walker/energy"
+STEPS = "/walker/steps"  # walker_interfaces/StepSummary, one per step (kick_controller)
 JOINT_COMMANDS = "/joint_commands"
 CMD_VEL = "/cmd_vel"
 STEP_LENGTH = "/walker/step_length"  # std_msgs/Float64: the stride (m) of the steps planned from now on
@@ -93,6 +94,9 @@ OBSERVER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2000, reliabili
 #: the observers' acknowledgements: reliable, a few deep (each supersedes the one before)
 OBSERVED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
+#: one message per step: reliable, with the last 100 steps kept for a reader that joins late
+STEPS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: latched like the plan: a recorder that joins late (or a bag cut by a SIGKILL) still has the metadata
 TRIAL_INFO_QOS = PLAN_QOS
 #: reliable, so no batch is lost; 100 deep on a keep-last writer, so a slow recorder never blocks the loop
@@ -104,12 +108,12 @@ TOPIC_QOS = {
     JOINT_STATES: CONTROL_QOS, STATE: CONTROL_QOS, PHASE: CONTROL_QOS, ENERGY: CONTROL_QOS,
     JOINT_COMMANDS: CONTROL_QOS, PLAN: PLAN_QOS, DIAGNOSTICS: DIAGNOSTICS_QOS, CMD_VEL: USER_QOS,
     STEP_LENGTH: USER_QOS, CLOCK: CONTROL_QOS, ODOM: CONTROL_QOS, TRIAL_INFO: TRIAL_INFO_QOS,
-    ESTOP: USER_QOS, TAP: TAP_QOS, OBSERVED: OBSERVED_QOS, ROBOT_DESCRIPTION: PLAN_QOS,
+    ESTOP: USER_QOS, TAP: TAP_QOS, OBSERVED: OBSERVED_QOS, ROBOT_DESCRIPTION: PLAN_QOS, STEPS: STEPS_QOS,
 }
 
 #: what the recorder writes by default (a trial's bag)
-RECORDED = (JOINT_STATES, JOINT_COMMANDS, STATE, PHASE, PLAN, ENERGY, TRIAL_INFO, CMD_VEL, STEP_LENGTH,
-            DIAGNOSTICS, CLOCK, ODOM)
+RECORDED = (JOINT_STATES, JOINT_COMMANDS, STATE, PHASE, PLAN, ENERGY, STEPS, TRIAL_INFO, CMD_VEL,
+            STEP_LENGTH, DIAGNOSTICS, CLOCK, ODOM)
 #: what a graph trial's recorder must listen to before the sim runs
 TRIAL_OBSERVED = (JOINT_STATES, JOINT_COMMANDS, STATE, PHASE, ENERGY, ODOM, CLOCK, TRIAL_INFO)
 #: the control streams: one message per sample (two on /joint_commands, one per source), each stamped

@@ -1,10 +1,12 @@
-"""The walker records (msgs_py.records) as the typed messages of walker_interfaces, and their CDR.
+"""The walker records (msgs_py.records) as the typed messages of walker_interfaces, and their CDR: what
+the graph publishes on ``/walker/state``, ``/walker/phase``, ``/walker/plan``, ``/walker/energy`` and
+``/walker/steps``.
 
 Each record has a message of the same name in ``walker_interfaces/msg`` with its fields in its order,
 ``stamp_sec`` / ``stamp_nanosec`` as ``builtin_interfaces/Time stamp`` (tests/test_interfaces.py holds the
-two to each other). :func:`to_msg` and :func:`from_msg` convert message objects; :func:`to_typed_cdr` and
-:func:`from_typed_cdr` write and read the serialized bytes directly, for ``publish(bytes)`` and raw
-subscriptions on the per-sample chain, as :func:`msgs_py.records.to_cdr` does for the labelled arrays.
+two to each other). :func:`to_msg` and :func:`from_msg` convert message objects (rclpy's, or the ones
+rosbags deserializes from a bag); :func:`to_cdr` and :func:`from_cdr` write and read the serialized bytes
+directly, for ``publish(bytes)`` and raw subscriptions on the per-sample chain.
 
 The messages are flat (a Time, then bools, uint8, uint32 and float64), so their CDR is one fixed-size
 struct: the 4-byte encapsulation header (CDR, little endian), then each field aligned to its own size,
@@ -14,7 +16,8 @@ serializer; bytes of another size (another serializer's padding would still have
 rclpy's deserializer and :func:`from_msg`.
 
 Reading never trusts the message: a NaN or infinite float, or a bool byte other than 0 and 1, raises
-:class:`~msgs_py.records.CodecError` naming the topic and the field.
+:class:`~msgs_py.records.CodecError` naming the topic and the field. The one exception is NaN in a record of
+:data:`NAN_MEANS_NONE` (a step summary's figure that a step does not have); infinity is refused there too.
 """
 
 from __future__ import annotations
@@ -26,19 +29,38 @@ import operator
 import struct
 from typing import TypeVar
 
-from .records import CodecError, EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, _Record
+from .records import (
+    RECORDS,
+    CodecError,
+    EnergyStatus,
+    StepSummary,
+    WalkerPhase,
+    WalkerPlan,
+    WalkerState,
+    _Record,
+)
+from .topics import ENERGY, PHASE, PLAN, STATE, STEPS
 
-__all__ = ["TYPED", "TypedWire", "from_msg", "from_typed_cdr", "message_class", "to_msg", "to_typed_cdr"]
+__all__ = ["NAN_MEANS_NONE", "TOPICS", "TYPED", "TypedWire", "from_cdr", "from_msg", "message_class",
+           "to_cdr", "to_msg", "type_name"]
 
-#: record -> the name of its walker_interfaces message
-TYPED = {WalkerState: "WalkerState", WalkerPhase: "WalkerPhase", WalkerPlan: "WalkerPlan",
-         EnergyStatus: "EnergyStatus"}
+#: record -> the name of its walker_interfaces message (the record's own)
+TYPED = {cls: cls.__name__ for cls in RECORDS}
+#: topic -> the record its typed messages carry
+TOPICS = {STATE: WalkerState, PHASE: WalkerPhase, PLAN: WalkerPlan, ENERGY: EnergyStatus, STEPS: StepSummary}
+#: records, none of them a control input, whose NaN floats are a figure that is not there
+NAN_MEANS_NONE = frozenset({StepSummary})
 #: ROS field type -> (struct code, alignment)
 _CDR = {"boolean": ("B", 1), "uint8": ("B", 1), "uint32": ("I", 4), "int32": ("i", 4), "double": ("d", 8)}
 _HEADER = b"\x00\x01\x00\x00"  # CDR, little endian
 _STAMP = ("stamp_sec", "stamp_nanosec")
 
 _R = TypeVar("_R", bound=_Record)
+
+
+def type_name(cls: type[_Record]) -> str:
+    """The ROS type name of record class ``cls``'s message, e.g. ``walker_interfaces/msg/WalkerState``."""
+    return f"walker_interfaces/msg/{TYPED[cls]}"
 
 
 def message_class(cls: type[_Record]):
@@ -62,17 +84,25 @@ def to_msg(record: _Record):
 
 
 def from_msg(cls: type[_R], msg, topic: str) -> _R:
-    """The record of a walker_interfaces message; CodecError for a wrong type or a non-finite float."""
-    if type(msg) is not message_class(cls):
-        raise CodecError(topic, None, f"expected walker_interfaces/msg/{TYPED[cls]}, "
-                                      f"got {type(msg).__name__}")
+    """The record of a walker_interfaces message: an rclpy message object, or the dataclass rosbags
+    deserializes it to (its ``__msgtype__``); CodecError for a wrong type or a non-finite float."""
+    got = getattr(msg, "__msgtype__", None) or (
+        type_name(cls) if type(msg) is message_class(cls) else type(msg).__name__)
+    if got != type_name(cls):
+        raise CodecError(topic, None, f"expected {type_name(cls)}, got {got}")
     values = {"stamp_sec": msg.stamp.sec, "stamp_nanosec": msg.stamp.nanosec}
     for f in _body_fields(cls):
         v = getattr(msg, f.name)
         if isinstance(v, float) and not math.isfinite(v):
-            raise CodecError(topic, f.name, f"value is {v}: not a finite number")
+            _refuse(cls, topic, f.name, v)
         values[f.name] = v
     return cls(**values)
+
+
+def _refuse(cls: type[_Record], topic: str, field: str, value: float) -> None:
+    """Raise CodecError for a non-finite float, unless it is a NaN that :data:`NAN_MEANS_NONE` allows."""
+    if not (math.isnan(value) and cls in NAN_MEANS_NONE):
+        raise CodecError(topic, field, f"value is {value}: not a finite number")
 
 
 class TypedWire:
@@ -130,8 +160,9 @@ class TypedWire:
             return from_msg(self.cls, msg, topic)
         values = list(self.struct.unpack_from(data, len(_HEADER)))
         if not all(map(math.isfinite, self._floats_of(values))):
-            k = next(k for k in self.floats if not math.isfinite(values[k]))
-            raise CodecError(topic, self.names[k], f"value is {values[k]}: not a finite number")
+            for k in self.floats:
+                if not math.isfinite(values[k]):
+                    _refuse(self.cls, topic, self.names[k], values[k])
         if self.bools:
             if max(self._bools_of(values)) > 1:
                 k = next(k for k in self.bools if values[k] > 1)
@@ -160,11 +191,11 @@ def typed_wire(cls: type[_Record]) -> TypedWire:
     return TypedWire(cls)
 
 
-def to_typed_cdr(record: _Record) -> bytes:
+def to_cdr(record: _Record) -> bytes:
     """The record as the serialized bytes of its walker_interfaces message."""
     return typed_wire(type(record)).to_cdr(record)
 
 
-def from_typed_cdr(cls: type[_R], data: bytes, topic: str) -> _R:
+def from_cdr(cls: type[_R], data: bytes, topic: str) -> _R:
     """:func:`from_msg` for a raw (serialized) message; the same checks, the same CodecError."""
     return typed_wire(cls).from_cdr(data, topic)

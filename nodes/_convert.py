@@ -10,10 +10,11 @@ import numpy as np
 from gait.controller import Commands
 from gait.estimator import ModelState
 from gait.planner import GaitMode, StepPlan
+from gait.steps import Step
 from msgs_py.joints import JointCommand
-from msgs_py.records import WalkerPlan, WalkerState
+from msgs_py.records import StepSummary, WalkerPlan, WalkerState
 
-__all__ = ["PlanGate", "StampPairs", "joint_command", "model_state", "step_plan"]
+__all__ = ["PlanGate", "StampPairs", "joint_command", "model_state", "step_plan", "step_summary"]
 
 
 def model_state(s: WalkerState) -> ModelState:
@@ -39,6 +40,17 @@ def joint_command(c: Commands, s: WalkerState, source: str) -> JointCommand:
     """The command answering state ``s`` (its stamp), from node ``source``."""
     return JointCommand(s.stamp_sec, s.stamp_nanosec, dict(c.position), dict(c.velocity), dict(c.effort),
                         source)
+
+
+def step_summary(step: Step, stamp: tuple[int, int]) -> StepSummary:
+    """A finished gait.steps.Step as its /walker/steps record, stamped with its touchdown's sample."""
+    e = step.energy
+    return StepSummary(stamp[0], stamp[1], index=step.index, midstance_speed_mps=step.midstance_speed,
+                       target_speed_mps=step.target_speed, stride_m=step.step_length, period_s=step.period,
+                       energy_ds_j=e.get("DS", math.nan), energy_ss_i_j=e.get("SS_I", math.nan),
+                       energy_ss_ii_j=e.get("SS_II", math.nan), energy_ss_iii_j=e.get("SS_III", math.nan),
+                       kick_work_j=step.kick_work_j, stance_foot_x_m=step.stance_foot_x,
+                       terrain_height_m=step.terrain_height)
 
 
 class StampPairs:

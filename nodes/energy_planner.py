@@ -76,7 +76,7 @@ class EnergyPlanner(WalkerNode):
         self.sequencer = GaitSequencer(self.config[GaitParams].start_standing)
         self.step_index = 0
         self.plans_published = 0
-        self._pub = self.create_record_publisher(PLAN, PLAN_QOS)
+        self._pub = self.create_record_publisher(WalkerPlan, PLAN, PLAN_QOS)
         # plan from the very sample that touched down (the stance foot switches at that sample): each state
         # meets the phase computed from it, in whichever order the two topics arrive
         self._pairs = StampPairs(self._on_sample)

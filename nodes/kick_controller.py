@@ -6,7 +6,9 @@ plan's target; the kick law (gait.kick.KickLaw: PID, rate limit, displacement bo
 the error into a velocity command for the rear leg's prismatic actuator (the forced displacement rate
 ``dl_f/dt``), from step ``kick_from_step`` on. In single support the input is zero: the stance leg's
 spring base holds at ``l_f = 0``. The logic is gait.controller.KickCore. Commands carry the stamp of
-the state they answer; ``/walker/energy`` reports every sample.
+the state they answer; ``/walker/energy`` reports every sample, and ``/walker/steps`` each step
+(gait.steps.StepLog on the estimated state: its midstance speed is the state's ``dx_p_mps``) at the
+touchdown that ends it.
 
     ros2 run intermittent_walker kick_controller --ros-args --params-file params/robot.yaml \\
         --params-file params/gait.yaml
@@ -20,11 +22,12 @@ from sensor_msgs.msg import JointState
 from gait.controller import KickCore
 from gait.params import GaitParams, RobotParams
 from gait.phase import Event, Phase
+from gait.steps import StepLog
 from msgs_py.joints import joint_command_cdr
-from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState
-from msgs_py.topics import CONTROL_QOS, ENERGY, JOINT_COMMANDS, KICK_CONTROLLER
+from msgs_py.records import EnergyStatus, StepSummary, WalkerPhase, WalkerState
+from msgs_py.topics import CONTROL_QOS, ENERGY, JOINT_COMMANDS, KICK_CONTROLLER, STEPS, STEPS_QOS
 from nodes._base import CommandNode
-from nodes._convert import joint_command, model_state
+from nodes._convert import joint_command, model_state, step_summary
 from walker_ros.node import StreamParams
 from walker_ros.realtime import RealtimeParams
 from walker_ros.runtime import run_node
@@ -42,7 +45,10 @@ class KickController(CommandNode):
         self._last_t: float | None = None
         self.commands = 0
         self._cmd_pub = self.create_tapped_publisher(JointState, JOINT_COMMANDS, CONTROL_QOS)
-        self._energy_pub = self.create_record_publisher(ENERGY, CONTROL_QOS)
+        self._energy_pub = self.create_record_publisher(EnergyStatus, ENERGY, CONTROL_QOS)
+        self.steps = StepLog(keep=2)  # the step running and the one before, until it is published
+        self._touchdowns: dict[int, tuple[int, int]] = {}  # step index -> its touchdown's stamp
+        self._steps_pub = self.create_record_publisher(StepSummary, STEPS, STEPS_QOS)
         self.subscribe_samples(self._on_sample)
 
     @property
@@ -73,6 +79,18 @@ class KickController(CommandNode):
             energy_error_j=out.energy_error_j, kick_rate_mps=out.rate_mps,
             kick_displacement_m=out.displacement_m))
         self.commands += 1
+        self._step_sample(s, out.energy_j)
+
+    def _step_sample(self, s: WalkerState, energy_j: float) -> None:
+        """Feed the step log; at a touchdown, publish the step it ended."""
+        started = self.steps.count
+        self.steps.sample(s.stamp_s, self.phase, s.stance_foot_x_m, s.dx_p_mps, energy_j,
+                          self.step_plan.target_speed_mps)
+        if self.steps.count == started:
+            return
+        self._touchdowns[started] = (s.stamp_sec, s.stamp_nanosec)
+        if started > 0:
+            self._steps_pub.publish(step_summary(self.steps.steps[-2], self._touchdowns.pop(started - 1)))
 
     def diagnostic_values(self) -> dict[str, str]:
         return {"late plans": str(self.plan_gate.late), "commands": str(self.commands),

@@ -42,7 +42,7 @@ class PhaseDetector(WalkerNode):
         self.contact = ContactMonitor(self.config[ContactParams])
         self.on_config(self._apply_config)
         self.events_seen = 0
-        self._pub = self.create_record_publisher(PHASE, CONTROL_QOS)
+        self._pub = self.create_record_publisher(WalkerPhase, PHASE, CONTROL_QOS)
         self.subscribe_record(WalkerState, STATE, self.sample_qos, self._on_state)
         self.subscribe_record(WalkerPlan, PLAN, PLAN_QOS, self._on_plan)
 

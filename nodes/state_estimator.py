@@ -29,7 +29,7 @@ class StateEstimatorNode(WalkerNode):
         self._estimator = self._make(self.config)
         self.on_config(lambda cfg: setattr(self, "_estimator", self._make(cfg)))
         self.published = 0
-        self._pub = self.create_record_publisher(STATE, CONTROL_QOS)
+        self._pub = self.create_record_publisher(WalkerState, STATE, CONTROL_QOS)
         self.create_tapped_subscription(JointState, JOINT_STATES, self._on_joint_states, self.sample_qos)
 
     @staticmethod

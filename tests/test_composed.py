@@ -4,11 +4,10 @@ sample for sample, and every walker topic still reaches other subscribers over D
 
 from conftest import RosProbe
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 from test_graph import step_samples
 
 from msgs_py.joints import decode_joint_command, encode_joint_state
-from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, decode
+from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState
 from msgs_py.topics import (
     CONTROL_QOS,
     ENERGY,
@@ -20,6 +19,7 @@ from msgs_py.topics import (
     SAMPLE_QOS,
     STATE,
 )
+from msgs_py.typed import from_msg, message_class
 from nodes.energy_planner import EnergyPlanner
 from nodes.kick_controller import KickController
 from nodes.phase_detector import PhaseDetector
@@ -47,8 +47,8 @@ def run_step(intra_process: bool) -> tuple[dict, dict]:
         # 3 deep, as a bridge takes them: the two controllers answer each sample back to back
         ros.node.create_subscription(JointState, JOINT_COMMANDS, on_command, SAMPLE_QOS)
         for topic, cls in RECORDS.items():
-            ros.node.create_subscription(Float64MultiArray, topic,
-                                         lambda m, t=topic, c=cls: seen[t].append(decode(c, m, t)),
+            ros.node.create_subscription(message_class(cls), topic,
+                                         lambda m, t=topic, c=cls: seen[t].append(from_msg(c, m, t)),
                                          PLAN_QOS if topic == PLAN else CONTROL_QOS)
         pub = ros.node.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
         assert ros.spin_until(lambda: pub.get_subscription_count() and ros.node.count_publishers(STATE))

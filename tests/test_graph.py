@@ -12,12 +12,11 @@ from conftest import stop_process
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
 from gait.params import RobotParams
 from gait.phase import Event
 from msgs_py.joints import JointSample, decode_joint_command, encode_joint_state
-from msgs_py.records import WalkerPhase, WalkerPlan, decode
+from msgs_py.records import WalkerPhase, WalkerPlan
 from msgs_py.topics import (
     CONTROL_QOS,
     DIAGNOSTICS,
@@ -28,6 +27,7 @@ from msgs_py.topics import (
     PLAN,
     PLAN_QOS,
 )
+from msgs_py.typed import from_msg, message_class
 from trials.graph import NODES
 
 L0 = RobotParams().l0_m
@@ -59,10 +59,10 @@ def graph(repo_root, ros):
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     probe = ros.node
     got = {"phase": [], "plan": [], "cmd": [], "diag": {}}
-    probe.create_subscription(Float64MultiArray, PHASE,
-                              lambda m: got["phase"].append(decode(WalkerPhase, m, PHASE)), DEEP)
-    probe.create_subscription(Float64MultiArray, PLAN,
-                              lambda m: got["plan"].append(decode(WalkerPlan, m, PLAN)), PLAN_QOS)
+    probe.create_subscription(message_class(WalkerPhase), PHASE,
+                              lambda m: got["phase"].append(from_msg(WalkerPhase, m, PHASE)), DEEP)
+    probe.create_subscription(message_class(WalkerPlan), PLAN,
+                              lambda m: got["plan"].append(from_msg(WalkerPlan, m, PLAN)), PLAN_QOS)
     probe.create_subscription(JointState, JOINT_COMMANDS,  # two publishers at once: deep, none overwritten
                               lambda m: got["cmd"].append(decode_joint_command(m)), DEEP)
     probe.create_subscription(DiagnosticArray, DIAGNOSTICS, lambda m: got["diag"].update(

@@ -18,6 +18,7 @@ from gait.contact import ContactKind
 from gait.phase import Event, Phase
 from gait.planner import GaitMode
 from msgs_py import records
+from msgs_py.typed import message_class, type_name
 
 try:
     import walker_interfaces.msg as interfaces
@@ -26,7 +27,8 @@ except ImportError as err:  # setup builds it: without it the typed topics canno
 
 #: record -> its typed message
 PAIRS = {records.WalkerState: interfaces.WalkerState, records.WalkerPhase: interfaces.WalkerPhase,
-         records.WalkerPlan: interfaces.WalkerPlan, records.EnergyStatus: interfaces.EnergyStatus}
+         records.WalkerPlan: interfaces.WalkerPlan, records.EnergyStatus: interfaces.EnergyStatus,
+         records.StepSummary: interfaces.StepSummary}
 #: the record field kinds and the ROS types that carry them
 KINDS = {bool: {"boolean"}, int: {"uint8", "uint32"}, float: {"double"}}
 SOURCE = Path(__file__).resolve().parents[1] / "interfaces" / "walker_interfaces"
@@ -40,6 +42,13 @@ def test_the_package_is_installed_where_ros_finds_it():
     share = Path(get_package_share_directory("walker_interfaces"))
     for path in sorted((SOURCE / "msg").glob("*.msg")) + sorted((SOURCE / "srv").glob("*.srv")):
         assert (share / path.parent.name / path.name).read_text() == path.read_text(), path.name
+
+
+def test_every_record_is_carried_by_its_message():
+    assert set(PAIRS) == set(records.RECORDS)
+    for record, msg_cls in PAIRS.items():
+        assert message_class(record) is msg_cls
+        assert type_name(record) == f"walker_interfaces/msg/{msg_cls.__name__}"
 
 
 @pytest.mark.parametrize("record", list(PAIRS), ids=lambda r: r.__name__)

@@ -9,7 +9,8 @@ import math
 
 import pytest
 
-from msgs_py.records import CodecError, WalkerPhase, WalkerState, from_cdr, to_cdr
+from msgs_py.records import CodecError, WalkerPhase, WalkerState
+from msgs_py.typed import from_cdr, to_cdr
 from walker_ros.intra import IntraProcess, RecordPublisher
 
 

@@ -1,4 +1,6 @@
-"""Topic codecs: round trips (hypothesis) and named rejection of malformed messages."""
+"""Topic codecs: round trips (hypothesis) and named rejection of malformed messages. The records' codec
+here is the labelled Float64MultiArray one (msgs_py.labelled: old bags, benchmarks); the typed messages
+the graph speaks are tests/test_typed_codec.py's."""
 
 import dataclasses
 import math
@@ -21,19 +23,11 @@ from msgs_py.joints import (
     joint_command_cdr,
     joint_state_from_cdr,
 )
-from msgs_py.records import (
-    CodecError,
-    EnergyStatus,
-    WalkerPhase,
-    WalkerPlan,
-    WalkerState,
-    decode,
-    encode,
-    from_cdr,
-    to_cdr,
-)
+from msgs_py.labelled import OLDER, SCHEMA, decode, encode, from_cdr, to_cdr
+from msgs_py.records import CodecError, EnergyStatus, WalkerPhase, WalkerPlan, WalkerState
 from msgs_py.topics import CONTROL_QOS, OBSERVER_LEAD_MAX, PLAN_QOS, TOPIC_QOS, command_qos, sample_qos
 
+#: the records that had a labelled form
 RECORDS = (WalkerState, WalkerPhase, WalkerPlan, EnergyStatus)
 finite = st.floats(allow_nan=False, allow_infinity=False, min_value=-1e9, max_value=1e9)
 
@@ -110,7 +104,7 @@ def test_the_raw_codec_rejects_what_decode_rejects():
 
 def test_labels_travel_in_the_message():
     msg = encode(WalkerPlan(step_index=3, target_energy_j=58.4))
-    assert msg.layout.dim[0].label == "walker_plan/2"
+    assert msg.layout.dim[0].label == "walker_plan/2" == SCHEMA[WalkerPlan]
     labels = [d.label for d in msg.layout.dim[1:]]
     assert labels[:4] == ["stamp_sec", "stamp_nanosec", "step_index", "stance_left"]
     assert msg.data[labels.index("target_energy_j")] == 58.4
@@ -152,8 +146,9 @@ def test_a_bag_of_the_older_schema_still_reads(cls, older, n):
     full = {WalkerPhase: lambda: cls(stamp_sec=4, stamp_nanosec=9, step_index=3),
             WalkerPlan: lambda: cls(stamp_sec=4, stamp_nanosec=9, step_index=3, b3_z=0.02)}.get(
         cls, lambda: cls(4, 9, x_p_m=0.1))()
+    assert OLDER[cls][older] == n
     msg = _as_older(encode(full), older, n)
-    with pytest.raises(CodecError, match=rf"expected schema '{cls.SCHEMA}', got '{older}'"):
+    with pytest.raises(CodecError, match=rf"expected schema '{SCHEMA[cls]}', got '{older}'"):
         decode(cls, msg, "/t")  # a live graph speaks one schema
     got = decode(cls, msg, "/t", older=True)
     assert got == full  # the fields /1 lacks are at their defaults in `full` too

@@ -4,11 +4,11 @@ the phase sequence DS -> SS I -> II -> III -> DS, and a plan for the next step a
 import math
 
 import pytest
-from std_msgs.msg import Float64MultiArray
 
 from gait.phase import Event, Phase
-from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, decode, encode
+from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState
 from msgs_py.topics import CONTROL_QOS, PHASE, PLAN, PLAN_QOS, STATE
+from msgs_py.typed import from_msg, message_class, to_msg
 from nodes.energy_planner import EnergyPlanner
 from nodes.phase_detector import PhaseDetector
 
@@ -35,11 +35,11 @@ def synthetic_step():
 def graph(ros):
     ros.add(PhaseDetector(context=ros.context), EnergyPlanner(context=ros.context))
     phases, plans = [], []
-    ros.node.create_subscription(Float64MultiArray, PHASE,
-                                 lambda m: phases.append(decode(WalkerPhase, m, PHASE)), CONTROL_QOS)
-    ros.node.create_subscription(Float64MultiArray, PLAN,
-                                 lambda m: plans.append(decode(WalkerPlan, m, PLAN)), PLAN_QOS)
-    pub = ros.node.create_publisher(Float64MultiArray, STATE, CONTROL_QOS)
+    ros.node.create_subscription(message_class(WalkerPhase), PHASE,
+                                 lambda m: phases.append(from_msg(WalkerPhase, m, PHASE)), CONTROL_QOS)
+    ros.node.create_subscription(message_class(WalkerPlan), PLAN,
+                                 lambda m: plans.append(from_msg(WalkerPlan, m, PLAN)), PLAN_QOS)
+    pub = ros.node.create_publisher(message_class(WalkerState), STATE, CONTROL_QOS)
     assert ros.spin_until(lambda: pub.get_subscription_count() >= 2 and ros.node.count_publishers(PHASE))
     return pub, phases, plans, ros.spin_until
 
@@ -48,7 +48,7 @@ def test_phase_sequence_and_plan_at_touchdown(graph):
     pub, phases, plans, spin_until = graph
     for state in synthetic_step():
         n = len(phases)
-        pub.publish(encode(state))
+        pub.publish(to_msg(state))
         assert spin_until(lambda n=n: len(phases) > n)  # one phase message per state, in order
     events = [(Phase(p.phase), Event(p.event)) for p in phases if p.event]
     assert events == [(Phase.SS_I, Event.LIFT_OFF), (Phase.SS_II, Event.MIDSTANCE),

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import Twist
 from rclpy.parameter import Parameter
-from std_msgs.msg import Float64MultiArray
 
 from gait.params import GaitParams
 from gait.phase import Event, Phase
-from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, decode, encode
+from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState
 from msgs_py.topics import CMD_VEL, CONTROL_QOS, PHASE, PLAN, PLAN_QOS, STATE, USER_QOS
+from msgs_py.typed import from_msg, message_class, to_msg
 from nodes.energy_planner import EnergyPlanner
 
 
@@ -19,10 +19,10 @@ from nodes.energy_planner import EnergyPlanner
 def graph(ros):
     planner = ros.add(EnergyPlanner(context=ros.context))
     plans = []
-    ros.node.create_subscription(Float64MultiArray, PLAN, lambda m: plans.append(decode(WalkerPlan, m, PLAN)),
-                                 PLAN_QOS)
-    pubs = {STATE: ros.node.create_publisher(Float64MultiArray, STATE, CONTROL_QOS),
-            PHASE: ros.node.create_publisher(Float64MultiArray, PHASE, CONTROL_QOS),
+    ros.node.create_subscription(message_class(WalkerPlan), PLAN,
+                                 lambda m: plans.append(from_msg(WalkerPlan, m, PLAN)), PLAN_QOS)
+    pubs = {STATE: ros.node.create_publisher(message_class(WalkerState), STATE, CONTROL_QOS),
+            PHASE: ros.node.create_publisher(message_class(WalkerPhase), PHASE, CONTROL_QOS),
             CMD_VEL: ros.node.create_publisher(Twist, CMD_VEL, USER_QOS)}
     assert ros.spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()))
     return planner, pubs, plans, ros.spin_until
@@ -36,9 +36,9 @@ TOUCHDOWN = WalkerPhase(stamp_sec=12, stamp_nanosec=500, phase=int(Phase.DS), ev
 
 def test_plans_at_touchdown_with_the_sample_stamp(graph):
     planner, pubs, plans, spin_until = graph
-    pubs[STATE].publish(encode(STATE_AT_TOUCHDOWN))
+    pubs[STATE].publish(to_msg(STATE_AT_TOUCHDOWN))
     assert spin_until(lambda: planner.state is not None)
-    pubs[PHASE].publish(encode(TOUCHDOWN))
+    pubs[PHASE].publish(to_msg(TOUCHDOWN))
     assert spin_until(lambda: plans)
     plan = plans[-1]
     assert (plan.stamp_sec, plan.stamp_nanosec, plan.step_index) == (12, 500, 4)
@@ -81,13 +81,13 @@ def test_nan_state_is_rejected_and_never_planned_from(graph):
     """The touchdown's phase waits for its state (paired by stamp): the NaN state is not it, the valid one
     sent after is -- the one plan comes from that."""
     planner, pubs, plans, spin_until = graph
-    bad = encode(STATE_AT_TOUCHDOWN)
-    bad.data[3] = float("nan")
+    bad = to_msg(STATE_AT_TOUCHDOWN)
+    bad.x_p_m = float("nan")  # rclpy takes it; the planner's reader refuses it by name
     pubs[STATE].publish(bad)
     assert spin_until(lambda: planner.rejected[STATE] == 1)
     assert planner.state is None
-    pubs[PHASE].publish(encode(TOUCHDOWN))
-    pubs[STATE].publish(encode(STATE_AT_TOUCHDOWN))
+    pubs[PHASE].publish(to_msg(TOUCHDOWN))
+    pubs[STATE].publish(to_msg(STATE_AT_TOUCHDOWN))
     assert spin_until(lambda: plans)
     assert planner.plans_published == 1 and len(plans) == 1 and planner.rejected[STATE] == 1
     plan = plans[0]
@@ -120,9 +120,9 @@ def test_a_step_length_command_sets_the_next_plans_stride_and_a_bad_one_is_refus
     assert planner.stride is None
     pub.publish(Float64(data=0.35))
     assert spin_until(lambda: planner.stride == 0.35)
-    pubs[STATE].publish(encode(STATE_AT_TOUCHDOWN))
+    pubs[STATE].publish(to_msg(STATE_AT_TOUCHDOWN))
     assert spin_until(lambda: planner.state is not None)
-    pubs[PHASE].publish(encode(TOUCHDOWN))
+    pubs[PHASE].publish(to_msg(TOUCHDOWN))
     assert spin_until(lambda: plans)
     from gait.controller import plan_from
     from nodes._convert import model_state
@@ -164,9 +164,9 @@ def test_walker_stop_and_start_drive_the_gait_modes(graph):
 
     def sample(k: int, event: Event) -> None:
         state = dataclasses.replace(STATE_AT_TOUCHDOWN, stamp_sec=20 + k, stamp_nanosec=0)
-        pubs[STATE].publish(encode(state))
+        pubs[STATE].publish(to_msg(state))
         assert spin_until(lambda: planner.state == state)
-        pubs[PHASE].publish(encode(WalkerPhase(stamp_sec=20 + k, phase=int(Phase.DS), event=int(event),
+        pubs[PHASE].publish(to_msg(WalkerPhase(stamp_sec=20 + k, phase=int(Phase.DS), event=int(event),
                                                step_index=k)))
 
     sample(0, Event.NONE)  # the start-up plan: walking

@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
 from gait.params import GaitParams, RobotParams
 from gait.phase import Event, Phase
 from gait.planner import StepPlanner
 from msgs_py.joints import decode_joint_command
-from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState, decode, encode
+from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState
 from msgs_py.topics import CONTROL_QOS, ENERGY, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, STATE
+from msgs_py.typed import from_msg, message_class, to_msg
 from nodes.energy_planner import plan_record
 from nodes.kick_controller import KickController
 
@@ -30,10 +30,11 @@ def graph(ros):
     cmds, energies = [], []
     ros.node.create_subscription(JointState, JOINT_COMMANDS, lambda m: cmds.append(decode_joint_command(m)),
                                  CONTROL_QOS)
-    ros.node.create_subscription(Float64MultiArray, ENERGY,
-                                 lambda m: energies.append(decode(EnergyStatus, m, ENERGY)), CONTROL_QOS)
-    pubs = {t: ros.node.create_publisher(Float64MultiArray, t, q)
-            for t, q in ((STATE, CONTROL_QOS), (PHASE, CONTROL_QOS), (PLAN, PLAN_QOS))}
+    ros.node.create_subscription(message_class(EnergyStatus), ENERGY,
+                                 lambda m: energies.append(from_msg(EnergyStatus, m, ENERGY)), CONTROL_QOS)
+    pubs = {t: ros.node.create_publisher(message_class(cls), t, q)
+            for t, cls, q in ((STATE, WalkerState, CONTROL_QOS), (PHASE, WalkerPhase, CONTROL_QOS),
+                              (PLAN, WalkerPlan, PLAN_QOS))}
     assert ros.spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()))
     return node, pubs, cmds, energies, ros.spin_until
 
@@ -41,8 +42,8 @@ def graph(ros):
 def sample(pubs, t, phase=Phase.DS, event=Event.NONE, step_index=2):
     """A state and the phase computed from it (same stamp): the node acts on the pair."""
     st = state(t)
-    pubs[STATE].publish(encode(st))
-    pubs[PHASE].publish(encode(WalkerPhase(stamp_sec=st.stamp_sec, stamp_nanosec=st.stamp_nanosec,
+    pubs[STATE].publish(to_msg(st))
+    pubs[PHASE].publish(to_msg(WalkerPhase(stamp_sec=st.stamp_sec, stamp_nanosec=st.stamp_nanosec,
                                            phase=int(phase), event=int(event), step_index=step_index)))
 
 
@@ -53,7 +54,7 @@ def state(t, stance_left=True):
 
 def test_kick_pushes_the_rear_leg_by_the_energy_error(graph):
     node, pubs, cmds, energies, spin_until = graph
-    pubs[PLAN].publish(encode(make_plan(target_offset_j=3.0)))
+    pubs[PLAN].publish(to_msg(make_plan(target_offset_j=3.0)))
     assert spin_until(lambda: node.plan is not None)
     sample(pubs, 3.000, event=Event.TOUCHDOWN)  # the first sample only sets the clock (dt unknown)
     assert spin_until(lambda: node._last_t == 3.0 and node.step_index == 2)
@@ -75,7 +76,7 @@ def test_kick_pushes_the_rear_leg_by_the_energy_error(graph):
 def test_no_kick_in_the_double_support_of_the_start(graph):
     """Step 0 is launched by the start push (kick_from_step = 1)."""
     node, pubs, cmds, energies, spin_until = graph
-    pubs[PLAN].publish(encode(make_plan(target_offset_j=5.0)))
+    pubs[PLAN].publish(to_msg(make_plan(target_offset_j=5.0)))
     assert spin_until(lambda: node.plan is not None)
     sample(pubs, 3.000, step_index=0)
     assert spin_until(lambda: node._last_t == 3.0)
@@ -86,7 +87,7 @@ def test_no_kick_in_the_double_support_of_the_start(graph):
 
 def test_zero_input_in_single_support(graph):
     node, pubs, cmds, energies, spin_until = graph
-    pubs[PLAN].publish(encode(make_plan(target_offset_j=5.0)))  # large error: would kick hard in DS
+    pubs[PLAN].publish(to_msg(make_plan(target_offset_j=5.0)))  # large error: would kick hard in DS
     assert spin_until(lambda: node.plan is not None)
     sample(pubs, 4.0, Phase.SS_I, Event.LIFT_OFF)
     assert spin_until(lambda: node._last_t == 4.0 and node.phase == Phase.SS_I)

@@ -4,12 +4,12 @@ lift-off, fall) on /walker/phase and counted on /diagnostics."""
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.parameter import Parameter
-from std_msgs.msg import Float64MultiArray
 
 from gait.contact import ContactKind
 from gait.phase import Phase
-from msgs_py.records import WalkerPhase, WalkerState, decode, encode
+from msgs_py.records import WalkerPhase, WalkerState
 from msgs_py.topics import CONTROL_QOS, DIAGNOSTICS, DIAGNOSTICS_QOS, PHASE, STATE
+from msgs_py.typed import from_msg, message_class, to_msg
 from nodes.phase_detector import PhaseDetector
 
 
@@ -17,10 +17,10 @@ from nodes.phase_detector import PhaseDetector
 def graph(ros):
     node = ros.add(PhaseDetector(context=ros.context))
     phases, diags = [], []
-    ros.node.create_subscription(Float64MultiArray, PHASE,
-                                 lambda m: phases.append(decode(WalkerPhase, m, PHASE)), CONTROL_QOS)
+    ros.node.create_subscription(message_class(WalkerPhase), PHASE,
+                                 lambda m: phases.append(from_msg(WalkerPhase, m, PHASE)), CONTROL_QOS)
     ros.node.create_subscription(DiagnosticArray, DIAGNOSTICS, diags.append, DIAGNOSTICS_QOS)
-    pub = ros.node.create_publisher(Float64MultiArray, STATE, CONTROL_QOS)
+    pub = ros.node.create_publisher(message_class(WalkerState), STATE, CONTROL_QOS)
     assert ros.spin_until(lambda: pub.get_subscription_count() and node.count_subscribers(PHASE))
     return node, pub, phases, diags, ros.spin_until
 
@@ -37,7 +37,7 @@ def test_a_slip_goes_out_on_the_phase_and_is_counted(graph):
     assert node.set_parameters([Parameter("friction_mu", value=0.5)])[0].successful
     assert not node.set_parameters([Parameter("friction_mu", value=0.0)])[0].successful
     for ms in range(8):  # |fx| = 0.8 fz, outside the cone of 0.5 for 8 samples: raised at the 5th
-        pub.publish(encode(state(ms, fx_left=-80.0)))
+        pub.publish(to_msg(state(ms, fx_left=-80.0)))
         assert spin_until(lambda n=ms: len(phases) == n + 1)
     assert [p.phase for p in phases] == [int(Phase.DS)] * 8
     flagged = [(p.stamp_nanosec // 1_000_000, p.contact_event, p.contact_event_left) for p in phases
@@ -56,7 +56,7 @@ def test_a_slip_goes_out_on_the_phase_and_is_counted(graph):
 def test_a_fall_is_reported_once(graph):
     node, pub, phases, _, spin_until = graph
     for ms in range(3):
-        pub.publish(encode(state(ms, fx_left=-20.0, hip_z_m=0.3)))
+        pub.publish(to_msg(state(ms, fx_left=-20.0, hip_z_m=0.3)))
         assert spin_until(lambda n=ms: len(phases) == n + 1)
     assert [p.contact_event for p in phases] == [int(ContactKind.FALL), 0, 0]
     assert node.contact.counts[(ContactKind.FALL, "left")] == 1

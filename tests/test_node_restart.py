@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 from conftest import stop_process
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
 from gait.params import GaitParams, RobotParams
 from gait.planner import StepPlanner
 from msgs_py.joints import decode_joint_command
-from msgs_py.records import WalkerPhase, WalkerState, encode
+from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState
 from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, STATE
+from msgs_py.typed import message_class, to_msg
 from nodes.energy_planner import plan_record
 
 
@@ -33,13 +33,14 @@ def _start(repo_root):
 @pytest.mark.slow  # starts the node process twice
 def test_kick_controller_restart_recovers(repo_root, ros):
     probe = ros.node
-    plan_pub = probe.create_publisher(Float64MultiArray, PLAN, PLAN_QOS)  # transient local: for late joiners
-    phase_pub = probe.create_publisher(Float64MultiArray, PHASE, CONTROL_QOS)
-    state_pub = probe.create_publisher(Float64MultiArray, STATE, CONTROL_QOS)
+    # transient local: for late joiners
+    plan_pub = probe.create_publisher(message_class(WalkerPlan), PLAN, PLAN_QOS)
+    phase_pub = probe.create_publisher(message_class(WalkerPhase), PHASE, CONTROL_QOS)
+    state_pub = probe.create_publisher(message_class(WalkerState), STATE, CONTROL_QOS)
     cmds = []
     probe.create_subscription(JointState, JOINT_COMMANDS, lambda m: cmds.append(decode_joint_command(m)),
                               CONTROL_QOS)
-    plan_pub.publish(encode(_plan_record()))
+    plan_pub.publish(to_msg(_plan_record()))
     t = [100.0]
 
     def stream_until(cond, timeout=30.0):
@@ -47,8 +48,8 @@ def test_kick_controller_restart_recovers(repo_root, ros):
         while time.monotonic() < end and not cond():
             t[0] += 0.01
             sec, nsec = int(t[0]), round((t[0] % 1) * 1e9)
-            phase_pub.publish(encode(WalkerPhase(stamp_sec=sec, stamp_nanosec=nsec, phase=0)))
-            state_pub.publish(encode(WalkerState(stamp_sec=sec, stamp_nanosec=nsec, x_p_m=-0.14, z_p_m=0.46,
+            phase_pub.publish(to_msg(WalkerPhase(stamp_sec=sec, stamp_nanosec=nsec, phase=0)))
+            state_pub.publish(to_msg(WalkerState(stamp_sec=sec, stamp_nanosec=nsec, x_p_m=-0.14, z_p_m=0.46,
                                                  dx_p_mps=0.5)))
             ros.executor.spin_once(timeout_sec=0.01)
         return cond()

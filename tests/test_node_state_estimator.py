@@ -2,13 +2,13 @@
 
 import pytest
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
 from gait.contact import leg_force
 from gait.params import EstimatorParams, RobotParams
 from msgs_py.joints import JointSample, encode_joint_state
-from msgs_py.records import WalkerState, decode
+from msgs_py.records import WalkerState
 from msgs_py.topics import CONTROL_QOS, JOINT_STATES, STATE
+from msgs_py.typed import from_msg, message_class
 from nodes.state_estimator import StateEstimatorNode
 
 POS = {"boom_x": 1.0, "boom_z": 0.45, "boom_pitch": 0.0, "left_hip": 0.2, "right_hip": -0.2, "left_leg": 0.0,
@@ -19,8 +19,8 @@ POS = {"boom_x": 1.0, "boom_z": 0.45, "boom_pitch": 0.0, "left_hip": 0.2, "right
 def graph(ros):
     node = ros.add(StateEstimatorNode(context=ros.context))
     states = []
-    ros.node.create_subscription(Float64MultiArray, STATE,
-                                 lambda m: states.append(decode(WalkerState, m, STATE)), CONTROL_QOS)
+    ros.node.create_subscription(message_class(WalkerState), STATE,
+                                 lambda m: states.append(from_msg(WalkerState, m, STATE)), CONTROL_QOS)
     pub = ros.node.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
     assert ros.spin_until(lambda: pub.get_subscription_count() and node.count_subscribers(STATE))
     return node, pub, states, ros.spin_until

@@ -5,14 +5,14 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
 from gait.params import RobotParams
 from gait.phase import Phase
 from gait.swing import swing_target
 from msgs_py.joints import decode_joint_command
-from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState, encode
+from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState
 from msgs_py.topics import CONTROL_QOS, JOINT_COMMANDS, PHASE, PLAN, PLAN_QOS, STATE
+from msgs_py.typed import message_class, to_msg
 from nodes.swing_generator import SwingGenerator
 
 TABLE_IV = {"m_p_kg": 10.0, "m_a_kg": 1.0, "l0_m": 0.5, "leg_min_m": 0.3, "leg_max_m": 0.6,
@@ -26,8 +26,9 @@ def graph(ros):
     cmds = []
     ros.node.create_subscription(JointState, JOINT_COMMANDS, lambda m: cmds.append(decode_joint_command(m)),
                                  CONTROL_QOS)
-    pubs = {t: ros.node.create_publisher(Float64MultiArray, t, q)
-            for t, q in ((STATE, CONTROL_QOS), (PHASE, CONTROL_QOS), (PLAN, PLAN_QOS))}
+    pubs = {t: ros.node.create_publisher(message_class(cls), t, q)
+            for t, cls, q in ((STATE, WalkerState, CONTROL_QOS), (PHASE, WalkerPhase, CONTROL_QOS),
+                              (PLAN, WalkerPlan, PLAN_QOS))}
     assert ros.spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()))
     return node, pubs, cmds, ros.spin_until
 
@@ -38,10 +39,10 @@ STATE_MSG = WalkerState(stamp_sec=9, stamp_nanosec=5, stance_left=True, x_p_m=0.
 
 def test_single_support_commands_the_swing_leg(graph):
     node, pubs, cmds, spin_until = graph
-    pubs[PLAN].publish(encode(PLAN_MSG))
+    pubs[PLAN].publish(to_msg(PLAN_MSG))
     assert spin_until(lambda: node.plan is not None)
-    pubs[STATE].publish(encode(STATE_MSG))
-    pubs[PHASE].publish(encode(WalkerPhase(stamp_sec=9, stamp_nanosec=5, phase=int(Phase.SS_II))))
+    pubs[STATE].publish(to_msg(STATE_MSG))
+    pubs[PHASE].publish(to_msg(WalkerPhase(stamp_sec=9, stamp_nanosec=5, phase=int(Phase.SS_II))))
     assert spin_until(lambda: cmds)
     assert node.phase == Phase.SS_II
     cmd = cmds[-1]
@@ -60,10 +61,10 @@ def test_single_support_commands_the_swing_leg(graph):
 
 def test_double_support_hips_are_limp(graph):
     node, pubs, cmds, spin_until = graph
-    pubs[PLAN].publish(encode(PLAN_MSG))
+    pubs[PLAN].publish(to_msg(PLAN_MSG))
     assert spin_until(lambda: node.plan is not None)
-    pubs[PHASE].publish(encode(WalkerPhase(stamp_sec=9, stamp_nanosec=5, phase=int(Phase.DS))))
-    pubs[STATE].publish(encode(STATE_MSG))  # the other order: the pair still meets
+    pubs[PHASE].publish(to_msg(WalkerPhase(stamp_sec=9, stamp_nanosec=5, phase=int(Phase.DS))))
+    pubs[STATE].publish(to_msg(STATE_MSG))  # the other order: the pair still meets
     assert spin_until(lambda: cmds)
     assert node.phase == Phase.DS
     assert cmds[-1].effort == {"left_hip": 0.0, "right_hip": 0.0} and not cmds[-1].position

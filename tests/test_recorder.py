@@ -19,13 +19,15 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
+from walker_interfaces.msg import TrialInfo
 
 from msgs_py.joints import JointSample, encode_joint_state
-from msgs_py.records import WalkerState, encode
+from msgs_py.records import WalkerState
 from msgs_py.topics import CONTROL_QOS, DIAGNOSTICS, DIAGNOSTICS_QOS, STATE
+from msgs_py.typed import message_class, to_msg
 from trials.bag import TRIAL_INFO_TOPIC, read_bag
 from trials.recorder import subscribes as recorder_subscribes
+from trials.trial import trial_info_msg
 
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -78,9 +80,9 @@ def stream(ros):
     /walker/state (best effort) and the trial info published to a recorder, and what it reports."""
     probe = ros.node
     pubs = {"js": probe.create_publisher(JointState, "/joint_states", RELIABLE),
-            "state": probe.create_publisher(Float64MultiArray, STATE, CONTROL_QOS),
-            "info": probe.create_publisher(String, TRIAL_INFO_TOPIC, LATCHED)}
-    pubs["info"].publish(String(data=json.dumps({"robot": "synthetic", "target_speed": 0.3})))
+            "state": probe.create_publisher(message_class(WalkerState), STATE, CONTROL_QOS),
+            "info": probe.create_publisher(TrialInfo, TRIAL_INFO_TOPIC, LATCHED)}
+    pubs["info"].publish(trial_info_msg(json.dumps({"robot": "synthetic", "target_speed": 0.3})))
     sent = {"js": [], "state": []}
     counts = RecorderCounts(ros)
 
@@ -96,7 +98,7 @@ def stream(ros):
             sec, nsec = 50 + k // 1000, (k % 1000) * 1_000_000
             pubs["js"].publish(encode_joint_state(JointSample(sec, nsec, {"left_hip": 0.001 * k},
                                                               {"left_hip": 0.0})))
-            pubs["state"].publish(encode(WalkerState(stamp_sec=sec, stamp_nanosec=nsec, x_p_m=0.001 * k)))
+            pubs["state"].publish(to_msg(WalkerState(stamp_sec=sec, stamp_nanosec=nsec, x_p_m=0.001 * k)))
             sent["js"].append((sec, nsec))
             ros.executor.spin_once(timeout_sec=1.0 / rate_hz)  # the pace, not a wait for anything
             if acked and len(sent["js"]) % 50 == 0:
@@ -147,7 +149,7 @@ def test_a_recording_opens_with_rosbags_and_mcap(repo_root, tmp_path, stream):
         schemas = {c.topic: reader.get_summary().schemas[c.schema_id].name
                    for c in reader.get_summary().channels.values()}
     assert counts["/joint_states"] == 300 and counts[STATE] == 300  # a control stream: reliable, all
-    assert counts[TRIAL_INFO_TOPIC] == 1 and schemas[STATE] == "std_msgs/msg/Float64MultiArray"
+    assert counts[TRIAL_INFO_TOPIC] == 1 and schemas[STATE] == "walker_interfaces/msg/WalkerState"
     _, info = read_bag(out)
     assert info["trial"]["robot"] == "synthetic" and not info["recovered"]
 

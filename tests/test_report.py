@@ -1,5 +1,7 @@
-"""walker report on bags: figures equal the stream they came from; a bag missing topics says so."""
+"""walker report on bags: figures equal the stream they came from; a bag missing topics says so; bags of
+the labelled arrays the graph recorded before the typed messages (every version of them) still report."""
 
+import dataclasses
 import json
 import math
 
@@ -10,13 +12,20 @@ from std_msgs.msg import String
 
 from gait.phase import Phase
 from gait.steps import StepLog
-from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState, encode
+from msgs_py import labelled
+from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState
+from msgs_py.typed import to_msg, type_name
 from trials.bag import TRIAL_INFO_TOPIC, BagWriter, qos_of
 from trials.report import report
+from trials.trial import trial_info_msg
 
-TYPES = {"/walker/phase": "std_msgs/msg/Float64MultiArray", "/walker/state": "std_msgs/msg/Float64MultiArray",
-         "/walker/energy": "std_msgs/msg/Float64MultiArray", "/odom": "nav_msgs/msg/Odometry",
-         TRIAL_INFO_TOPIC: "std_msgs/msg/String"}
+RECORDS = {"/walker/phase": WalkerPhase, "/walker/state": WalkerState, "/walker/energy": EnergyStatus}
+#: topic -> its type, in the bags of today (typed) and of before 2026-12-20 (labelled)
+TYPES = {"typed": {**{t: type_name(c) for t, c in RECORDS.items()}, "/odom": "nav_msgs/msg/Odometry",
+                   TRIAL_INFO_TOPIC: "walker_interfaces/msg/TrialInfo"},
+         "labelled": {**dict.fromkeys(RECORDS, labelled.TYPE), "/odom": "nav_msgs/msg/Odometry",
+                      TRIAL_INFO_TOPIC: "std_msgs/msg/String"}}
+BOTH = pytest.mark.parametrize("fmt", ["typed", "labelled"])
 
 
 def synthetic_walk(n_steps=6, period_ms=600):
@@ -32,25 +41,33 @@ def synthetic_walk(n_steps=6, period_ms=600):
     return out
 
 
-def write_bag(path, samples, topics=tuple(TYPES), info=None, transform=None):
-    """``transform(topic, k, msg) -> msg`` edits each encoded walker record (sample ``k``) before it is
-    written."""
+def write_bag(path, samples, topics=tuple(TYPES["typed"]), info=None, transform=None, fmt="typed",
+              edit=None):
+    """A bag of ``samples`` in format ``fmt`` (typed: today's; labelled: before 2026-12-20).
+    ``transform(topic, k, record) -> record`` edits each walker record (sample ``k``) before it is encoded;
+    ``edit(topic, k, msg) -> msg`` each encoded labelled array (the older schemas)."""
     bag = BagWriter(path)
     for t in topics:
-        bag.add_topic(t, TYPES[t], [qos_of(False, False)])
+        bag.add_topic(t, TYPES[fmt][t], [qos_of(False, False)])
     if info is not None and TRIAL_INFO_TOPIC in topics:
-        bag.write(TRIAL_INFO_TOPIC, 0, serialize_message(String(data=json.dumps(info))))
+        details = json.dumps(info)
+        bag.write(TRIAL_INFO_TOPIC, 0, serialize_message(
+            trial_info_msg(details) if fmt == "typed" else String(data=details)))
+    encode = to_msg if fmt == "typed" else labelled.encode
     for k, sec, nsec, phase, vx, foot, energy in samples:
         t_ns = k * 1_000_000 + 1
         stamp = {"stamp_sec": sec, "stamp_nanosec": nsec}
-        recs = {"/walker/phase": encode(WalkerPhase(**stamp, phase=int(phase))),
-                "/walker/state": encode(WalkerState(**stamp, stance_foot_x_m=foot)),
-                "/walker/energy": encode(EnergyStatus(**stamp, energy_j=energy))}
+        recs = {"/walker/phase": WalkerPhase(**stamp, phase=int(phase)),
+                "/walker/state": WalkerState(**stamp, stance_foot_x_m=foot),
+                "/walker/energy": EnergyStatus(**stamp, energy_j=energy)}
+        if transform is not None:
+            recs = {t: transform(t, k, r) for t, r in recs.items()}
+        recs = {t: encode(r) for t, r in recs.items()}
+        if edit is not None:
+            recs = {t: edit(t, k, m) for t, m in recs.items()}
         odom = Odometry()
         odom.header.stamp.sec, odom.header.stamp.nanosec = sec, nsec
         odom.twist.twist.linear.x = vx
-        if transform is not None:
-            recs = {t: transform(t, k, m) for t, m in recs.items()}
         recs["/odom"] = odom
         for topic in ("/walker/state", "/odom", "/walker/energy", "/walker/phase"):  # phase last, as live
             if topic in topics:
@@ -65,9 +82,11 @@ def expected_steps(samples):
     return log.steps
 
 
-def test_report_steps_equal_the_stream(tmp_path):
+@BOTH
+def test_report_steps_equal_the_stream(tmp_path, fmt):
     samples = synthetic_walk()
-    write_bag(tmp_path / "bag", samples, info={"robot": "synthetic", "target_speed": 0.3, "pushes": []})
+    write_bag(tmp_path / "bag", samples, info={"robot": "synthetic", "target_speed": 0.3, "pushes": []},
+              fmt=fmt)
     summary, files = report(tmp_path / "bag", tmp_path / "out")
     want = expected_steps(samples)
     assert [s["midstance_speed"] for s in summary["steps"]] == [s.midstance_speed for s in want]
@@ -88,7 +107,7 @@ def _older(topic, k, msg):
     cls = {"/walker/state": WalkerState, "/walker/phase": WalkerPhase}.get(topic)
     if cls is None:
         return msg
-    (label, n), = cls.OLDER.items()
+    (label, n), = labelled.OLDER[cls].items()
     msg.layout.dim = [type(msg.layout.dim[0])(label=label, size=n, stride=n)] + list(msg.layout.dim[1:n + 1])
     msg.data = list(msg.data)[:n]
     return msg
@@ -96,22 +115,22 @@ def _older(topic, k, msg):
 
 def test_a_bag_of_the_older_schemas_reports_the_same_steps(tmp_path):
     samples = synthetic_walk()
-    write_bag(tmp_path / "bag", samples, transform=_older)
+    write_bag(tmp_path / "bag", samples, fmt="labelled", edit=_older)
     summary, _ = report(tmp_path / "bag", tmp_path / "out")
     assert summary["malformed_messages"] == {} and summary["contact_events"] == []
     assert [s["midstance_speed"] for s in summary["steps"]] == [s.midstance_speed
                                                                 for s in expected_steps(samples)]
 
 
-def test_the_report_lists_the_contact_events(tmp_path):
-    def slip_at_1234(topic, k, msg):
+@BOTH
+def test_the_report_lists_the_contact_events(tmp_path, fmt):
+    def slip_at_1234(topic, k, record):
         if topic == "/walker/phase" and k in (1234, 2500):
-            labels = [d.label for d in msg.layout.dim[1:]]
-            msg.data[labels.index("contact_event")] = 1.0 if k == 1234 else 2.0
-            msg.data[labels.index("contact_event_left")] = 1.0 if k == 1234 else 0.0
-        return msg
+            return dataclasses.replace(record, contact_event=1 if k == 1234 else 2,
+                                       contact_event_left=k == 1234)
+        return record
 
-    write_bag(tmp_path / "bag", synthetic_walk(), transform=slip_at_1234)
+    write_bag(tmp_path / "bag", synthetic_walk(), transform=slip_at_1234, fmt=fmt)
     summary, _ = report(tmp_path / "bag", tmp_path / "out")
     assert summary["contact_events"] == [{"t": 1.234, "kind": "slip", "leg": "left"},
                                          {"t": 2.5, "kind": "early_liftoff", "leg": "right"}]
@@ -131,9 +150,10 @@ def test_a_bag_missing_topics_reports_what_it_can(tmp_path):
     assert (tmp_path / "out" / "phases.png").exists() and not (tmp_path / "out" / "energy.png").exists()
 
 
-def test_report_on_a_killed_recording(tmp_path):
+@BOTH
+def test_report_on_a_killed_recording(tmp_path, fmt):
     samples = synthetic_walk(3)
-    write_bag(tmp_path / "bag", samples)
+    write_bag(tmp_path / "bag", samples, fmt=fmt)
     (tmp_path / "bag" / "metadata.yaml").unlink()  # what SIGKILL leaves
     mcap = tmp_path / "bag" / "bag.mcap"
     mcap.write_bytes(mcap.read_bytes()[:-4000])  # and a torn end
@@ -150,10 +170,10 @@ def test_report_of_a_path_without_a_bag_is_a_clear_error(tmp_path):
 def test_a_split_recording_reads_back_whole(tmp_path):
     samples = synthetic_walk(3)
     bag = BagWriter(tmp_path / "bag", split_duration_s=0.5)
-    bag.add_topic("/walker/phase", TYPES["/walker/phase"], [qos_of(False, False)])
+    bag.add_topic("/walker/phase", TYPES["typed"]["/walker/phase"], [qos_of(False, False)])
     for k, sec, nsec, phase, *_ in samples:
         bag.write("/walker/phase", k * 1_000_000, serialize_message(
-            encode(WalkerPhase(stamp_sec=sec, stamp_nanosec=nsec, phase=int(phase)))))
+            to_msg(WalkerPhase(stamp_sec=sec, stamp_nanosec=nsec, phase=int(phase)))))
     bag.close()
     assert [p.name for p in bag.paths] == ["bag", "bag_1", "bag_2", "bag_3"]  # 1.8 s in 0.5 s pieces
     assert all((p / "metadata.yaml").is_file() for p in bag.paths)

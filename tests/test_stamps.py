@@ -8,10 +8,12 @@ from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
 
-from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState, to_cdr
+from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState
 from msgs_py.stamps import StreamProgress, stamp_reader
 from msgs_py.topics import CLOCK, ENERGY, JOINT_COMMANDS, JOINT_STATES, ODOM, PHASE, STATE, STREAMS
+from msgs_py.typed import to_cdr, to_msg
 
 secs = st.integers(0, 2**31 - 1)
 nanosecs = st.integers(0, 999_999_999)
@@ -27,12 +29,20 @@ def test_a_header_stamp_is_read_from_the_serialized_message(sec, nanosec, frame)
 
 
 @given(secs, nanosecs)
-def test_the_clock_and_the_labelled_records_are_read_too(sec, nanosec):
+def test_the_clock_and_the_typed_records_are_read_too(sec, nanosec):
+    """A typed record's stamp is its first field: the same bytes as a header's stamp."""
     clock = Clock()
     clock.clock.sec, clock.clock.nanosec = sec, nanosec
     assert stamp_reader(CLOCK)(serialize_message(clock)) == sec * 10**9 + nanosec
+    header = Header()
+    header.stamp.sec, header.stamp.nanosec = sec, nanosec
     for topic, cls in ((STATE, WalkerState), (PHASE, WalkerPhase), (ENERGY, EnergyStatus)):
-        assert stamp_reader(topic)(to_cdr(cls(stamp_sec=sec, stamp_nanosec=nanosec))) == sec * 10**9 + nanosec
+        record = cls(stamp_sec=sec, stamp_nanosec=nanosec)
+        data = to_cdr(record)
+        assert data[:12] == serialize_message(header)[:12]
+        assert stamp_reader(topic)(data) == sec * 10**9 + nanosec
+        theirs = serialize_message(to_msg(record))  # rclpy's bytes
+        assert stamp_reader(topic)(theirs) == sec * 10**9 + nanosec
 
 
 def test_every_control_stream_has_a_reader_and_no_other_topic_does():

@@ -15,9 +15,10 @@ from std_msgs.msg import UInt8MultiArray
 from test_recorder import RELIABLE, RecorderCounts, all_acked, start_recorder
 
 from msgs_py.joints import joint_state_cdr
-from msgs_py.records import WalkerState, to_cdr
+from msgs_py.records import WalkerState
 from msgs_py.tap import TAP, TAP_QOS, TAP_TOPICS, TapBatch, TapError, pack, unpack
 from msgs_py.topics import STATE
+from msgs_py.typed import from_msg, to_cdr, type_name
 from trials.bag import read_bag
 from trials.recorder import subscribes as recorder_subscribes
 
@@ -75,6 +76,7 @@ def test_the_recorder_takes_the_tap_and_records_each_message_once(repo_root, tmp
         states = [WalkerState(stamp_sec=70, stamp_nanosec=k, x_p_m=0.01 * k) for k in range(20)]
         for k in range(50, 150):
             kept.append((0, time.time_ns(), _js(k)[1]))
+        assert TOPICS[2] == (STATE, type_name(WalkerState))  # the tap carries the states typed
         kept += [(2, time.time_ns(), to_cdr(s)) for s in states]
         for start in range(0, len(kept), 40):  # a few batches
             tap.publish(pack(TOPICS, kept[start:start + 40]))
@@ -91,9 +93,9 @@ def test_the_recorder_takes_the_tap_and_records_each_message_once(repo_root, tmp
     messages, _ = read_bag(out, ["/joint_states", "/walker/state"])
     assert joint_state_stamps(messages) == [_js(k)[0] for k in range(150)]
     tapped = [m for m in messages if m.topic == "/walker/state"]
-    assert [m.msgtype for m in tapped] == ["std_msgs/msg/Float64MultiArray"] * 20
-    assert [m.msg.layout.dim[0].label for m in tapped] == ["walker_state/2"] * 20
-    assert [float(m.msg.data[3]) for m in tapped] == [s.x_p_m for s in states]  # x_p_m, the 4th field
+    assert [m.msgtype for m in tapped] == ["walker_interfaces/msg/WalkerState"] * 20
+    assert [m.msg.x_p_m for m in tapped] == [s.x_p_m for s in states]
+    assert [from_msg(WalkerState, m.msg, STATE) for m in tapped] == states  # every field, the stamp too
 
 
 class FakeClock:

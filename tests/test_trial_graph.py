@@ -8,6 +8,7 @@ import sys
 import pytest
 import yaml
 from conftest import cpu_hog, stop_process
+from test_bag_schemas import assert_decodes_from_the_bag_alone
 
 pytestmark = pytest.mark.slow  # every test runs a trial: the bridge, the graph and the recorder as processes
 
@@ -65,6 +66,25 @@ def test_the_robot_walks_through_the_multiprocess_graph(repo_root, tmp_path):
     summary = json.loads((tmp_path / "t" / "report" / "summary.json").read_text())
     assert summary["steps"] == report["steps"] and not summary["missing_topics"]
     assert (tmp_path / "t" / "report" / "speed_per_step.png").stat().st_size > 0
+    # every walker topic decodes from the bag alone, with the .msg files' field names (issue 18)
+    decoded = assert_decodes_from_the_bag_alone(bag, repo_root)
+    assert {"/walker/state", "/walker/phase", "/walker/plan", "/walker/energy", "/walker/steps",
+            "/walker/trial_info"} <= set(decoded)
+    # /walker/steps (the kick controller's StepSummary, one per finished step) has the trial's figures --
+    # all but the midstance speed, which it takes from the estimated state where the trial reads /odom
+    from trials.bag import read_bag
+
+    messages, info = read_bag(bag, ["/walker/steps"])
+    assert info["trial"]["target_speed"] == 0.3
+    summaries = [m.msg for m in messages if m.topic == "/walker/steps"]
+    assert [m.index for m in summaries] == list(range(len(report["steps"]) - 1))  # the last is running
+    for m in summaries:
+        want = report["steps"][m.index]
+        assert m.period_s == pytest.approx(want["period"], abs=1e-9)
+        assert m.kick_work_j == pytest.approx(want["kick_work_j"], abs=1e-9)
+        assert m.energy_ss_ii_j == pytest.approx(want["energy"]["SS_II"], abs=1e-9)
+        assert m.target_speed_mps == 0.3 and abs(m.midstance_speed_mps - want["midstance_speed"]) < 0.03
+        assert m.index == 0 or m.stride_m == pytest.approx(want["step_length"], abs=1e-9)
 
 
 def test_a_composed_trial_walks_as_the_separate_graph_and_records_through_the_tap(repo_root, tmp_path):
@@ -86,7 +106,7 @@ def test_a_composed_trial_walks_as_the_separate_graph_and_records_through_the_ta
         types = {c.topic: c.msgtype for c in reader.connections}
         counts = {t: sum(c.msgcount for c in reader.connections if c.topic == t) for t in types}
     assert types["/joint_states"] == "sensor_msgs/msg/JointState"
-    assert types["/walker/state"] == "std_msgs/msg/Float64MultiArray"
+    assert types["/walker/state"] == "walker_interfaces/msg/WalkerState"
     assert "/walker/tap" not in types
     assert counts["/joint_states"] >= 3000 and counts["/walker/phase"] >= 2900  # 1 kHz, 3 s
     assert counts["/joint_commands"] >= 2 * 2900  # both controllers, every sample
@@ -109,8 +129,8 @@ def sample_stamps_ms(bag) -> dict[str, set[int]]:
             ns = stamp.sec * 10**9 + stamp.nanosec
         elif hasattr(m.msg, "clock"):
             ns, source = m.msg.clock.sec * 10**9 + m.msg.clock.nanosec, ""
-        else:  # a labelled record: stamp_sec, stamp_nanosec first
-            ns, source = int(m.msg.data[0]) * 10**9 + int(m.msg.data[1]), ""
+        else:  # a walker record: its stamp first
+            ns, source = m.msg.stamp.sec * 10**9 + m.msg.stamp.nanosec, ""
         key = f"{m.topic} {source}" if m.topic == JOINT_COMMANDS else m.topic
         out.setdefault(key, set()).add(round(ns / 1e6))
     return out

@@ -9,6 +9,11 @@ after a SIGKILL everything up to the last flush is on disk. Splitting: past ``sp
 ``split_duration_s`` the bag is closed and the next one opened as a sibling directory
 ``<out>_1``, ``<out>_2``, ... (each a complete bag).
 
+Message types: ROS 2 Jazzy's own come with rosbags' type store; any other (walker_interfaces) is read
+from its ``.msg`` file in its package's share directory (the ament index) when a topic of it is added,
+and the MCAP schema of every topic holds the full ros2msg definition (with its dependencies), so the bag
+decodes without the package. Reading registers each such type from the bag's own schema.
+
 Reading (:func:`read_bag`): a complete bag (``metadata.yaml`` present) through rosbags' reader; without
 ``metadata.yaml`` (the recorder was killed) the ``.mcap`` files are read record by record with the
 ``mcap`` library until the truncated end. ``ros2 bag reindex <dir>`` on a full ROS install rebuilds the
@@ -25,17 +30,39 @@ from pathlib import Path
 
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from msgs_py.topics import TRIAL_INFO
 
-__all__ = ["TRIAL_INFO_KEY", "TRIAL_INFO_TOPIC", "TYPESTORE", "BagMessage", "BagWriter", "qos_of", "read_bag",
-           "trial_info"]
+__all__ = ["TRIAL_INFO_KEY", "TRIAL_INFO_TOPIC", "BagMessage", "BagWriter", "message_definition", "qos_of",
+           "read_bag", "trial_info", "trial_info_json"]
 
-TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 TRIAL_INFO_KEY = "intermittent_walker.trial"  # custom_data key of the trial metadata (JSON)
-TRIAL_INFO_TOPIC = TRIAL_INFO  # std_msgs/String JSON, transient local: survives a SIGKILL
+#: walker_interfaces/TrialInfo (its details_json the whole metadata), transient local: survives a SIGKILL.
+#: Bags recorded before 2026-12-20 hold a std_msgs/String of the JSON there.
+TRIAL_INFO_TOPIC = TRIAL_INFO
 _ZERO = QosTime(0, 0)
+
+
+def message_definition(msgtype: str) -> str:
+    """The ``.msg`` text of ``msgtype`` (``pkg/msg/Name``) from its package's share directory, found
+    through the ament index (AMENT_PREFIX_PATH); KeyError naming the type if it is not installed."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+    pkg, kind, name = msgtype.split("/")
+    try:
+        path = Path(get_package_share_directory(pkg)) / kind / f"{name}.{kind}"
+    except PackageNotFoundError:
+        raise KeyError(f"message type {msgtype}: package {pkg} is not in the ament index "
+                       "(AMENT_PREFIX_PATH)") from None
+    if not path.is_file():
+        raise KeyError(f"message type {msgtype}: no {path}")
+    return path.read_text()
+
+
+def _register(store, msgtype: str, text: str) -> None:
+    """Register ``msgtype`` (and the types its definition carries along) in a rosbags type store."""
+    store.register(get_types_from_msg(text, msgtype))
 
 
 def qos_of(reliable: bool, transient_local: bool, depth: int = 1) -> Qos:
@@ -62,6 +89,7 @@ class BagWriter:
         self._bytes = 0
         self._first_ns: int | None = None
         self.messages = 0
+        self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self._open()
 
     def _open(self) -> None:
@@ -78,16 +106,23 @@ class BagWriter:
             self._connect(topic, msgtype, qos)
 
     def _connect(self, topic: str, msgtype: str, qos: Sequence[Qos]) -> None:
-        self._conns[topic] = self._writer.add_connection(topic, msgtype, typestore=TYPESTORE,
+        self._conns[topic] = self._writer.add_connection(topic, msgtype, typestore=self.typestore,
                                                          offered_qos_profiles=list(qos))
 
     def add_topic(self, topic: str, msgtype: str, qos: Sequence[Qos] = ()) -> None:
         """Register a topic (``msgtype`` like ``sensor_msgs/msg/JointState``); KeyError if the type is
-        not one of ROS 2 Jazzy's."""
-        if msgtype not in TYPESTORE.types:
-            raise KeyError(f"{topic}: message type {msgtype} is not in the ROS 2 Jazzy type store")
+        neither one of ROS 2 Jazzy's nor installed (:func:`message_definition`)."""
+        if msgtype not in self.typestore.types:
+            try:
+                _register(self.typestore, msgtype, message_definition(msgtype))
+            except KeyError as err:
+                raise KeyError(f"{topic}: {err.args[0]}") from None
         self._topics[topic] = (msgtype, tuple(qos))
         self._connect(topic, msgtype, qos)
+
+    def msgtype(self, topic: str) -> str:
+        """The message type ``topic`` was added with."""
+        return self._topics[topic][0]
 
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
         if self._first_ns is None:
@@ -150,28 +185,42 @@ def read_bag(path: str | Path, topics: Sequence[str] | None = None) -> tuple[lis
         dirs, files = _bag_dirs(path), []
     out: list[BagMessage] = []
     info: dict = {"recovered": False, "trial": None}
+    store = get_typestore(Stores.ROS2_JAZZY)  # this bag's: its own types are registered from its schemas
     wanted = set(topics) if topics else None
     for d in dirs:
         if (d / "metadata.yaml").is_file():
-            out += _read_complete(d, wanted, info)
+            out += _read_complete(d, wanted, info, store)
         else:
             files += sorted(d.glob("*.mcap"))
             if not files:
                 raise FileNotFoundError(f"{d}: neither metadata.yaml nor an .mcap file")
     for f in files:
-        out += _read_stream(f, wanted, info)
+        out += _read_stream(f, wanted, info, store)
     out.sort(key=lambda m: m.timestamp_ns)
     if info["trial"] is None:
         for m in out:
             if m.topic == TRIAL_INFO_TOPIC:
-                info["trial"] = json.loads(m.msg.data)
+                info["trial"] = json.loads(trial_info_json(m.msg))
                 break
     info["topics"] = sorted({m.topic for m in out})
     return out, info
 
 
+def _deserializer(store, msgtype: str, definition: str | None):
+    """``deserialize(cdr)`` for ``msgtype``, registered from the bag's own ``definition`` when the store
+    does not have it; None when it cannot be (the topic is then left out)."""
+    if msgtype not in store.types:
+        if not definition:
+            return None
+        try:
+            _register(store, msgtype, definition)
+        except Exception:  # rosbags raises its own errors for a definition it cannot parse
+            return None
+    return lambda raw: store.deserialize_cdr(raw, msgtype)
 
-def _read_complete(path: Path, wanted, info: dict) -> list[BagMessage]:
+
+
+def _read_complete(path: Path, wanted, info: dict, store) -> list[BagMessage]:
     import yaml
     from rosbags.rosbag2 import Reader
 
@@ -181,14 +230,15 @@ def _read_complete(path: Path, wanted, info: dict) -> list[BagMessage]:
     with Reader(path) as reader:
         if TRIAL_INFO_KEY in custom and info["trial"] is None:
             info["trial"] = json.loads(custom[TRIAL_INFO_KEY])
-        conns = [c for c in reader.connections if wanted is None or c.topic in wanted
-                 or c.topic == TRIAL_INFO_TOPIC]
-        for conn, t, raw in reader.messages(connections=conns):
-            out.append(BagMessage(conn.topic, conn.msgtype, t, TYPESTORE.deserialize_cdr(raw, conn.msgtype)))
+        conns = {c.id: (c, _deserializer(store, c.msgtype, c.msgdef.data)) for c in reader.connections
+                 if wanted is None or c.topic in wanted or c.topic == TRIAL_INFO_TOPIC}
+        readable = [c for c, read in conns.values() if read is not None]
+        for conn, t, raw in reader.messages(connections=readable):
+            out.append(BagMessage(conn.topic, conn.msgtype, t, conns[conn.id][1](raw)))
     return out
 
 
-def _read_stream(path: Path, wanted, info: dict) -> list[BagMessage]:
+def _read_stream(path: Path, wanted, info: dict, store) -> list[BagMessage]:
     """A (possibly truncated) MCAP file, record by record with the ``mcap`` library."""
     from mcap.exceptions import McapError
     from mcap.stream_reader import StreamReader
@@ -200,14 +250,14 @@ def _read_stream(path: Path, wanted, info: dict) -> list[BagMessage]:
 
     def handle(rec) -> None:
         if isinstance(rec, Schema):
-            schemas[rec.id] = rec.name
+            schemas[rec.id] = (rec.name, rec.data.decode() if rec.encoding == "ros2msg" else None)
         elif isinstance(rec, Channel):
-            channels[rec.id] = (rec.topic, schemas.get(rec.schema_id, ""))
+            msgtype, definition = schemas.get(rec.schema_id, ("", None))
+            channels[rec.id] = (rec.topic, msgtype, _deserializer(store, msgtype, definition))
         elif isinstance(rec, Message) and rec.channel_id in channels:
-            topic, msgtype = channels[rec.channel_id]
-            if wanted is None or topic in wanted or topic == TRIAL_INFO_TOPIC:
-                out.append(BagMessage(topic, msgtype, rec.log_time,
-                                      TYPESTORE.deserialize_cdr(rec.data, msgtype)))
+            topic, msgtype, read = channels[rec.channel_id]
+            if read is not None and (wanted is None or topic in wanted or topic == TRIAL_INFO_TOPIC):
+                out.append(BagMessage(topic, msgtype, rec.log_time, read(rec.data)))
 
     with path.open("rb") as f:
         try:
@@ -221,6 +271,13 @@ def _read_stream(path: Path, wanted, info: dict) -> list[BagMessage]:
 
 def iter_topics(messages: Sequence[BagMessage], topic: str) -> Iterator[BagMessage]:
     return (m for m in messages if m.topic == topic)
+
+
+def trial_info_json(msg) -> str:
+    """The metadata JSON of a ``/walker/trial_info`` message: a walker_interfaces/TrialInfo's
+    ``details_json``, or an older bag's std_msgs/String."""
+    details = getattr(msg, "details_json", None)
+    return msg.data if details is None else details
 
 
 def trial_info(**fields) -> str:

@@ -53,7 +53,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from msgs_py.stamps import StreamProgress
 from msgs_py.tap import TAP_TOPICS, TapError, unpack
 from msgs_py.topics import RECORDED, TAP
-from trials.bag import TRIAL_INFO_KEY, TRIAL_INFO_TOPIC, BagWriter, qos_of
+from trials.bag import TRIAL_INFO_KEY, TRIAL_INFO_TOPIC, BagWriter, qos_of, trial_info_json
 from walker_config import ParamError, spec
 from walker_ros.node import WalkerNode
 from walker_ros.observer import ObserverAcks
@@ -267,10 +267,8 @@ class Recorder(WalkerNode):
             if self._intake is None:  # one callback per message: acknowledge here (else once per take)
                 self.acks.update()
             if topic == TRIAL_INFO_TOPIC:
-                from rosbags.typesys import Stores, get_typestore
-
-                msg = get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(data, "std_msgs/msg/String")
-                self.bag.custom_data[TRIAL_INFO_KEY] = msg.data
+                msg = self.bag.typestore.deserialize_cdr(data, self.bag.msgtype(topic))
+                self.bag.custom_data[TRIAL_INFO_KEY] = trial_info_json(msg)
         self._writers[topic] = on_message
         return on_message
 

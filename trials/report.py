@@ -43,7 +43,8 @@ from gait.phase import Event, Phase
 from gait.planner import GaitMode
 from gait.steps import StopWatch, mean_sd, steady_speeds
 from gait.terrain import Terrain
-from msgs_py.records import CodecError, EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, decode, stamp_ns
+from msgs_py import labelled
+from msgs_py.records import CodecError, stamp_ns
 from msgs_py.topics import (
     CMD_VEL,
     DIAGNOSTICS,
@@ -56,6 +57,7 @@ from msgs_py.topics import (
     STATE,
     TRIAL_INFO,
 )
+from msgs_py.typed import TOPICS, from_msg
 from trials.bag import read_bag
 from trials.matcher import StepMatcher
 from walker_config import from_mapping
@@ -70,20 +72,27 @@ NEEDED = {PHASE: "steps and phases", STATE: "steps and trajectories",
 GAP_MARGIN_PERIODS = 5
 
 
+#: the report's name of each record topic's series
+_SERIES = {PHASE: "phase", STATE: "state", ENERGY: "energy", PLAN: "plan"}
+
+
+def _record(m):
+    """The record of a bag message on a record topic: a typed message (msgs_py.typed), or the labelled
+    array of a bag recorded before them (msgs_py.labelled, any of its versions)."""
+    cls = TOPICS[m.topic]
+    if m.msgtype == labelled.TYPE:
+        return labelled.decode(cls, m.msg, m.topic, older=True)
+    return from_msg(cls, m.msg, m.topic)
+
+
 def _decode_all(messages):
-    """Typed records per topic; malformed ones counted."""
+    """Records per topic; malformed ones counted."""
     out = defaultdict(list)
     bad = defaultdict(int)
     for m in messages:
         try:
-            if m.topic == PHASE:
-                out["phase"].append((m.timestamp_ns, decode(WalkerPhase, m.msg, m.topic, older=True)))
-            elif m.topic == STATE:
-                out["state"].append((m.timestamp_ns, decode(WalkerState, m.msg, m.topic, older=True)))
-            elif m.topic == ENERGY:
-                out["energy"].append((m.timestamp_ns, decode(EnergyStatus, m.msg, m.topic)))
-            elif m.topic == PLAN:
-                out["plan"].append((m.timestamp_ns, decode(WalkerPlan, m.msg, m.topic, older=True)))
+            if m.topic in _SERIES:
+                out[_SERIES[m.topic]].append((m.timestamp_ns, _record(m)))
             elif m.topic in (ODOM, JOINT_STATES, JOINT_COMMANDS, DIAGNOSTICS, CMD_VEL):
                 out[m.topic].append((m.timestamp_ns, m.msg))
         except CodecError:

@@ -22,6 +22,7 @@ the graph first, the recorder last, so it has everything.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import subprocess
@@ -37,15 +38,16 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64, Float64MultiArray, String
+from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
+from walker_interfaces.msg import TrialInfo
 from walker_interfaces.srv import Push as PushSrv
 
 from gait.phase import Event, Phase
 from gait.planner import GaitMode
 from gait.steps import StopWatch
 from gait.terrain import Terrain
-from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, from_cdr, stamp_ns
+from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, stamp_ns
 from msgs_py.stamps import StreamProgress
 from msgs_py.tap import TAP_TOPICS
 from msgs_py.topics import (
@@ -68,6 +70,7 @@ from msgs_py.topics import (
     TRIAL_OBSERVED,
     USER_QOS,
 )
+from msgs_py.typed import from_cdr, message_class
 from trials.bag import trial_info
 from trials.batch import START_STANDING_AT_S, Push, TrialResult, TrialSchedule
 from trials.matcher import StepMatcher
@@ -190,9 +193,21 @@ def recorder_topics(cfg: GraphTrialConfig) -> tuple[str, ...]:
     return TRIAL_OBSERVED
 
 
+def trial_info_msg(details_json: str) -> TrialInfo:
+    """The ``/walker/trial_info`` message of a trial's metadata (trials.bag.trial_info): its main fields,
+    and all of it as ``details_json``."""
+    d = json.loads(details_json)
+    target = d.get("target_speed")
+    return TrialInfo(robot=str(d.get("robot", "")),
+                     target_speed_mps=math.nan if target is None else float(target),
+                     mode=str(d.get("mode", "")), package_version=str(d.get("package_version", "")),
+                     git_revision=str(d.get("git_revision", "")), start_time=str(d.get("start_time", "")),
+                     details_json=details_json)
+
+
 class TrialMonitor(Node):
     """This process's node in the trial's graph, on an executor of its own (``spinner``): it hears the
-    walker's streams into a StepMatcher (the record topics read raw, msgs_py.records.from_cdr: it takes
+    walker's streams into a StepMatcher (the record topics read raw, msgs_py.typed.from_cdr: it takes
     every sample of five streams and must keep up with the lockstep graph on a loaded machine), plays the
     schedule in sim time (pushes through the bridge's ``~/push``, ``/cmd_vel``, ``/walker/step_length``,
     the energy planner's ``~/start`` and ``~/stop``) and fills ``result``, the TrialResult of
@@ -226,17 +241,17 @@ class TrialMonitor(Node):
         self.schedule = TrialSchedule(cfg.pushes, cfg.speed_schedule, cfg.stride_schedule, start=cfg.start,
                                       start_at_s=cfg.start_at_s, stop_at_s=cfg.stop_at_s)
 
-        self.create_subscription(Float64MultiArray, STATE, self._on_state, deep, raw=True)
-        self.create_subscription(Float64MultiArray, ENERGY, self._on_energy, deep, raw=True)
+        self.create_subscription(message_class(WalkerState), STATE, self._on_state, deep, raw=True)
+        self.create_subscription(message_class(EnergyStatus), ENERGY, self._on_energy, deep, raw=True)
         self.create_subscription(Odometry, ODOM, self._on_odom, deep)
-        self.create_subscription(Float64MultiArray, PHASE, self._on_phase, deep, raw=True)
-        self.create_subscription(Float64MultiArray, PLAN, self._on_plan, PLAN_QOS, raw=True)
+        self.create_subscription(message_class(WalkerPhase), PHASE, self._on_phase, deep, raw=True)
+        self.create_subscription(message_class(WalkerPlan), PLAN, self._on_plan, PLAN_QOS, raw=True)
         self.create_subscription(Clock, CLOCK, self._on_clock, deep)
         self.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on_diagnostics, DIAGNOSTICS_QOS)
         self.cmd_vel = self.create_publisher(Twist, CMD_VEL, USER_QOS)
         self.step_length = self.create_publisher(Float64, STEP_LENGTH, USER_QOS)
-        self.info = self.create_publisher(String, TRIAL_INFO, TRIAL_INFO_QOS)  # reliable, transient local
-        self.info.publish(String(data=trial_info(**cfg.info)))
+        self.info = self.create_publisher(TrialInfo, TRIAL_INFO, TRIAL_INFO_QOS)  # reliable, transient local
+        self.info.publish(trial_info_msg(trial_info(**cfg.info)))
         bridge = self.bridge_name
         self.push_cli = self.create_client(PushSrv, f"/{bridge}/push")
         self.pause_cli = self.create_client(SetBool, f"/{bridge}/pause")

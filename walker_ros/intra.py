@@ -5,7 +5,7 @@ Through DDS, every hop of the per-sample chain in one process costs a write into
 wake-up of the executor and a take: the composed graph at 1 kHz spent most of its sensor->command time
 there (bench/bench_graph_latency.py). With an :class:`IntraProcess` bus, a record one node publishes
 reaches the other nodes' callbacks at once, in the publishing thread, read from its bytes by the same
-codec as off the wire (msgs_py.records.from_cdr: a malformed record is rejected and counted by each
+codec as off the wire (msgs_py.typed.from_cdr: a malformed record is rejected and counted by each
 subscriber, as before). Its DDS publish, for every other process (``ros2 topic echo``, the recorder, a
 trial's monitor), is held until the sample's chain has run: the commands leave before any observer is
 served. The held publishes go out in the order they were made.
@@ -26,8 +26,9 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from msgs_py.records import CodecError, from_cdr, to_cdr
+from msgs_py.records import CodecError
 from msgs_py.tap import TAP, TAP_PERIOD_S, TAP_QOS, TapBatch, pack
+from msgs_py.typed import from_cdr, to_cdr
 
 __all__ = ["IntraProcess", "RecordPublisher", "Tap", "TappedPublisher"]
 
@@ -93,8 +94,9 @@ class IntraProcess:
 
 
 class RecordPublisher:
-    """A record topic's publisher: ``publish(record)`` serializes it (msgs_py.records.to_cdr) and sends it
-    over DDS, or through ``intra`` (an :class:`IntraProcess`) when the node has one."""
+    """A record topic's publisher: ``publish(record)`` serializes it as its typed message
+    (msgs_py.typed.to_cdr) and sends it over DDS, or through ``intra`` (an :class:`IntraProcess`) when the
+    node has one."""
 
     def __init__(self, dds_publisher: Any, topic: str, intra: IntraProcess | None = None):
         self.dds_publisher, self.topic, self.intra = dds_publisher, topic, intra

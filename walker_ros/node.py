@@ -21,11 +21,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from std_msgs.msg import Float64MultiArray
 
 from gait.params import RobotParams
-from msgs_py.records import CodecError, from_cdr
+from msgs_py.records import CodecError
 from msgs_py.topics import DIAGNOSTICS, DIAGNOSTICS_QOS, sample_qos
+from msgs_py.typed import from_cdr, message_class
 from walker_config import ParamError, from_mapping, param_specs
 from walker_config import spec as param
 
@@ -131,10 +131,11 @@ class WalkerNode(Node):
         return sample_qos(stream is not None and stream.lockstep)
 
     # -- records ---------------------------------------------------------------------------------------
-    def create_record_publisher(self, topic: str, qos) -> RecordPublisher:
-        """A msgs_py record topic's publisher: ``publish(record)``, over DDS or, in a composed graph,
-        through the in-process bus first (walker_ros.intra)."""
-        publisher = self.create_publisher(Float64MultiArray, topic, qos)
+    def create_record_publisher(self, cls: type, topic: str, qos) -> RecordPublisher:
+        """A publisher of ``cls`` records (msgs_py.records) as their typed messages (msgs_py.typed):
+        ``publish(record)``, over DDS or, in a composed graph, through the in-process bus first
+        (walker_ros.intra)."""
+        publisher = self.create_publisher(message_class(cls), topic, qos)
         return RecordPublisher(publisher, topic, self.intra_process)
 
     def create_tapped_publisher(self, msg_type: type, topic: str, qos) -> TappedPublisher:
@@ -159,7 +160,7 @@ class WalkerNode(Node):
     def subscribe_record(self, cls: type, topic: str, qos, callback: Callable[[Any], None]) -> None:
         """Subscribe to a msgs_py record topic: ``callback(record)`` for a valid message; a malformed one
         is rejected (counted, logged) and never reaches the callback. The subscription is raw: the record
-        is read from the serialized bytes (msgs_py.records.from_cdr), with decode's checks. In a composed
+        is read from the serialized bytes (msgs_py.typed.from_cdr), with its checks. In a composed
         graph the record comes from the in-process bus instead (walker_ros.intra), read by the same codec."""
         if self.intra_process is not None:
             self.intra_process.subscribe(topic, callback, self.reject)
@@ -173,7 +174,7 @@ class WalkerNode(Node):
                 return
             callback(record)
 
-        self.create_subscription(Float64MultiArray, topic, on_message, qos, raw=True)
+        self.create_subscription(message_class(cls), topic, on_message, qos, raw=True)
 
     def reject(self, topic: str, err: Exception) -> None:
         """Count and log (throttled) a message that is not acted on."""
