@@ -51,7 +51,7 @@ TOPICS = {STATE: WalkerState, PHASE: WalkerPhase, PLAN: WalkerPlan, ENERGY: Ener
 #: records, none of them a control input, whose NaN floats are a figure that is not there
 NAN_MEANS_NONE = frozenset({StepSummary})
 #: ROS field type -> (struct code, alignment)
-_CDR = {"boolean": ("B", 1), "uint8": ("B", 1), "uint32": ("I", 4), "int32": ("i", 4), "double": ("d", 8)}
+_CDR = {"boolean": ("?", 1), "uint8": ("B", 1), "uint32": ("I", 4), "int32": ("i", 4), "double": ("d", 8)}
 _HEADER = b"\x00\x01\x00\x00"  # CDR, little endian
 _STAMP = ("stamp_sec", "stamp_nanosec")
 
@@ -120,11 +120,13 @@ class TypedWire:
         kinds = ["int32", "uint32"] + [t for _, t in types[1:]]
         if fields != [f.name for f in dataclasses.fields(cls)]:
             raise TypeError(f"{TYPED[cls]}: fields differ from the record's")
-        fmt, offset = "<", 0
+        fmt, offset, bool_at = "<", 0, []
         for kind in kinds:
             code, align = _CDR[kind]
             pad = -offset % align
             fmt += "x" * pad + code
+            if kind == "boolean":
+                bool_at.append(len(_HEADER) + offset + pad)  # its byte in the serialized message
             offset += pad + struct.calcsize("<" + code)
         fmt += "x" * (-offset % 4)  # the serialized message ends on a 4-byte boundary (Fast CDR)
         self.struct = struct.Struct(fmt)
@@ -132,9 +134,11 @@ class TypedWire:
         self.getter = operator.attrgetter(*fields)
         self.bools = [k for k, kind in enumerate(kinds) if kind == "boolean"]
         self.floats = [k for k, kind in enumerate(kinds) if kind == "double"]
-        # C-level gathers for the take path's checks (a per-sample cost)
+        # C-level gathers for the take path's checks (a per-sample cost): the floats of the values, the
+        # bool bytes of the message (struct's "?" reads any non-zero byte as True; CDR allows only 0 and 1)
         self._floats_of = _gather(self.floats)
-        self._bools_of = _gather(self.bools)
+        self.bool_at = bool_at  # the byte of each bool field in the serialized message
+        self._bool_bytes = _gather(bool_at)
         self.size = len(_HEADER) + self.struct.size
         # rclpy's serializer is the judge: a probe with every field set must come out of it with this size
         # and these values (it leaves padding bytes unset), and this image must deserialize to the probe
@@ -158,17 +162,14 @@ class TypedWire:
             except Exception as err:  # rclpy raises a bare RuntimeError for bytes it cannot read
                 raise CodecError(topic, None, f"not a {TYPED[self.cls]}: {err}") from err
             return from_msg(self.cls, msg, topic)
-        values = list(self.struct.unpack_from(data, len(_HEADER)))
-        if not all(map(math.isfinite, self._floats_of(values))):
-            for k in self.floats:
+        values = self.struct.unpack_from(data, len(_HEADER))
+        if not math.isfinite(sum(self._floats_of(values))):  # a NaN or inf in any: the sum is not finite
+            for k in self.floats:  # (nor is it when finite values overflow: then nothing is refused)
                 if not math.isfinite(values[k]):
                     _refuse(self.cls, topic, self.names[k], values[k])
-        if self.bools:
-            if max(self._bools_of(values)) > 1:
-                k = next(k for k in self.bools if values[k] > 1)
-                raise CodecError(topic, self.names[k], f"boolean byte must be 0 or 1, got {values[k]}")
-            for k in self.bools:
-                values[k] = values[k] == 1
+        if self.bools and max(self._bool_bytes(data)) > 1:
+            k, byte = next((k, b) for k, b in zip(self.bools, self._bool_bytes(data), strict=True) if b > 1)
+            raise CodecError(topic, self.names[k], f"boolean byte must be 0 or 1, got {byte}")
         return self.cls(*values)
 
 

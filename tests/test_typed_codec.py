@@ -151,11 +151,12 @@ def test_a_nan_is_read_only_where_it_means_none(record, data):
 def test_a_bool_byte_other_than_0_or_1_is_refused(record, byte, data):
     cls = type(record)
     wire = typed_wire(cls)
-    k = data.draw(st.sampled_from(wire.bools))
-    values = list(wire.struct.unpack_from(to_cdr(record), 4))
-    values[k] = byte
-    with pytest.raises(CodecError, match=wire.names[k]):
-        from_cdr(cls, b"\x00\x01\x00\x00" + wire.struct.pack(*values), "/t")
+    j = data.draw(st.sampled_from(range(len(wire.bools))))
+    image = bytearray(to_cdr(record))
+    assert image[wire.bool_at[j]] == getattr(record, wire.names[wire.bools[j]])  # the bool's own byte
+    image[wire.bool_at[j]] = byte
+    with pytest.raises(CodecError, match=f"{wire.names[wire.bools[j]]}.*got {byte}"):
+        from_cdr(cls, bytes(image), "/t")
 
 
 def test_bytes_of_another_size_go_through_the_deserializer_and_are_named():
