@@ -3,7 +3,8 @@
 The five controller nodes with ``params/robot.yaml``, ``gait.yaml`` and ``swing.yaml`` (what ``walker graph``
 starts), and a bridge: ``robot:=sim`` (default) the MuJoCo sim bridge with ``params/sim.yaml`` on sim time,
 ``robot:=can`` the CAN hardware bridge with ``can_config`` (default ``params/can.yaml``) on wall time.
-``params_dir:=DIR`` points at other parameter files; ``target_speed:=0.35`` sets the planner's target.
+``params_dir:=DIR`` points at other parameter files; ``target_speed:=0.35`` sets the planner's target;
+``viz:=true`` adds the ``viz`` node (``/walker/markers`` for RViz or Foxglove).
 
 Without a full install (``launch`` and ``launch_ros`` are not on PyPI) ``walker graph`` plus
 ``ros2 run intermittent_walker sim_bridge`` (or ``hardware_bridge``) start the same processes.
@@ -45,6 +46,9 @@ def _nodes(context):
                       or os.path.join(params_dir, "can.yaml"))
         nodes.append(Node(package=PACKAGE, executable="hardware_bridge", name="hardware_bridge",
                           output="screen", parameters=[{"can_config": can_config}]))
+    if LaunchConfiguration("viz").perform(context).lower() in ("1", "true", "yes"):
+        nodes.append(Node(package=PACKAGE, executable="viz", name="viz", output="screen",
+                          parameters=[os.path.join(params_dir, "robot.yaml"), {"use_sim_time": sim_time}]))
     return nodes
 
 
@@ -58,5 +62,7 @@ def generate_launch_description():
                               "(default: params_dir/can.yaml)"),
         DeclareLaunchArgument("target_speed", default_value="", description="the planner's target speed, m/s "
                               "(default: gait.yaml's)"),
+        DeclareLaunchArgument("viz", default_value="false", description="true: also draw /walker/markers "
+                              "(the viz node)"),
         OpaqueFunction(function=_nodes),
     ])

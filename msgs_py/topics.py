@@ -19,12 +19,11 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 __all__ = [
     "CLOCK", "CMD_VEL", "COMMAND_QOS", "COMMAND_SOURCES", "CONTROLLERS", "CONTROL_QOS", "DIAGNOSTICS",
     "DIAGNOSTICS_QOS", "ENERGY", "ENERGY_PLANNER", "ESTOP", "JOINT_COMMANDS", "JOINT_STATES",
-    "KICK_CONTROLLER", "LOCKSTEP_COMMAND_QOS", "LOCKSTEP_SAMPLE_QOS", "OBSERVED", "OBSERVED_QOS",
-    "OBSERVER_LEAD_MAX", "OBSERVER_QOS", "ODOM", "PHASE", "PHASE_DETECTOR", "PLAN", "PLAN_QOS", "RECORDED",
-    "ROBOT_DESCRIPTION", "SAMPLE_QOS", "STATE", "STATE_ESTIMATOR", "STEPS", "STEPS_QOS", "STEP_LENGTH",
-    "STREAMS", "STREAM_DEPTH", "SWING_GENERATOR", "TAP", "TAP_QOS", "TOPIC_QOS", "TRIAL_INFO",
-    "TRIAL_INFO_QOS", "TRIAL_OBSERVED", "USER_QOS",
-    "command_qos", "sample_qos",
+    "KICK_CONTROLLER", "LOCKSTEP_COMMAND_QOS", "LOCKSTEP_SAMPLE_QOS", "MARKERS", "MARKERS_QOS", "OBSERVED",
+    "OBSERVED_QOS", "OBSERVER_LEAD_MAX", "OBSERVER_QOS", "ODOM", "PHASE", "PHASE_DETECTOR", "PLAN",
+    "PLAN_QOS", "RECORDED", "ROBOT_DESCRIPTION", "SAMPLE_QOS", "STATE", "STATE_ESTIMATOR", "STEPS",
+    "STEPS_QOS", "STEP_LENGTH", "STREAMS", "STREAM_DEPTH", "SWING_GENERATOR", "TAP", "TAP_QOS", "TOPIC_QOS",
+    "TRIAL_INFO", "TRIAL_INFO_QOS", "TRIAL_OBSERVED", "USER_QOS", "VIZ", "command_qos", "sample_qos",
 ]
 
 JOINT_STATES = "/joint_states"
@@ -33,6 +32,7 @@ PHASE = "/walker/phase"
 PLAN = "/walker/plan"
 ENERGY = "/walker/energy"
 STEPS = "/walker/steps"  # walker_interfaces/StepSummary, one per step (kick_controller)
+MARKERS = "/walker/markers"  # visualization_msgs/MarkerArray in frame `world`, ~30 Hz of wall time (viz)
 JOINT_COMMANDS = "/joint_commands"
 CMD_VEL = "/cmd_vel"
 STEP_LENGTH = "/walker/step_length"  # std_msgs/Float64: the stride (m) of the steps planned from now on
@@ -54,6 +54,7 @@ PHASE_DETECTOR = "phase_detector"
 ENERGY_PLANNER = "energy_planner"
 KICK_CONTROLLER = "kick_controller"
 SWING_GENERATOR = "swing_generator"
+VIZ = "viz"  # draws /walker/markers; not a controller
 #: the five controllers, in the order the graph starts them
 CONTROLLERS = (STATE_ESTIMATOR, PHASE_DETECTOR, ENERGY_PLANNER, KICK_CONTROLLER, SWING_GENERATOR)
 #: the nodes whose /joint_commands the bridges act on (header.frame_id): the sim's lockstep sources and
@@ -94,9 +95,13 @@ OBSERVER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2000, reliabili
 #: the observers' acknowledgements: reliable, a few deep (each supersedes the one before)
 OBSERVED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
-#: one message per step: reliable, with the last 100 steps kept for a reader that joins late
+#: one message per step: reliable, volatile (``ros2 topic echo --once`` shows the next step, not the first
+#: of a history), 100 deep for a slow reader
 STEPS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+                       durability=DurabilityPolicy.VOLATILE)
+#: what a viewer takes: reliable (RViz's default; a best-effort reader matches it too), the newest only
+MARKERS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
 #: latched like the plan: a recorder that joins late (or a bag cut by a SIGKILL) still has the metadata
 TRIAL_INFO_QOS = PLAN_QOS
 #: reliable, so no batch is lost; 100 deep on a keep-last writer, so a slow recorder never blocks the loop
@@ -109,6 +114,7 @@ TOPIC_QOS = {
     JOINT_COMMANDS: CONTROL_QOS, PLAN: PLAN_QOS, DIAGNOSTICS: DIAGNOSTICS_QOS, CMD_VEL: USER_QOS,
     STEP_LENGTH: USER_QOS, CLOCK: CONTROL_QOS, ODOM: CONTROL_QOS, TRIAL_INFO: TRIAL_INFO_QOS,
     ESTOP: USER_QOS, TAP: TAP_QOS, OBSERVED: OBSERVED_QOS, ROBOT_DESCRIPTION: PLAN_QOS, STEPS: STEPS_QOS,
+    MARKERS: MARKERS_QOS,
 }
 
 #: what the recorder writes by default (a trial's bag)

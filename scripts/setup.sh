@@ -86,12 +86,26 @@ build_interfaces() {
     touch "$IFACE_STAMP"
 }
 
+# Offscreen rendering of the trial video (walker trial --video, walker report --video): MuJoCo through OSMesa
+# (MUJOCO_GL=osmesa) where no GPU is. Optional: without it everything else works and --video says why not.
+render_libs() {
+    ldconfig -p 2>/dev/null | grep -q 'libOSMesa\.so' && return 0
+    if [[ $(id -u) -eq 0 ]] && command -v apt-get >/dev/null 2>&1; then
+        log "installing libosmesa6 with apt-get (offscreen rendering of trial videos)"
+        { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libosmesa6; } >&2 ||
+            log "WARNING: apt-get could not install libosmesa6: --video will not render"
+    else
+        log "note: libOSMesa not found; for --video on a machine without a GPU: sudo apt-get install libosmesa6"
+    fi
+}
+
 WANT_PKGS="$(package_set)"
 if venv_ok && [[ -f "$STAMP" && "$STAMP" -nt "$REPO_ROOT/pyproject.toml" ]] &&
     [[ "$(cat "$STAMP")" == "$WANT_PKGS" ]]; then
     log "already installed in $VENV (stamp newer than pyproject.toml); nothing to do"
     "$VENV/bin/python" "$REPO_ROOT/scripts/install_ros_layout.py"
     build_interfaces
+    render_libs
     exit 0
 fi
 
@@ -116,5 +130,6 @@ log "installing intermittent-walker (editable) with [dev,interfaces] extras; the
 "$VENV/bin/python" "$REPO_ROOT/scripts/install_ros_layout.py"   # ament index + lib/ executables
 rm -f "$IFACE_STAMP"   # a new venv: build the interfaces again
 build_interfaces
+render_libs
 printf '%s\n' "$WANT_PKGS" >"$STAMP"
 log "done: activate with '. scripts/env.sh'"

@@ -33,12 +33,15 @@ HIPS = ("left_hip", "right_hip")
 LEGS = ("left_leg", "right_leg")
 
 
-def _compile(model_path: str | Path, terrain: Terrain) -> mujoco.MjModel:
+def _compile(model_path: str | Path, terrain: Terrain, decorate=None) -> mujoco.MjModel:
     """The model, with a box per raised tread of ``terrain`` (gait.terrain): the floor's contact
-    parameters, 1 m wide across the walking plane."""
-    if terrain.flat:
+    parameters, 1 m wide across the walking plane. ``decorate(spec)`` may add what only a picture needs
+    (sim_bridge.video: textures)."""
+    if terrain.flat and decorate is None:
         return mujoco.MjModel.from_xml_path(str(model_path))
     spec = mujoco.MjSpec.from_file(str(model_path))
+    if decorate is not None:
+        decorate(spec)
     floor = spec.geom("floor")
     for i, (x0, x1, h) in enumerate(terrain.treads()):
         g = spec.worldbody.add_geom(name=f"tread_{i}", type=mujoco.mjtGeom.mjGEOM_BOX,

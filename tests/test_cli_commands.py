@@ -107,3 +107,24 @@ def test_no_topic_name_is_spelled_out_in_trials():
             if isinstance(node, ast.Constant) and node.value in names:
                 found.append(f"{path.relative_to(root.parent)}:{node.lineno}: {node.value}")
     assert found == []
+
+
+def test_with_json_what_writes_below_python_goes_to_stderr(tmp_path):
+    """--json: stdout is the JSON document only, even when a C library (Fast DDS logs its errors to stdout)
+    or a child process that inherits the descriptor writes to file descriptor 1."""
+    import json
+    import subprocess
+    import sys
+
+    code = ("import json, os, subprocess, sys\n"
+            "from trials.cli import json_stdout\n"
+            "with json_stdout(True):\n"
+            "    os.write(1, b'[RTPS_TRANSPORT_SHM Error] from C\\n')\n"
+            "    subprocess.run([sys.executable, '-c', 'print(\"from a child\")'], check=True)\n"
+            "    json.dump({'ok': 1}, sys.stdout)\n"
+            "print('after')\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == '{"ok": 1}after\n'  # the document, then the restored stdout
+    assert json.loads(proc.stdout.removesuffix("after\n")) == {"ok": 1}
+    assert "from C" in proc.stderr and "from a child" in proc.stderr

@@ -6,7 +6,8 @@ Bottom to top:
    (the contracts);
 2. ``walker_ros/``, the shared ROS plumbing;
    they may import each other, without a cycle;
-3. ``nodes/`` (the controllers), ``sim_bridge/`` and ``hardware_bridge/``: none of them imports another,
+3. ``nodes/`` (the controllers), ``viz/`` (the markers and the video), ``sim_bridge/`` and
+   ``hardware_bridge/``: none of them imports another,
    except that the hardware bridge's emulated mode runs the plant through the simulator's ROS-free API
    (``sim_bridge.sim``);
 4. ``trials/``, which runs all of them.
@@ -23,7 +24,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 LAYERS = {"gait": 1, "walker_config": 1, "msgs_py": 1, "walker_ros": 2,
-          "nodes": 3, "sim_bridge": 3, "hardware_bridge": 3, "trials": 4}
+          "nodes": 3, "viz": 3, "sim_bridge": 3, "hardware_bridge": 3, "trials": 4}
 #: the one edge allowed inside a layer between packages: (importer package, imported module)
 SIDEWAYS = {("hardware_bridge", "sim_bridge.sim")}
 #: what gait/ stays free of (DESIGN §3)

@@ -12,7 +12,7 @@ rclpy = pytest.importorskip("rclpy")
 from ament_index_python.packages import get_package_prefix, get_package_share_directory  # noqa: E402
 
 NODES = ["energy_planner", "kick_controller", "phase_detector", "state_estimator", "swing_generator",
-         "sim_bridge", "recorder", "hardware_bridge"]
+         "sim_bridge", "recorder", "hardware_bridge", "viz"]
 
 
 def _executable(name):
@@ -200,10 +200,12 @@ def test_the_launch_file_starts_executables_that_exist(repo_root, monkeypatch):
     spec.loader.exec_module(module)
     from msgs_py.topics import CONTROLLERS
 
-    for robot, bridge in (("sim", "sim_bridge"), ("can", "hardware_bridge")):
-        args.update(robot=robot, params_dir=os.path.join(share, "params"), target_speed="", can_config="")
+    for robot, bridge, viz in (("sim", "sim_bridge", "false"), ("can", "hardware_bridge", "false"),
+                               ("sim", "sim_bridge", "true")):
+        args.update(robot=robot, params_dir=os.path.join(share, "params"), target_speed="", can_config="",
+                    viz=viz)
         nodes = [n.kwargs for n in module._nodes(None)]
-        assert [n["executable"] for n in nodes] == [*CONTROLLERS, bridge]
+        assert [n["executable"] for n in nodes] == [*CONTROLLERS, bridge, *(["viz"] if viz == "true" else [])]
         for node in nodes:
             assert node["package"] == "intermittent_walker" and os.access(_executable(node["executable"]),
                                                                           os.X_OK), node

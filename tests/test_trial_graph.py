@@ -237,3 +237,23 @@ def test_a_step_up_and_down_through_the_graph(repo_root):
     assert report["terrain"] == "stairs:0.04:1"
     heights = [s["terrain_height"] for s in report["steps"]]
     assert 0.04 in heights and heights[-1] == 0.0 and heights[0] == 0.0, heights
+
+
+def test_a_trial_with_video_renders_its_bag_after_the_walk(repo_root, tmp_path):
+    """``walker trial --video --duration 5`` (issue 18 item 7): report/video.mp4 at 30 fps, whose frames
+    change, and the poster, both linked from the report."""
+    import imageio.v3 as iio
+    import numpy as np
+
+    report = trial(repo_root, 5, "--video", "--out", str(tmp_path / "t"))
+    video = report["video"]
+    assert "error" not in video, video
+    assert video["fps"] == 30 and video["frames"] >= 5 * 30
+    frames = iio.imread(video["video"])
+    assert iio.immeta(video["video"])["fps"] >= 25 and len(frames) == video["frames"]
+    step = len(frames) // 6
+    assert all(np.abs(frames[k].astype(int) - frames[k + step].astype(int)).mean() > 0.5
+               for k in range(0, len(frames) - step, step))  # the robot walks: the picture changes
+    md = (tmp_path / "t" / "report" / "summary.md").read_text()
+    assert "[video.mp4](video.mp4)" in md and "(poster.png)" in md
+    assert (tmp_path / "t" / "report" / "poster.png").stat().st_size > 10_000

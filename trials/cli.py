@@ -14,8 +14,10 @@
     walker sweep [--targets 0.1:0.5:0.05] [--duration 20] [--workers 2] [--out DIR] [--json]
     walker stop | start [--node /energy_planner] [--timeout 5] [--json]
 
-With ``--json`` stdout holds only the JSON document; progress goes to stderr. Exit status: 0 on success,
-2 on a usage or parameter error (the message names the file and key).
+With ``--json`` stdout holds only the JSON document; progress goes to stderr. That holds below Python too:
+for the command's run, file descriptor 1 points at stderr (what a DDS library logs to stdout, or a child
+process inheriting it, lands there) and only ``sys.stdout``, where the document is written, is the real
+stdout. Exit status: 0 on success, 2 on a usage or parameter error (the message names the file and key).
 
 Each subcommand is a module of trials.commands; this module assembles their parsers and runs the one
 asked for.
@@ -24,6 +26,8 @@ asked for.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
 
 from trials.commands import can, gait_request, graph, record, report, reproduce, sweep, trial
@@ -41,6 +45,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@contextlib.contextmanager
+def json_stdout(enabled: bool):
+    """With ``enabled`` (``--json``), file descriptor 1 goes to stderr and ``sys.stdout`` to the real
+    stdout until the block ends (nothing when sys.stdout is not the process's own: a test capturing it)."""
+    if not enabled or sys.stdout is not sys.__stdout__:
+        yield
+        return
+    sys.stdout.flush()
+    real = os.dup(1)
+    os.dup2(2, 1)
+    sys.stdout = open(real, "w", closefd=True)  # noqa: SIM115 - closed below, after fd 1 is restored
+    try:
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(real, 1)
+        sys.stdout.close()
+        sys.stdout = sys.__stdout__
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     ros_args: list[str] = []
@@ -49,7 +73,8 @@ def main(argv: list[str] | None = None) -> int:
         argv, ros_args = argv[:cut], argv[cut + 1:]
     args = build_parser().parse_args(argv)
     args.ros_args = ros_args
-    return args.run(args)
+    with json_stdout(getattr(args, "json", False)):
+        return args.run(args)
 
 
 if __name__ == "__main__":

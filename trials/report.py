@@ -397,6 +397,12 @@ def _markdown(s: dict) -> str:
         on = [x for x in s["gait_modes"] if x["rise_m"]]
         lines += ["", f"terrain {s['terrain']}: {sum(x['rise_m'] > 0 for x in on)} steps up, "
                   f"{sum(x['rise_m'] < 0 for x in on)} down (`terrain.png`)"]
+    v = s.get("video")
+    if v and "error" in v:
+        lines += ["", f"video: not made: {v['error']}"]
+    elif v:
+        lines += ["", f"video: [video.mp4](video.mp4) ({v['frames']} frames at {v['fps']} fps, "
+                  f"{v['width']}x{v['height']}), poster: ![poster](poster.png)"]
     if s["missing_topics"]:
         lines += ["", "Missing topics (what could not be reported):"]
         lines += [f"- `{t}`: {why}" for t, why in s["missing_topics"].items()]
@@ -521,13 +527,23 @@ def _plots(summary: dict, rec: dict, out: Path) -> list[Path]:
     return written
 
 
-def report(bag: str | Path, out: str | Path | None = None) -> tuple[dict, list[Path]]:
-    """Write the plots and summaries; returns the summary and the files written."""
+def report(bag: str | Path, out: str | Path | None = None, video: bool = False) -> tuple[dict, list[Path]]:
+    """Write the plots and summaries (and with ``video`` the trial's ``video.mp4`` and ``poster.png``,
+    trials.video, linked from ``summary.md``; a video that cannot be made is ``summary["video"]["error"]``,
+    the rest is written all the same); returns the summary and the files written."""
     bag = Path(bag)
     out = Path(out) if out else bag.with_name(bag.name + "_report")
     out.mkdir(parents=True, exist_ok=True)
     summary, rec = summarize(bag)
     files = _plots(summary, rec, out)
+    if video:
+        from trials.video import VideoError, video_from_bag
+
+        try:
+            summary["video"] = video_from_bag(bag, out, summary["terrain"])
+            files += [Path(summary["video"]["video"]), Path(summary["video"]["poster"])]
+        except VideoError as err:
+            summary["video"] = {"error": str(err)}
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     (out / "summary.md").write_text(_markdown(summary))
     return summary, [*files, out / "summary.json", out / "summary.md"]

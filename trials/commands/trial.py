@@ -93,6 +93,10 @@ def add_parser(sub) -> None:
     tri.add_argument("--batch", action="store_true", help="no ROS: gait.controller against the simulator")
     tri.add_argument("--no-record", dest="record", action="store_false",
                      help="no bag and no report (through the graph a trial records both by default)")
+    tri.add_argument("--video", action="store_true",
+                     help="after the trial, render its bag into report/video.mp4 (30 fps, a side camera "
+                          "following the torso) and report/poster.png, offscreen; through the graph, "
+                          "recorded")
     tri.add_argument("--out", type=Path, metavar="DIR",
                      help="trial directory: trial.json, bag/ and report/ (default: out/trials/<date>_<time>)")
     tri.set_defaults(run=reporting(_trial, saved_as="trial.json"))
@@ -108,6 +112,9 @@ def _check(args) -> None:
     if args.terrain != "flat" and args.robot != "sim":
         raise ParamError(f"--terrain {args.terrain}: the {args.robot} robot's emulated plant has a flat "
                          f"floor")
+    if args.video and (args.batch or not args.record):
+        raise ParamError("--video renders the trial's bag: it needs a recorded trial through the graph "
+                         f"(not {'--batch' if args.batch else '--no-record'})")
     if args.stop_at is not None and args.stop_at >= args.duration:
         raise ParamError(f"--stop-at {args.stop_at}: not before the end of the trial (--duration "
                          f"{args.duration})")
@@ -167,8 +174,14 @@ def _trial(args) -> dict:
         from trials.report import report as write_report
 
         log(f"bag: {bag}")
-        _, written = write_report(bag, args.out / "report")
+        if args.video:
+            log("rendering the video (offscreen, after the trial)")
+        summary, written = write_report(bag, args.out / "report", video=args.video)
         report.update(bag=str(bag), report=str(args.out / "report"))
+        if args.video:
+            report["video"] = summary["video"]
+            if "error" in summary["video"]:
+                log(f"video not made: {summary['video']['error']}")
         log(f"report: {args.out / 'report'} ({len(written)} files)")
     mean, sd = mean_sd(steady_speeds(result.steps))
     report.update(robot=args.robot, mode=mode, steady_mean_speed=mean, steady_sd_speed=sd,
