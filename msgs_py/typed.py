@@ -15,8 +15,9 @@ counted from after the header, with zero padding, and the whole padded to a mult
 serializer; bytes of another size (another serializer's padding would still have the size) go through
 rclpy's deserializer and :func:`from_msg`.
 
-Reading never trusts the message: a NaN or infinite float, or a bool byte other than 0 and 1, raises
-:class:`~msgs_py.records.CodecError` naming the topic and the field. The one exception is NaN in a record of
+Reading never trusts the message: a NaN or infinite float, a bool byte other than 0 and 1, or an enum field
+(:data:`ENUMS`) that is none of its message's constants raises :class:`~msgs_py.records.CodecError` naming
+the topic and the field. The one exception is NaN in a record of
 :data:`NAN_MEANS_NONE` (a step summary's figure that a step does not have); infinity is refused there too.
 """
 
@@ -41,13 +42,16 @@ from .records import (
 )
 from .topics import ENERGY, PHASE, PLAN, STATE, STEPS
 
-__all__ = ["NAN_MEANS_NONE", "TOPICS", "TYPED", "TypedWire", "from_cdr", "from_msg", "message_class",
-           "to_cdr", "to_msg", "type_name"]
+__all__ = ["ENUMS", "NAN_MEANS_NONE", "TOPICS", "TYPED", "TypedWire", "enum_values", "from_cdr", "from_msg",
+           "message_class", "to_cdr", "to_msg", "type_name"]
 
 #: record -> the name of its walker_interfaces message (the record's own)
 TYPED = {cls: cls.__name__ for cls in RECORDS}
 #: topic -> the record its typed messages carry
 TOPICS = {STATE: WalkerState, PHASE: WalkerPhase, PLAN: WalkerPlan, ENERGY: EnergyStatus, STEPS: StepSummary}
+#: (record, field) -> the prefix of the message constants that are its only values (the enums)
+ENUMS = {(WalkerPhase, "phase"): "PHASE_", (WalkerPhase, "event"): "EVENT_",
+         (WalkerPhase, "contact_event"): "CONTACT_", (WalkerPlan, "mode"): "MODE_"}
 #: records, none of them a control input, whose NaN floats are a figure that is not there
 NAN_MEANS_NONE = frozenset({StepSummary})
 #: ROS field type -> (struct code, alignment)
@@ -83,6 +87,20 @@ def to_msg(record: _Record):
     return msg
 
 
+@functools.cache
+def enum_values(cls: type[_Record]) -> dict[str, frozenset[int]]:
+    """Field -> its allowed values (the message's constants of the field's :data:`ENUMS` prefix)."""
+    msg_cls = message_class(cls)
+    return {field: frozenset(getattr(msg_cls, name) for name in dir(msg_cls) if name.startswith(prefix))
+            for (c, field), prefix in ENUMS.items() if c is cls}
+
+
+def _check_enums(cls: type[_Record], values: dict, topic: str) -> None:
+    for field, allowed in enum_values(cls).items():
+        if values[field] not in allowed:
+            raise CodecError(topic, field, f"{values[field]} is not one of {sorted(allowed)}")
+
+
 def from_msg(cls: type[_R], msg, topic: str) -> _R:
     """The record of a walker_interfaces message: an rclpy message object, or the dataclass rosbags
     deserializes it to (its ``__msgtype__``); CodecError for a wrong type or a non-finite float."""
@@ -96,6 +114,7 @@ def from_msg(cls: type[_R], msg, topic: str) -> _R:
         if isinstance(v, float) and not math.isfinite(v):
             _refuse(cls, topic, f.name, v)
         values[f.name] = v
+    _check_enums(cls, values, topic)
     return cls(**values)
 
 
@@ -134,6 +153,7 @@ class TypedWire:
         self.getter = operator.attrgetter(*fields)
         self.bools = [k for k, kind in enumerate(kinds) if kind == "boolean"]
         self.floats = [k for k, kind in enumerate(kinds) if kind == "double"]
+        self.enums = [(fields.index(f), allowed) for f, allowed in enum_values(cls).items()]
         # C-level gathers for the take path's checks (a per-sample cost): the floats of the values, the
         # bool bytes of the message (struct's "?" reads any non-zero byte as True; CDR allows only 0 and 1)
         self._floats_of = _gather(self.floats)
@@ -167,6 +187,9 @@ class TypedWire:
             for k in self.floats:  # (nor is it when finite values overflow: then nothing is refused)
                 if not math.isfinite(values[k]):
                     _refuse(self.cls, topic, self.names[k], values[k])
+        for k, allowed in self.enums:
+            if values[k] not in allowed:
+                raise CodecError(topic, self.names[k], f"{values[k]} is not one of {sorted(allowed)}")
         if self.bools and max(self._bool_bytes(data)) > 1:
             k, byte = next((k, b) for k, b in zip(self.bools, self._bool_bytes(data), strict=True) if b > 1)
             raise CodecError(topic, self.names[k], f"boolean byte must be 0 or 1, got {byte}")

@@ -43,7 +43,7 @@ class StateEstimatorNode(WalkerNode):
         try:
             sample = joint_state_from_cdr(data, JOINT_STATES)
             s = self._estimator.update(sample.position, sample.velocity, sample.effort)
-        except ValueError as err:  # CodecError, or a joint missing from the sample
+        except (ValueError, ArithmeticError) as err:  # CodecError, a joint missing, an impossible pose
             self.reject(JOINT_STATES, err)
             return
         vectors = (s.p_p, s.dp_p, s.p_a, s.dp_a, s.stance_grf, s.rear_grf)

@@ -16,9 +16,11 @@ from rclpy.serialization import deserialize_message, serialize_message
 from msgs_py.records import RECORDS, CodecError, StepSummary
 from msgs_py.topics import ENERGY, PHASE, PLAN, STATE, STEPS
 from msgs_py.typed import (
+    ENUMS,
     NAN_MEANS_NONE,
     TOPICS,
     TYPED,
+    enum_values,
     from_cdr,
     from_msg,
     message_class,
@@ -36,10 +38,12 @@ _FINITE_OR_NAN = st.one_of(_VALUES["double"], st.just(math.nan))
 
 
 def records_of(cls, nan: bool = False):
-    """Records of ``cls`` with any values its message can carry; ``nan``: floats may be NaN too."""
+    """Records of ``cls`` with any values its message can carry (an enum field: its constants); ``nan``:
+    floats may be NaN too."""
     types = dict(message_class(cls).get_fields_and_field_types())
     values = dict(_VALUES, double=_FINITE_OR_NAN) if nan else _VALUES
     fields = {f.name: values[types[f.name]] for f in dataclasses.fields(cls) if f.name in types}
+    fields.update({name: st.sampled_from(sorted(allowed)) for name, allowed in enum_values(cls).items()})
     return st.builds(cls, stamp_sec=st.integers(0, 2**31 - 1), stamp_nanosec=st.integers(0, 999_999_999),
                      **fields)
 
@@ -170,3 +174,21 @@ def test_a_message_of_another_type_is_refused():
 
     with pytest.raises(CodecError, match="expected walker_interfaces/msg/WalkerPhase"):
         from_msg(WalkerPhase, to_msg(WalkerState()), "/walker/phase")
+
+
+@given(st.sampled_from(sorted(ENUMS, key=str)), st.integers(0, 255), st.data())
+def test_an_enum_value_that_is_none_of_its_constants_is_refused_by_name(key, value, data):
+    cls, field = key
+    allowed = enum_values(cls)[field]
+    assert allowed == {getattr(message_class(cls), n) for n in dir(message_class(cls))
+                       if n.startswith(ENUMS[key])}
+    record = dataclasses.replace(data.draw(records_of(cls)), **{field: value})
+    image = to_cdr(record)
+    if value in allowed:
+        assert from_cdr(cls, image, "/t") == record
+        return
+    with pytest.raises(CodecError, match=f"{field}.*{value} is not one of") as err:
+        from_cdr(cls, image, "/walker/x")
+    assert err.value.field == field
+    with pytest.raises(CodecError, match=field):
+        from_msg(cls, to_msg(record), "/walker/x")

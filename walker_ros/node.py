@@ -159,11 +159,14 @@ class WalkerNode(Node):
 
     def subscribe_record(self, cls: type, topic: str, qos, callback: Callable[[Any], None]) -> None:
         """Subscribe to a msgs_py record topic: ``callback(record)`` for a valid message; a malformed one
-        is rejected (counted, logged) and never reaches the callback. The subscription is raw: the record
-        is read from the serialized bytes (msgs_py.typed.from_cdr), with its checks. In a composed
-        graph the record comes from the in-process bus instead (walker_ros.intra), read by the same codec."""
+        is rejected (counted, logged) and never reaches the callback, and so is one the callback cannot act
+        on (a ValueError or ArithmeticError out of it: a finite but impossible state, say), so that no
+        input ends the node. The subscription is raw: the record is read from the serialized bytes
+        (msgs_py.typed.from_cdr), with its checks. In a composed graph the record comes from the in-process
+        bus instead (walker_ros.intra), read by the same codec."""
+        act = self.guarded(topic, callback)
         if self.intra_process is not None:
-            self.intra_process.subscribe(topic, callback, self.reject)
+            self.intra_process.subscribe(topic, act, self.reject)
             return
 
         def on_message(data: bytes) -> None:
@@ -172,9 +175,21 @@ class WalkerNode(Node):
             except CodecError as err:
                 self.reject(topic, err)
                 return
-            callback(record)
+            act(record)
 
         self.create_subscription(message_class(cls), topic, on_message, qos, raw=True)
+
+    def guarded(self, topic: str, callback: Callable[[Any], None]) -> Callable[[Any], None]:
+        """``callback`` with what it raises about its input (ValueError, ArithmeticError) counted and
+        logged as a rejection of ``topic`` instead of ending the node."""
+
+        def act(message: Any) -> None:
+            try:
+                callback(message)
+            except (ValueError, ArithmeticError) as err:
+                self.reject(topic, err)
+
+        return act
 
     def reject(self, topic: str, err: Exception) -> None:
         """Count and log (throttled) a message that is not acted on."""
