@@ -243,7 +243,8 @@ class HardwareBridge(BridgeNode):
                   "faults": str(safety.faults), "overruns": str(self.overruns), **self.gate.values(),
                   "refused publishers": ", ".join(f"{k} {v}" for k, v in sorted(self.refused.items())),
                   "malformed frames": str(sum(core.malformed.values())),
-                  "commands clamped": ", ".join(f"{k} {v}" for k, v in sorted(safety.clamped.items()))}
+                  "commands clamped": ", ".join(f"{k} {v}" for k, v in sorted(safety.clamped.items())),
+                  **self.liveness_values()}
         # lockstep: over the robot's time (the bus as it would be at the control rate); else the wall's
         elapsed = (core.cycles * self.params.control_period_s if self.params.mode == "lockstep"
                    else time.monotonic() - (core.opened_at or time.monotonic()))
@@ -267,6 +268,8 @@ class HardwareBridge(BridgeNode):
         if self.refused or self.rejected:
             return (DiagnosticStatus.WARN, f"{sum(self.refused.values())} refused, "
                                            f"{sum(self.rejected.values())} rejected command(s)")
+        if self.liveness_warning():
+            return DiagnosticStatus.WARN, f"{state.value}; {self.liveness_warning()}"
         return DiagnosticStatus.OK, state.value
 
     # -- services --------------------------------------------------------------------------------------

@@ -261,16 +261,18 @@ class SimBridge(BridgeNode):
             "steps": str(self.steps), **self.gate.values(), "commands applied": str(self.applied),
             "commands rejected": str(self.rejected[JOINT_COMMANDS]),
             "commands ignored (fallen)": str(self.ignored),
-            "fell": str(bool(self.fell)), "fall reason": self.fell,
+            "fell": str(bool(self.fell)), "fall reason": self.fell, **self.liveness_values(),
         }
 
     def diagnostic_summary(self) -> tuple[bytes, str]:  # ERROR on a fall; lockstep timeouts WARN
         total = sum(self.rejected.values())
         if self.fell:
             return DiagnosticStatus.ERROR, f"fell: {self.fell}"
-        if total or self.gate.timeouts:
-            return (DiagnosticStatus.WARN,
-                    f"{total} input message(s) rejected, {self.gate.timeouts} lockstep timeout(s)")
+        silent = self.liveness_warning()
+        if total or self.gate.timeouts or silent:
+            return (DiagnosticStatus.WARN, "; ".join(filter(None, [
+                f"{total} input message(s) rejected, {self.gate.timeouts} lockstep timeout(s)"
+                if total or self.gate.timeouts else "", silent])))
         return DiagnosticStatus.OK, "ok"
 
     # -- services (~/pause and ~/push: walker_ros.bridge) ----------------------------------------------

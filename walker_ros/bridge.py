@@ -26,6 +26,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -41,6 +42,9 @@ from msgs_py.topics import (
     CLOCK,
     COMMAND_SOURCES,
     CONTROL_QOS,
+    CONTROLLERS,
+    DIAGNOSTICS,
+    DIAGNOSTICS_QOS,
     JOINT_COMMANDS,
     JOINT_STATES,
     OBSERVED,
@@ -53,6 +57,7 @@ from msgs_py.topics import (
 )
 from walker_config import param_specs, spec
 
+from .liveness import Liveness
 from .lockstep import CommandGate
 from .node import WalkerNode
 
@@ -93,6 +98,9 @@ class BridgeParams:
     observer_timeout_s: float = spec(10.0, "s", "lockstep: wall time to wait for an observer that lags "
                                      "before running on without it (counted, warned; waited for again once "
                                      "it catches up)", lo=0.0, lo_open=True)
+    silent_after_s: float = spec(2.5, "s", "a controller whose /diagnostics (its 1 Hz heartbeat) is not "
+                                 "heard for this long is named silent -- hung or gone -- on this bridge's "
+                                 "/diagnostics and in its log", lo=1.0, hi=60.0)
 
 
 def node_names(text: str) -> tuple[str, ...]:
@@ -120,6 +128,10 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
         self._cmd_sub = None
         self.subscribe_commands(self.params.mode == "lockstep")
         self.create_subscription(Header, OBSERVED, self._on_observed, OBSERVED_QOS)
+        # the controllers' heartbeats (walker_ros.liveness), checked on the wall clock
+        self.liveness = Liveness((f"/{n}" for n in CONTROLLERS), self.bridge_params.silent_after_s)
+        self.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on_diagnostics, DIAGNOSTICS_QOS)
+        self.create_timer(0.5, self._check_liveness, clock=self._wall)
 
     @property
     def bridge_params(self) -> BridgeParams:
@@ -197,6 +209,26 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
                 f"sample {self.gate.cur_ns * 1e-9:.4f} s", throttle_duration_sec=1.0)
             return
         self.hold(cmd)
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            self.liveness.heard(status.name)
+
+    def _check_liveness(self) -> None:
+        new, back = self.liveness.check()
+        for name, seconds in new.items():
+            self.get_logger().error(f"controller {name} silent for {seconds:.1f} s (no /diagnostics): "
+                                    "hung or gone")
+        for name in back:
+            self.get_logger().info(f"controller {name} heard again")
+
+    def liveness_warning(self) -> str:
+        """The silent controllers, for the status message ("" when none)."""
+        silent = self.liveness.silent()
+        return f"silent controller(s): {', '.join(silent)}" if silent else ""
+
+    def liveness_values(self) -> dict[str, str]:
+        return {"silent controllers": ", ".join(f"{n} {s:.1f} s" for n, s in self.liveness.silent().items())}
 
     def _on_observed(self, msg: Header) -> None:
         self.gate.observed(msg.frame_id, stamp_ns(msg.stamp.sec, msg.stamp.nanosec))

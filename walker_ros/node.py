@@ -85,7 +85,11 @@ class WalkerNode(Node):
         self.add_on_set_parameters_callback(self._validate)
         self.rejected: Counter[str] = Counter()
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
-        self.create_timer(1.0, self._publish_diagnostics)
+        # once a second of wall time, also when sim time stands still or crawls: it is the node's heartbeat
+        # (walker_ros.liveness)
+        from rclpy.clock import Clock, ClockType
+
+        self.create_timer(1.0, self._publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # -- parameters ------------------------------------------------------------------------------------
     def _build(self, changes: dict[str, Any]) -> NodeConfig:
