@@ -115,6 +115,10 @@ class GraphTrialConfig:
     stop_at_s: float | None = None  # sim time of the /energy_planner/stop call
     start_at_s: float = START_STANDING_AT_S
     terrain: str = "flat"  # gait.terrain: the sim's scene and the energy planner's hint
+    wall_limit_s: float | None = None  # the walk also ends after this much wall time (bench/soak.py)
+    #: ``every(monitor, procs)`` once per ``every_s`` of wall time while walking (bench/soak.py's log)
+    every: Callable | None = None
+    every_s: float = 60.0
 
     @property
     def bridge(self) -> tuple[str, str]:
@@ -231,6 +235,7 @@ class TrialMonitor(Node):
         self.progress = StreamProgress()  # acknowledged on /walker/observed: the lockstep waits for it
         self.acks = ObserverAcks(self, self.progress)
         self.latest: dict[str, object] = {}
+        self.procs: tuple[subprocess.Popen, ...] = ()  # the trial's children, once started
         self.sim_t = -1.0  # the last /clock, s
         self.matcher = StepMatcher(cfg.speed, until_s=cfg.duration_s, terrain=Terrain.parse(cfg.terrain))
         self.steps = self.matcher.log
@@ -372,8 +377,15 @@ class TrialMonitor(Node):
         RuntimeError when sim time stalls for ``cfg.stall_timeout_s`` or a child exits."""
         cfg, steps, result = self.cfg, self.steps, self.result
         last_t, last_progress = self.sim_t, time.monotonic()
+        started = next_every = last_progress
         n_seen = 0
         while self.sim_t < cfg.duration_s:
+            now = time.monotonic()
+            if cfg.wall_limit_s is not None and now - started >= cfg.wall_limit_s:
+                break
+            if cfg.every is not None and now >= next_every:
+                cfg.every(self, self.procs)
+                next_every += cfg.every_s
             self.spinner.spin_once(timeout_sec=0.05)
             self.matcher.drain()
             t = self.sim_t
@@ -459,6 +471,7 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
                         recorder = group.start(recorder_command(cfg), env=env)
                     # The bridge starts paused and answers sample 0 until the graph is up; unpause once the
                     # monitor hears every stream, so the summary has the trial from its first sample.
+                    monitor.procs = group.procs  # every child: the bridge, the graph, the recorder
                     monitor.wait_until_up(group.procs, None if recorder is None else recorder_topics(cfg))
                     monitor.start_walking()
                     monitor.walk(graph)

@@ -1,0 +1,35 @@
+"""The soak's CI version (issue 20 item 3): bench/soak.py for 2 minutes of wall time, the composed graph
+walking, recorded. What it checks does not depend on the machine's speed: no fall, no lockstep or
+observer timeout, no rejected input, no phase sample unmatched, every process's memory within 5 % from
+the first minute to the end, and the bag growing with the walk."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+from conftest import stop_process
+
+pytestmark = pytest.mark.slow
+
+
+def test_two_minutes_of_walking_leave_every_process_and_queue_bounded(repo_root, tmp_path):
+    proc = subprocess.Popen([sys.executable, "bench/soak.py", "--minutes", "2", "--interval-s", "20",
+                             "--settle-min", "1", "--out", str(tmp_path), "--json"], cwd=repo_root,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        out, err = proc.communicate(timeout=600)
+    finally:
+        stop_process(proc, timeout=30)
+    assert proc.returncode == 0, err[-3000:]
+    doc = json.loads(out)
+    goals = doc["goals"]
+    final = doc["samples"][-1]
+    assert goals["no_fall"] and goals["no_lockstep_timeout"] and goals["no_rejected_input"], final
+    assert final["observer_timeouts"] == "0" and final["unmatched_phase_samples"] == 0, final
+    assert doc["steps"] >= 5, final  # it walked (at any speed of this machine)
+    assert set(doc["rss_growth"]) >= {"-m sim_bridge.bridge_node --ros-args", "-m trials.cli graph",
+                                      "-m trials.recorder --ros-args"}
+    assert goals["rss_growth_below_5pct"], doc["rss_growth"]
+    sizes = [s["bag_bytes"] for s in doc["samples"]]
+    assert sizes == sorted(sizes) and sizes[-1] > sizes[0] > 0  # the recording grows with the walk
