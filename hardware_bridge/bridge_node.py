@@ -9,7 +9,9 @@ wait and ``~/pause``, ``~/push`` are walker_ros.bridge.BridgeNode's; this module
 Safety (DESIGN §5): the bridge starts INACTIVE -- bus open, motors disabled, states read -- and energizes
 nothing until ``~/arm`` (std_srvs/Trigger) is called; ``~/disarm`` disables, ``~/estop`` (or ``true`` on
 ``/walker/estop``, std_msgs/Bool) disables at once and latches until ``~/clear``. Commands stale for
-``watchdog_periods`` put every joint into damping; faults are named on ``/diagnostics``.
+``watchdog_periods`` put every joint into damping; faults are named on ``/diagnostics``. ``~/arm``,
+``~/disarm`` and ``~/clear`` answer only while every node holding a client of them is on
+``service_allowlist`` (the trial monitor, ``ros2 service call``'s node); ``~/estop`` answers everyone.
 
 Who may command: ``/joint_commands`` is taken only while every publisher on it is a node on
 ``command_allowlist`` -- each name once, as the ROS graph says (asked every 0.2 s, and before acting on a
@@ -57,7 +59,10 @@ from .config import load_can_config
 from .core import BridgeCore
 from .safety import CommandError, State
 
-__all__ = ["HardwareBridge", "HardwareBridgeParams", "main"]
+__all__ = ["ROS2CLI_CALLER", "HardwareBridge", "HardwareBridgeParams", "main"]
+
+#: the node `ros2 service call` makes for a std_srvs/Trigger call (ros2cli's ros2service, jazzy)
+ROS2CLI_CALLER = "_ros2cli_requester_std_srvs_Trigger"
 
 GRAPH_CHECK_S = 0.2  # wall: how often the bridge asks the graph who publishes /joint_commands
 UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw's name for an endpoint whose participant is not yet discovered
@@ -77,6 +82,11 @@ class HardwareBridgeParams:
                                   "lockstep: 0.2 s)", lo=0.0, hi=1.0)
     command_allowlist: str = spec(DEFAULT_SOURCES, "", "comma-separated node names whose "
                                   f"{JOINT_COMMANDS} are taken (the lockstep waits for each)")
+    service_allowlist: str = spec(f"walker_trial_monitor,{ROS2CLI_CALLER}", "", "comma-separated node "
+                                  "names that may call ~/arm, ~/disarm and ~/clear (walker trial's monitor; "
+                                  f"`ros2 service call`'s node, {ROS2CLI_CALLER}); while any other node "
+                                  "holds a client of one of them, every call of it is refused, naming the "
+                                  "node. ~/estop is open to every node")
     emulate: bool = spec(False, "", "virtual buses + the motor emulator with the MuJoCo biped in this "
                          "process (CAN-in-the-loop)")
     arm_ramp_s: float = spec(-1.0, "s", "override of can.yaml safety.arm_ramp_s (< 0: as in the file)",
@@ -89,6 +99,10 @@ class HardwareBridgeParams:
     @property
     def allowlist(self) -> tuple[str, ...]:
         return node_names(self.command_allowlist)
+
+    @property
+    def callers(self) -> tuple[str, ...]:
+        return node_names(self.service_allowlist)
 
 
 class HardwareBridge(BridgeNode):
@@ -127,9 +141,9 @@ class HardwareBridge(BridgeNode):
         if sim is not None:
             self.attach_plant(sim)
         self.create_subscription(Bool, ESTOP, self._on_estop, USER_QOS)
-        for name, cb in (("~/arm", self._srv_arm), ("~/disarm", self._srv_disarm),
-                         ("~/estop", self._srv_estop), ("~/clear", self._srv_clear)):
-            self.create_service(Trigger, name, cb)
+        for name, cb in (("arm", self._srv_arm), ("disarm", self._srv_disarm), ("clear", self._srv_clear)):
+            self.create_service(Trigger, f"~/{name}", self._from_callers(name, cb))
+        self.create_service(Trigger, "~/estop", self._srv_estop)  # anyone may stop the robot
         self.refused: Counter[str] = Counter()  # intruder(s) or source -> commands refused
         self.intruders: tuple[str, ...] = ()
         self._unnamed_since: float | None = None
@@ -275,8 +289,44 @@ class HardwareBridge(BridgeNode):
     # -- services --------------------------------------------------------------------------------------
     def _answer(self, response, result: tuple[bool, str]):
         response.success, response.message = result
-        (self.get_logger().info if response.success else self.get_logger().error)(response.message)
+        # one logging call per severity: rclpy ties a call site to its first severity and raises after
+        if response.success:
+            self.get_logger().info(response.message)
+        else:
+            self.get_logger().error(response.message)
         return response
+
+    def _from_callers(self, name: str, handler):
+        """``handler`` of service ``~/name`` for the nodes on service_allowlist only. rclpy tells a service
+        nothing of its caller, so this is the graph's word (as for /joint_commands): while a node that is
+        not on the list holds a client of the service, every call is refused, naming it (fail closed). A
+        client whose node name discovery has not yet told is not seen: node names are not credentials
+        (README, "Who may do what")."""
+        service = f"{self.get_fully_qualified_name()}/{name}"
+
+        def handle(request, response):
+            allowed = self.params.callers
+            others = sorted(n for n in self.clients_of(service) if n not in allowed)
+            if others:
+                return self._answer(response, (False, f"~/{name} refused: {', '.join(others)} hold(s) a "
+                                               f"client of {service} and is not on service_allowlist "
+                                               f"({', '.join(allowed)}); a call cannot be traced to its "
+                                               "caller, so none is taken while they are on the graph"))
+            return handler(request, response)
+
+        return handle
+
+    def clients_of(self, service: str) -> list[str]:
+        """The nodes (fully qualified names, "/" left off at the top) with a client of ``service``."""
+        out = []
+        for node, namespace in self.get_node_names_and_namespaces():
+            try:
+                clients = self.get_client_names_and_types_by_node(node, namespace)
+            except Exception:  # noqa: BLE001 - rclpy raises a bare RuntimeError for a node that just left
+                continue
+            if any(c == service for c, _ in clients):
+                out.append(node if namespace in ("/", "") else f"{namespace.rstrip('/')}/{node}")
+        return out
 
     def _srv_arm(self, request, response):
         return self._answer(response, self.core.arm())

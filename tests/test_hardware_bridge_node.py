@@ -48,7 +48,7 @@ def test_publishes_every_joint_and_energizes_nothing_before_arm(ros):
 
 
 def test_arm_service_then_estop_topic_disables_at_once(ros):
-    bridge = _bridge(ros)
+    bridge = _bridge(ros, service_allowlist="probe")  # the test's own node calls
     client = ros.node.create_client(Trigger, "/hardware_bridge/arm")
     assert client.wait_for_service(timeout_sec=10.0)
     fut = client.call_async(Trigger.Request())
@@ -178,3 +178,47 @@ def test_a_second_ctrl_c_still_disables_every_motor():
     assert result["status"] == 0
     assert result["enabled at the Ctrl-C"] == sorted(load_can_config().joints)
     assert result["enabled after"] == []
+
+
+def _call(ros, bridge, client) -> Trigger.Response:
+    assert client.wait_for_service(timeout_sec=10.0)
+    fut = client.call_async(Trigger.Request())
+    assert ros.spin_until(fut.done, bridge=bridge)
+    return fut.result()
+
+
+def test_arm_disarm_and_clear_are_for_the_service_allowlist_and_estop_for_everyone(ros):
+    """Issue 20 item 6: a node not on service_allowlist with a client of ~/arm makes every arm call fail,
+    named (a call cannot be traced to its caller); ~/estop works from any node; once the intruder is gone
+    the allowlisted caller arms again."""
+    from hardware_bridge.bridge_node import ROS2CLI_CALLER, HardwareBridgeParams
+    from trials.trial import MONITOR
+
+    assert {MONITOR, ROS2CLI_CALLER} <= set(HardwareBridgeParams().callers)  # walker trial, ros2 service call
+    bridge = _bridge(ros)
+    monitor = rclpy.create_node(MONITOR, context=ros.context)
+    ros.add(monitor)
+    arm = monitor.create_client(Trigger, "/hardware_bridge/arm")
+    answer = _call(ros, bridge, arm)
+    assert answer.success, answer.message
+    assert bridge.core.state is not State.INACTIVE
+    disarm = monitor.create_client(Trigger, "/hardware_bridge/disarm")
+    assert _call(ros, bridge, disarm).success
+
+    rogue = rclpy.create_node("rogue", context=ros.context)
+    ros.add(rogue)
+    rogue_arm = rogue.create_client(Trigger, "/hardware_bridge/arm")
+    assert ros.spin_until(lambda: "rogue" in bridge.clients_of("/hardware_bridge/arm"), bridge=bridge)
+    for client in (arm, rogue_arm):  # neither may arm while the rogue's client is on the graph
+        answer = _call(ros, bridge, client)
+        assert not answer.success and "rogue" in answer.message and "service_allowlist" in answer.message
+    assert bridge.core.state is State.INACTIVE
+    answer = _call(ros, bridge, rogue.create_client(Trigger, "/hardware_bridge/estop"))
+    assert answer.success and bridge.core.state is State.ESTOP  # stopping is everyone's
+
+    rogue.destroy_client(rogue_arm)
+    assert ros.spin_until(lambda: "rogue" not in bridge.clients_of("/hardware_bridge/arm"), bridge=bridge)
+    clear = monitor.create_client(Trigger, "/hardware_bridge/clear")
+    assert _call(ros, bridge, clear).success
+    answer = _call(ros, bridge, arm)
+    assert answer.success, answer.message
