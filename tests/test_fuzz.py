@@ -1,24 +1,22 @@
-"""Fuzzing (issue 20 item 4): every decoder of a subscribed topic and the CAN decoders with 10 000 generated
-inputs each -- valid ones, wrong lengths, wrong layouts, flipped bytes, NaN, infinity, values out of
-range -- and every node's subscriptions with NODE_EXAMPLES each. No exception escapes a decoder but its
+"""Fuzzing (issue 20 item 4): every decoder of a subscribed topic, and every raw subscription of the five
+controllers, with 10 000 generated messages each -- valid ones, wrong lengths, wrong layouts, flipped
+bytes, huge length fields, NaN, infinity, values out of range; the CAN decoders with 10 000 random frames;
+the typed subscriptions (``/cmd_vel``, ``/walker/step_length``, the sim bridge's ``/joint_commands``) and
+the params files' classes with TYPED_EXAMPLES and PARAM_EXAMPLES. No exception escapes a decoder but its
 own error (which names the field where there is one); no exception escapes a node's callback; every
-message a node's decoder refuses is counted in its ``rejected``. The params files' classes with every kind
-of fault, PARAM_EXAMPLES each.
-
-CI runs the node level at 1 000 messages per subscription (the decoders it runs are the ones fuzzed at
-10 000 above); ``WALKER_FUZZ_NODE_EXAMPLES=10000`` runs it in full (bench/RESULTS.md has the figures)."""
+message a node's decoder refuses is counted in its ``rejected``, and every bad parameter is named."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
 import os
+import random
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from sensor_msgs.msg import JointState
-from test_typed_codec import records_of
 
 from msgs_py.joints import joint_state_cdr, joint_state_from_cdr
 from msgs_py.records import CodecError
@@ -29,10 +27,11 @@ from msgs_py.typed import NAN_MEANS_NONE, TOPICS, enum_values, from_cdr, to_cdr,
 pytestmark = pytest.mark.slow  # 10 000 examples per decoder
 
 EXAMPLES = int(os.environ.get("WALKER_FUZZ_EXAMPLES", "10000"))  # a quick look: fewer
-NODE_EXAMPLES = int(os.environ.get("WALKER_FUZZ_NODE_EXAMPLES", "1000"))
+NODE_EXAMPLES = int(os.environ.get("WALKER_FUZZ_NODE_EXAMPLES", "10000"))
+TYPED_EXAMPLES = int(os.environ.get("WALKER_FUZZ_TYPED_EXAMPLES", "2000"))
 PARAM_EXAMPLES = int(os.environ.get("WALKER_FUZZ_PARAM_EXAMPLES", "2000"))
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck))
-FUZZ_NODE = settings(FUZZ, max_examples=NODE_EXAMPLES)
+FUZZ_TYPED = settings(FUZZ, max_examples=TYPED_EXAMPLES)
 FUZZ_PARAMS = settings(FUZZ, max_examples=PARAM_EXAMPLES)
 JOINTS = ("boom_x", "boom_z", "boom_pitch", "left_hip", "left_leg", "left_spring", "right_hip", "right_leg",
           "right_spring")
@@ -46,32 +45,78 @@ def _flip(image: bytes, edits: list[tuple[int, int]]) -> bytes:
     return bytes(out)
 
 
-def mutations(images: st.SearchStrategy[bytes]) -> st.SearchStrategy[bytes]:
-    """Valid serialized messages and what goes wrong with them on a wire: cut short, run long, bytes
-    changed (a float made NaN, a bool 7, an enum 200, a length field huge), or no message at all."""
-    return st.one_of(
-        images,
-        st.tuples(images, st.integers(0, 10_000)).map(lambda p: p[0][:p[1] % max(len(p[0]), 1)]),
-        st.tuples(images, st.binary(min_size=1, max_size=24)).map(lambda p: p[0] + p[1]),
-        st.tuples(images, st.lists(st.tuples(st.integers(0, 10_000), st.integers(0, 255)), min_size=1,
-                                   max_size=6)).map(lambda p: _flip(*p)),
-        st.binary(max_size=400),
-    )
+# The decoders take BATCH messages per hypothesis example, made by a random generator from the example's
+# seed (a hypothesis strategy's draw per message costs a millisecond or more, and st.randoms() records
+# every call as a draw; these cost microseconds): EXAMPLES messages per decoder in EXAMPLES // BATCH
+# examples, each reproducible from its seed (in the failure report).
+BATCH = 100
+FUZZ_BATCHES = settings(FUZZ, max_examples=max(EXAMPLES // BATCH, 1))
+_EXTREME = [math.nan, math.inf, -math.inf, 1e308, -1e308, 5e-324, 0.0, -0.0]
+_ODD_BYTES = [0x00, 0x01, 0x02, 0x7F, 0x80, 0xC8, 0xFE, 0xFF]
 
 
-def record_images(cls) -> st.SearchStrategy[bytes]:
-    """Serialized typed records, some of them with a float of any value (NaN, inf) written in."""
+def _float(rng) -> float:
+    r = rng.random()
+    if r < 0.1:
+        return rng.choice(_EXTREME)
+    return rng.uniform(-1e3, 1e3) if r < 0.9 else rng.uniform(-1e300, 1e300)
+
+
+def _mutate(rng, image: bytes) -> bytes:
+    """What goes wrong on a wire (as :func:`mutations`), drawn from ``rng``."""
+    kind = rng.randrange(7)
+    if kind == 0 or not image:
+        return image
+    if kind == 1:
+        return image[:rng.randrange(len(image))]
+    if kind == 2:
+        return image + rng.randbytes(rng.randrange(1, 25))
+    if kind in (3, 4):
+        pick = (lambda: rng.randrange(256)) if kind == 3 else (lambda: rng.choice(_ODD_BYTES))
+        return _flip(image, [(rng.randrange(len(image)), pick()) for _ in range(rng.randrange(1, 7))])
+    if kind == 5:  # a length or count field made huge (a CDR sequence or string length)
+        at = rng.randrange(0, max(len(image) - 4, 1), 4)
+        return image[:at] + rng.choice([b"\xff\xff\xff\x7f", b"\xff\xff\xff\xff"]) + image[at + 4:]
+    return rng.randbytes(rng.randrange(401))
+
+
+def _record_image(rng, cls) -> bytes:
+    """A typed record's image with random field values: floats of any size now and then NaN or infinite,
+    enums from their constants, counters of any size."""
     wire = typed_wire(cls)
+    enums = dict(wire.enums)
+    values = []
+    for k, name in enumerate(wire.names):
+        if k in wire.floats:
+            values.append(_float(rng))
+        elif k in wire.bools:
+            values.append(rng.random() < 0.5)
+        elif k in enums:
+            values.append(rng.choice(sorted(enums[k])))
+        else:
+            values.append(rng.randrange(2**31) if name == "stamp_sec" else rng.randrange(2**32))
+    return b"\x00\x01\x00\x00" + wire.struct.pack(*values)
 
-    def with_float(record, k, value):
-        values = list(wire.struct.unpack_from(to_cdr(record), 4))
-        values[k] = value
-        return to_cdr(record)[:4] + wire.struct.pack(*values)
 
-    plain = records_of(cls).map(to_cdr)
-    if not wire.floats:
-        return plain
-    return st.one_of(plain, st.builds(with_float, records_of(cls), st.sampled_from(wire.floats), WILD))
+def _joint_image(rng) -> bytes:
+    names = rng.sample(JOINTS + ("elbow", ""), rng.randrange(11))
+    cols = tuple([_float(rng) for _ in names] for _ in range(3))
+    return joint_state_cdr(rng.randrange(2**31), rng.randrange(10**9), "", tuple(names), cols)
+
+
+def _tap_image(rng) -> bytes:
+    topics = [("/joint_states", "sensor_msgs/msg/JointState"), ("/walker/state", "x/msg/Y")]
+    entries = [(rng.randrange(2), rng.randrange(-2**63, 2**63), rng.randbytes(rng.randrange(41)))
+               for _ in range(rng.randrange(6))]
+    return pack(topics, entries)
+
+
+SEEDS = st.integers(0, 2**32 - 1)
+
+
+def _batch(seed: int, make) -> list[bytes]:
+    rng = random.Random(seed)
+    return [_mutate(rng, make(rng)) for _ in range(BATCH)]
 
 
 @pytest.mark.parametrize("topic", sorted(TOPICS))
@@ -79,63 +124,50 @@ def test_a_typed_record_decoder_returns_a_valid_record_or_names_the_fault(topic)
     cls = TOPICS[topic]
     enums = enum_values(cls)
 
-    @FUZZ
-    @given(mutations(record_images(cls)))
-    def check(data):
-        try:
-            record = from_cdr(cls, data, topic)
-        except CodecError as err:
-            assert err.topic == topic
-            return
-        for f in dataclasses.fields(record):
-            v = getattr(record, f.name)
-            if isinstance(v, float):
-                assert math.isfinite(v) or (math.isnan(v) and cls in NAN_MEANS_NONE), f.name
-        for field, allowed in enums.items():
-            assert getattr(record, field) in allowed, field
-        assert from_cdr(cls, to_cdr(record), topic) == record or cls in NAN_MEANS_NONE
+    @FUZZ_BATCHES
+    @given(SEEDS)
+    def check(seed):
+        for data in _batch(seed, lambda r: _record_image(r, cls)):
+            try:
+                record = from_cdr(cls, data, topic)
+            except CodecError as err:
+                assert err.topic == topic, data.hex()
+                continue
+            for f in dataclasses.fields(record):
+                v = getattr(record, f.name)
+                if isinstance(v, float):
+                    assert math.isfinite(v) or (math.isnan(v) and cls in NAN_MEANS_NONE), (f.name, data.hex())
+            for field, allowed in enums.items():
+                assert getattr(record, field) in allowed, (field, data.hex())
+            assert cls in NAN_MEANS_NONE or from_cdr(cls, to_cdr(record), topic) == record, data.hex()
 
     check()
 
 
-def joint_images(source: str = "") -> st.SearchStrategy[bytes]:
-    names = st.lists(st.sampled_from(JOINTS + ("elbow", "")), min_size=0, max_size=10, unique=True)
-
-    def image(names, values):
-        cols = tuple([v] * len(names) for v in values)
-        return joint_state_cdr(3, 500, source, tuple(names), cols)
-
-    return st.builds(image, names, st.tuples(WILD, WILD, WILD))
-
-
-@FUZZ
-@given(mutations(joint_images()))
-def test_the_joint_state_reader_returns_a_finite_sample_or_names_the_fault(data):
-    try:
-        sample = joint_state_from_cdr(data, JOINT_STATES)
-    except CodecError as err:
-        assert err.topic == JOINT_STATES
-        return
-    for column in (sample.position, sample.velocity, sample.effort):
-        assert all(math.isfinite(v) for v in column.values())
+@FUZZ_BATCHES
+@given(SEEDS)
+def test_the_joint_state_reader_returns_a_finite_sample_or_names_the_fault(seed):
+    for data in _batch(seed, _joint_image):
+        try:
+            sample = joint_state_from_cdr(data, JOINT_STATES)
+        except CodecError as err:
+            assert err.topic == JOINT_STATES, data.hex()
+            continue
+        for column in (sample.position, sample.velocity, sample.effort):
+            assert all(math.isfinite(v) for v in column.values()), data.hex()
 
 
-def _tap_images():
-    topics = [("/joint_states", "sensor_msgs/msg/JointState"), ("/walker/state", "x/msg/Y")]
-    entries = st.lists(st.tuples(st.integers(0, 1), st.integers(-2**63, 2**63 - 1), st.binary(max_size=40)),
-                       max_size=5)
-    return entries.map(lambda e: pack(topics, e))
-
-
-@FUZZ
-@given(mutations(_tap_images()))
-def test_the_tap_reader_returns_its_messages_or_a_tap_error(data):
-    try:
-        topics, messages = unpack(data)
-    except TapError:
-        return
-    names = {name for name, _ in topics}
-    assert all(topic in names and isinstance(payload, bytes) for topic, _, payload in messages)
+@FUZZ_BATCHES
+@given(SEEDS)
+def test_the_tap_reader_returns_its_messages_or_a_tap_error(seed):
+    for data in _batch(seed, _tap_image):
+        try:
+            topics, messages = unpack(data)
+        except TapError:
+            continue
+        names = {name for name, _ in topics}
+        assert all(topic in names and isinstance(payload, bytes) for topic, _, payload in messages), \
+            data.hex()
 
 
 # -- the nodes ---------------------------------------------------------------------------------------------
@@ -155,12 +187,6 @@ def _controllers(context):
                                              SwingGenerator)]
 
 
-def _image_strategy(topic: str) -> st.SearchStrategy[bytes]:
-    if topic == JOINT_STATES:
-        return mutations(joint_images())
-    return mutations(record_images(TOPICS[topic]))
-
-
 def _refused(topic: str, data: bytes) -> bool:
     """Whether the topic's own decoder refuses ``data`` (then the node must count it)."""
     try:
@@ -176,41 +202,51 @@ def _refused(topic: str, data: bytes) -> bool:
 def _fuzz_subscription(node, topic: str, sub) -> None:
     """NODE_EXAMPLES messages into one raw subscription's callback: nothing escapes; each the decoder
     refuses is counted once, and a message it takes is counted at most once (refused further on)."""
-    seen = {"refused": 0}
+    seen = {"refused": 0, "sent": 0}
+    make = _joint_image if topic == JOINT_STATES else (lambda r: _record_image(r, TOPICS[topic]))
 
-    @FUZZ_NODE
-    @given(_image_strategy(topic))
-    def feed(data):
-        before = node.rejected[topic]
-        sub.callback(data)  # nothing may escape
-        counted = node.rejected[topic] - before
-        if _refused(topic, data):
-            seen["refused"] += 1
-            assert counted == 1, (node.get_name(), topic)
-        else:
-            assert counted in (0, 1), (node.get_name(), topic)
+    @settings(FUZZ, max_examples=max(NODE_EXAMPLES // BATCH, 1))
+    @given(SEEDS)
+    def feed(seed):
+        for data in _batch(seed, make):
+            before = node.rejected[topic]
+            sub.callback(data)  # nothing may escape
+            counted = node.rejected[topic] - before
+            seen["sent"] += 1
+            if _refused(topic, data):
+                seen["refused"] += 1
+                assert counted == 1, (node.get_name(), topic, data.hex())
+            else:
+                assert counted in (0, 1), (node.get_name(), topic, data.hex())
 
     feed()
-    assert seen["refused"] > NODE_EXAMPLES // 10, (node.get_name(), topic)  # the faults were tried
+    assert seen["sent"] >= NODE_EXAMPLES and seen["refused"] > seen["sent"] // 10, (node.get_name(), seen)
 
 
 def test_no_fuzzed_message_escapes_a_controller_node_and_every_refusal_is_counted(ros):
     """Each controller's raw subscriptions (``/joint_states`` and the walker records) with NODE_EXAMPLES
     messages each, valid ones among them so the nodes also act on what they take; the typed subscriptions
-    of the energy planner (``/cmd_vel``, ``/walker/step_length``) with any float."""
+    of the energy planner (``/cmd_vel``, ``/walker/step_length``) with any float (TYPED_EXAMPLES)."""
     nodes = _controllers(ros.context)
     try:
+        fuzzed = set()
         for node in nodes:
             for topic, sub in _node_inputs(node).items():
                 if not sub.raw or (topic != JOINT_STATES and topic not in TOPICS):
                     continue
                 _fuzz_subscription(node, topic, sub)
+                fuzzed.add((node.get_name(), topic))
+        samples = {"/walker/plan", "/walker/phase", "/walker/state"}
+        assert fuzzed == {("state_estimator", JOINT_STATES), ("phase_detector", "/walker/state"),
+                          ("phase_detector", "/walker/plan"), ("energy_planner", "/walker/state"),
+                          ("energy_planner", "/walker/phase"), *(("kick_controller", t) for t in samples),
+                          *(("swing_generator", t) for t in samples)}
         planner = next(n for n in nodes if n.get_name() == "energy_planner")
         inputs = _node_inputs(planner)
         from geometry_msgs.msg import Twist, Vector3
         from std_msgs.msg import Float64
 
-        @FUZZ_NODE
+        @FUZZ_TYPED
         @given(WILD)
         def user(v):
             before = dict(planner.rejected)
@@ -237,7 +273,7 @@ def test_no_fuzzed_command_escapes_the_sim_bridge(ros, repo_root):
         sub = _node_inputs(bridge)[JOINT_COMMANDS]
         names = st.lists(st.sampled_from(JOINTS + ("elbow",)), max_size=6, unique=True)
 
-        @FUZZ_NODE
+        @FUZZ_TYPED
         @given(names, st.lists(WILD, max_size=8), st.sampled_from(["kick_controller", "swing_generator",
                                                                     "rogue", ""]))
         def command(names, values, source):
