@@ -128,7 +128,7 @@ def summarize(samples: list[dict], settle_min: float) -> dict:
     return {"rss_growth": growth, "settled_at_min": settled["wall_min"] if settled else None,
             "goals": {"no_fall": not any(s["fell"] for s in samples),
                       "rss_growth_below_5pct": bool(growth) and max(growth.values()) < GOAL_RSS_GROWTH,
-                      "no_lockstep_timeout": final.get("lockstep_timeouts") in ("0", ""),
+                      "no_lockstep_timeout": final.get("lockstep_timeouts") == "0",
                       "no_rejected_input": final.get("rejected") == 0},
             "steps": final.get("steps"), "sim_s": final.get("sim_s"), "bag_bytes": final.get("bag_bytes")}
 
@@ -147,14 +147,17 @@ def main(argv: list[str] | None = None) -> int:
     def log(msg: str) -> None:
         print(f"[soak] {msg}", file=sys.stderr, flush=True)
 
-    with tempfile.TemporaryDirectory(prefix="walker_soak_") as tmp:
+    from trials.cli import json_stdout
+
+    # with --json, what Fast DDS or a child writes to file descriptor 1 goes to stderr (trials.cli)
+    with json_stdout(args.json), tempfile.TemporaryDirectory(prefix="walker_soak_") as tmp:
         out = args.out or Path(tmp)
         samples = run(args.minutes, args.interval_s, args.speed, out, log)
         summary = summarize(samples, args.settle_min)
-    doc = {"benchmark": "soak", "minutes": args.minutes, "samples": samples, **summary}
-    if args.json:
-        print(json.dumps(doc))
-    else:
+        doc = {"benchmark": "soak", "minutes": args.minutes, "samples": samples, **summary}
+        if args.json:
+            print(json.dumps(doc))
+    if not args.json:
         for name, g in summary["rss_growth"].items():
             print(f"{name}: RSS {g * 100:+.1f} % from minute {summary['settled_at_min']} to the end "
                   f"(goal < {GOAL_RSS_GROWTH * 100:.0f} %)")

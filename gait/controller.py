@@ -242,6 +242,15 @@ class GaitSequencer:
         self.stop_requested = False
         self.start_requested = False
 
+    def snapshot(self) -> tuple:
+        """The sequencer's state, for :meth:`restore` (a plan that could not be made)."""
+        return self.plans, self.mode, self.stop_requested, self.start_requested
+
+    def restore(self, state: tuple) -> None:
+        """Back to a :meth:`snapshot`: the plan :meth:`due` asked for was not made, so the gait has not moved
+        on (a stop request is still pending, the first plan is still due)."""
+        self.plans, self.mode, self.stop_requested, self.start_requested = state
+
     def request_stop(self) -> tuple[bool, str]:
         """``(accepted, message)``: a stop is planned from the next touchdown on."""
         self.start_requested = False

@@ -9,9 +9,9 @@ wait and ``~/pause``, ``~/push`` are walker_ros.bridge.BridgeNode's; this module
 Safety (DESIGN §5): the bridge starts INACTIVE -- bus open, motors disabled, states read -- and energizes
 nothing until ``~/arm`` (std_srvs/Trigger) is called; ``~/disarm`` disables, ``~/estop`` (or ``true`` on
 ``/walker/estop``, std_msgs/Bool) disables at once and latches until ``~/clear``. Commands stale for
-``watchdog_periods`` put every joint into damping; faults are named on ``/diagnostics``. ``~/arm``,
-``~/disarm`` and ``~/clear`` answer only while every node holding a client of them is on
-``service_allowlist`` (the trial monitor, ``ros2 service call``'s node); ``~/estop`` answers everyone.
+``watchdog_periods`` put every joint into damping; faults are named on ``/diagnostics``. ``~/arm`` and
+``~/clear`` answer only while every node holding a client of them is on ``service_allowlist`` (the trial
+monitor, ``ros2 service call``'s node); ``~/disarm`` and ``~/estop`` answer everyone.
 
 Who may command: ``/joint_commands`` is taken only while every publisher on it is a node on
 ``command_allowlist`` -- each name once, as the ROS graph says (asked every 0.2 s, and before acting on a
@@ -83,10 +83,10 @@ class HardwareBridgeParams:
     command_allowlist: str = spec(DEFAULT_SOURCES, "", "comma-separated node names whose "
                                   f"{JOINT_COMMANDS} are taken (the lockstep waits for each)")
     service_allowlist: str = spec(f"walker_trial_monitor,{ROS2CLI_CALLER}", "", "comma-separated node "
-                                  "names that may call ~/arm, ~/disarm and ~/clear (walker trial's monitor; "
+                                  "names that may call ~/arm and ~/clear (walker trial's monitor; "
                                   f"`ros2 service call`'s node, {ROS2CLI_CALLER}); while any other node "
                                   "holds a client of one of them, every call of it is refused, naming the "
-                                  "node. ~/estop is open to every node")
+                                  "node. ~/disarm and ~/estop are open to every node")
     emulate: bool = spec(False, "", "virtual buses + the motor emulator with the MuJoCo biped in this "
                          "process (CAN-in-the-loop)")
     arm_ramp_s: float = spec(-1.0, "s", "override of can.yaml safety.arm_ramp_s (< 0: as in the file)",
@@ -141,9 +141,11 @@ class HardwareBridge(BridgeNode):
         if sim is not None:
             self.attach_plant(sim)
         self.create_subscription(Bool, ESTOP, self._on_estop, USER_QOS)
-        for name, cb in (("arm", self._srv_arm), ("disarm", self._srv_disarm), ("clear", self._srv_clear)):
+        for name, cb in (("arm", self._srv_arm), ("clear", self._srv_clear)):
             self.create_service(Trigger, f"~/{name}", self._from_callers(name, cb))
-        self.create_service(Trigger, "~/estop", self._srv_estop)  # anyone may stop the robot
+        # anyone may take the power away: refusing a disarm or an e-stop never makes the robot safer
+        self.create_service(Trigger, "~/disarm", self._srv_disarm)
+        self.create_service(Trigger, "~/estop", self._srv_estop)
         self.refused: Counter[str] = Counter()  # intruder(s) or source -> commands refused
         self.intruders: tuple[str, ...] = ()
         self._unnamed_since: float | None = None
@@ -279,11 +281,11 @@ class HardwareBridge(BridgeNode):
             return DiagnosticStatus.ERROR, f"{state.value}: {self.core.safety.reason}"
         if state is State.DAMPING:
             return DiagnosticStatus.WARN, f"{state.value}: {self.core.safety.reason}"
-        if self.refused or self.rejected:
-            return (DiagnosticStatus.WARN, f"{sum(self.refused.values())} refused, "
-                                           f"{sum(self.rejected.values())} rejected command(s)")
-        if self.liveness_warning():
-            return DiagnosticStatus.WARN, f"{state.value}; {self.liveness_warning()}"
+        silent = self.liveness_warning()
+        if self.refused or self.rejected or silent:
+            counts = (f"{sum(self.refused.values())} refused, {sum(self.rejected.values())} rejected "
+                      "command(s)") if self.refused or self.rejected else state.value
+            return DiagnosticStatus.WARN, "; ".join(filter(None, [counts, silent]))
         return DiagnosticStatus.OK, state.value
 
     # -- services --------------------------------------------------------------------------------------

@@ -41,7 +41,7 @@ CLOCK = "/clock"
 ODOM = "/odom"  # nav_msgs/Odometry: the sim's ground truth (the boom's encoders on the robot)
 ESTOP = "/walker/estop"  # std_msgs/Bool: true disables every motor of the hardware bridge (latched there)
 TAP = "/walker/tap"  # a composed graph's control-rate topics, batched for observers (msgs_py.tap)
-TRIAL_INFO = "/walker/trial_info"  # std_msgs/String JSON, transient local: survives a SIGKILL
+TRIAL_INFO = "/walker/trial_info"  # walker_interfaces/TrialInfo, transient local: survives a SIGKILL
 #: std_msgs/String, transient local: the robot's URDF, made from the MuJoCo model (sim_bridge.urdf)
 ROBOT_DESCRIPTION = "/robot_description"
 #: std_msgs/Header from each observer of a lockstep graph: frame_id its node name, stamp the sample up to

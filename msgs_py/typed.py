@@ -95,8 +95,15 @@ def enum_values(cls: type[_Record]) -> dict[str, frozenset[int]]:
             for (c, field), prefix in ENUMS.items() if c is cls}
 
 
-def _check_enums(cls: type[_Record], values: dict, topic: str) -> None:
-    for field, allowed in enum_values(cls).items():
+def _check_enums(cls: type[_Record], values: dict, topic: str, msg=None) -> None:
+    """Each enum field of ``values`` one of its constants: the package's, or, where walker_interfaces is not
+    installed (a bag read by rosbags from its own schemas), those of the message object ``msg``."""
+    try:
+        enums = enum_values(cls)
+    except ImportError:
+        enums = {field: frozenset(getattr(msg, n) for n in dir(msg) if n.startswith(prefix))
+                 for (c, field), prefix in ENUMS.items() if c is cls}
+    for field, allowed in enums.items():
         if values[field] not in allowed:
             raise CodecError(topic, field, f"{values[field]} is not one of {sorted(allowed)}")
 
@@ -105,7 +112,7 @@ def from_msg(cls: type[_R], msg, topic: str) -> _R:
     """The record of a walker_interfaces message: an rclpy message object, or the dataclass rosbags
     deserializes it to (its ``__msgtype__``); CodecError for a wrong type or a non-finite float."""
     got = getattr(msg, "__msgtype__", None) or (
-        type_name(cls) if type(msg) is message_class(cls) else type(msg).__name__)
+        type_name(cls) if type(msg) is message_class(cls) else type(msg).__name__)  # rclpy's: installed
     if got != type_name(cls):
         raise CodecError(topic, None, f"expected {type_name(cls)}, got {got}")
     values = {"stamp_sec": msg.stamp.sec, "stamp_nanosec": msg.stamp.nanosec}
@@ -114,7 +121,7 @@ def from_msg(cls: type[_R], msg, topic: str) -> _R:
         if isinstance(v, float) and not math.isfinite(v):
             _refuse(cls, topic, f.name, v)
         values[f.name] = v
-    _check_enums(cls, values, topic)
+    _check_enums(cls, values, topic, msg)
     return cls(**values)
 
 

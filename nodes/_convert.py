@@ -42,10 +42,11 @@ def joint_command(c: Commands, s: WalkerState, source: str) -> JointCommand:
                         source)
 
 
-def step_summary(step: Step, stamp: tuple[int, int]) -> StepSummary:
-    """A finished gait.steps.Step as its /walker/steps record, stamped with its touchdown's sample."""
+def step_summary(step: Step, stamp: tuple[int, int], index: int) -> StepSummary:
+    """A finished gait.steps.Step as its /walker/steps record, stamped with its touchdown's sample, as step
+    ``index`` (the phase detector's step index: /walker/phase's and /walker/plan's)."""
     e = step.energy
-    return StepSummary(stamp[0], stamp[1], index=step.index, midstance_speed_mps=step.midstance_speed,
+    return StepSummary(stamp[0], stamp[1], index=index, midstance_speed_mps=step.midstance_speed,
                        target_speed_mps=step.target_speed, stride_m=step.step_length, period_s=step.period,
                        energy_ds_j=e.get("DS", math.nan), energy_ss_i_j=e.get("SS_I", math.nan),
                        energy_ss_ii_j=e.get("SS_II", math.nan), energy_ss_iii_j=e.get("SS_III", math.nan),

@@ -148,20 +148,27 @@ class EnergyPlanner(WalkerNode):
     def _on_sample(self, s: WalkerState, phase: WalkerPhase) -> None:
         """At start-up in double support, at every touchdown, and at a start from standing
         (gait.controller.GaitSequencer)."""
+        before = self.sequencer.snapshot()
         mode = self.sequencer.due(Phase(phase.phase), Event(phase.event))
         if mode is not None:
+            try:
+                self.publish_plan(s, mode, phase.step_index)
+            except (ValueError, ArithmeticError):  # no plan from this state: the gait has not moved on
+                self.sequencer.restore(before)
+                raise  # counted and logged as a rejection of the state (WalkerNode.guarded)
             self.step_index = phase.step_index
-            self.publish_plan(s, mode)
 
-    def publish_plan(self, s: WalkerState, mode: GaitMode = GaitMode.WALK) -> WalkerPlan:
-        """Plan from the state ``s`` and publish it."""
+    def publish_plan(self, s: WalkerState, mode: GaitMode = GaitMode.WALK, step_index: int | None = None
+                     ) -> WalkerPlan:
+        """Plan from the state ``s`` and publish it (as step ``step_index``; default: the current one)."""
         plan = plan_from(self._planner, model_state(s), self.target_speed, self.stride, mode)
         if mode == GaitMode.LAST_STEP:
             self.last_stop_stride = plan.stride_m
             self.get_logger().info(f"stop: the last step's stride is {plan.stride_m:.3f} m (foot-placement "
                                    f"estimation at {self.target_speed:.3f} m/s)")
         record = plan_record(plan, stamp_sec=s.stamp_sec, stamp_nanosec=s.stamp_nanosec,
-                             step_index=self.step_index, stance_left=s.stance_left)
+                             step_index=step_index if step_index is not None else self.step_index,
+                             stance_left=s.stance_left)
         self._pub.publish(record)
         self.plans_published += 1
         return record

@@ -23,6 +23,7 @@ from gait.controller import KickCore
 from gait.params import GaitParams, RobotParams
 from gait.phase import Event, Phase
 from gait.steps import StepLog
+from gait.terrain import Terrain
 from msgs_py.joints import joint_command_cdr
 from msgs_py.records import EnergyStatus, StepSummary, WalkerPhase, WalkerState
 from msgs_py.topics import CONTROL_QOS, ENERGY, JOINT_COMMANDS, KICK_CONTROLLER, STEPS, STEPS_QOS
@@ -46,8 +47,10 @@ class KickController(CommandNode):
         self.commands = 0
         self._cmd_pub = self.create_tapped_publisher(JointState, JOINT_COMMANDS, CONTROL_QOS)
         self._energy_pub = self.create_record_publisher(EnergyStatus, ENERGY, CONTROL_QOS)
-        self.steps = StepLog(keep=2)  # the step running and the one before, until it is published
-        self._touchdowns: dict[int, tuple[int, int]] = {}  # step index -> its touchdown's stamp
+        # the step running and the one before, until it is published; the terrain hint for each step's ground
+        self.steps = StepLog(Terrain.parse(self.config[GaitParams].terrain), keep=2)
+        # the steps started (StepLog's count) -> (their touchdown's stamp, the phase's step index there)
+        self._touchdowns: dict[int, tuple[tuple[int, int], int]] = {}
         self._steps_pub = self.create_record_publisher(StepSummary, STEPS, STEPS_QOS)
         self.subscribe_samples(self._on_sample)
 
@@ -88,9 +91,10 @@ class KickController(CommandNode):
                           self.step_plan.target_speed_mps)
         if self.steps.count == started:
             return
-        self._touchdowns[started] = (s.stamp_sec, s.stamp_nanosec)
+        self._touchdowns[started] = ((s.stamp_sec, s.stamp_nanosec), self.step_index)
         if started > 0:
-            self._steps_pub.publish(step_summary(self.steps.steps[-2], self._touchdowns.pop(started - 1)))
+            stamp, index = self._touchdowns.pop(started - 1)
+            self._steps_pub.publish(step_summary(self.steps.steps[-2], stamp, index))
 
     def diagnostic_values(self) -> dict[str, str]:
         return {"late plans": str(self.plan_gate.late), "commands": str(self.commands),

@@ -141,8 +141,9 @@ def main(argv: list[str] | None = None) -> int:
         positions = {k: npz[k] for k in npz.files if k != "t"}
     try:
         info = render(times, positions, args.out, terrain=args.terrain, fps=args.fps)
-    except (ValueError, RuntimeError, OSError) as err:  # MuJoCo raises these for a missing GL, too
-        print(f"video: {err}", file=sys.stderr)
+    except Exception as err:  # noqa: BLE001 - this process's one job: any failure is its answer, named
+        # (no GL: MuJoCo's FatalError or PyOpenGL's ImportError; ffmpeg's OSError; a bad recording)
+        print(f"video ({os.environ['MUJOCO_GL']}): {type(err).__name__}: {err}", file=sys.stderr)
         return 1
     print(json.dumps(info))
     return 0

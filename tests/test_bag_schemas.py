@@ -125,3 +125,26 @@ def test_the_bag_reader_takes_the_types_from_the_bag(tmp_path, monkeypatch):
     (m,), _ = read_bag(tmp_path / "bag")
     assert m.msgtype == "walker_interfaces/msg/StepSummary" and m.msg.index == 7 and m.msg.period_s == 0.6
     assert math.isnan(m.msg.midstance_speed_mps)  # NaN: a figure the step does not have
+
+
+def test_the_report_reads_a_typed_bag_without_the_package(tmp_path, repo_root):
+    """walker report on a typed bag where walker_interfaces cannot be imported: the types come from the
+    bag's schemas, the enums' constants from its messages; the steps are the ones with the package."""
+    from test_report import synthetic_walk, write_bag
+
+    from trials.report import summarize
+
+    write_bag(tmp_path / "bag", synthetic_walk(), info={"robot": "synthetic", "target_speed": 0.3})
+    want = [s["midstance_speed"] for s in summarize(tmp_path / "bag")[0]["steps"]]
+    code = _DECODE.split("bag = Path")[0] + (
+        "from trials.report import summarize\n"
+        f"summary, _ = summarize({str(tmp_path / 'bag')!r})\n"
+        "speeds = [s['midstance_speed'] for s in summary['steps']]\n"
+        "print(json.dumps([summary['malformed_messages'], speeds]))\n")
+    env = {"PATH": "/usr/bin:/bin", "AMENT_PREFIX_PATH": "", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+           "MPLBACKEND": "Agg"}
+    proc = subprocess.run([sys.executable, "-c", code], cwd=repo_root, env=env, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    malformed, speeds = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert malformed == {} and speeds == want and len(want) == 5

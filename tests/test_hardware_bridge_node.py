@@ -187,10 +187,10 @@ def _call(ros, bridge, client) -> Trigger.Response:
     return fut.result()
 
 
-def test_arm_disarm_and_clear_are_for_the_service_allowlist_and_estop_for_everyone(ros):
+def test_arm_and_clear_are_for_the_service_allowlist_disarm_and_estop_for_everyone(ros):
     """Issue 20 item 6: a node not on service_allowlist with a client of ~/arm makes every arm call fail,
-    named (a call cannot be traced to its caller); ~/estop works from any node; once the intruder is gone
-    the allowlisted caller arms again."""
+    named (a call cannot be traced to its caller); ~/disarm and ~/estop work from any node (taking the power
+    away is never refused); once the intruder is gone the allowlisted caller arms again."""
     from hardware_bridge.bridge_node import ROS2CLI_CALLER, HardwareBridgeParams
     from trials.trial import MONITOR
 
@@ -213,6 +213,8 @@ def test_arm_disarm_and_clear_are_for_the_service_allowlist_and_estop_for_everyo
         answer = _call(ros, bridge, client)
         assert not answer.success and "rogue" in answer.message and "service_allowlist" in answer.message
     assert bridge.core.state is State.INACTIVE
+    answer = _call(ros, bridge, rogue.create_client(Trigger, "/hardware_bridge/disarm"))
+    assert answer.message == "not armed (inactive)"  # the safety machine's answer: not refused
     answer = _call(ros, bridge, rogue.create_client(Trigger, "/hardware_bridge/estop"))
     assert answer.success and bridge.core.state is State.ESTOP  # stopping is everyone's
 

@@ -6,7 +6,7 @@ Bottom to top:
    (the contracts);
 2. ``walker_ros/``, the shared ROS plumbing;
    they may import each other, without a cycle;
-3. ``nodes/`` (the controllers), ``viz/`` (the markers and the video), ``sim_bridge/`` and
+3. ``nodes/`` (the controllers), ``viz/`` (the markers), ``sim_bridge/`` and
    ``hardware_bridge/``: none of them imports another,
    except that the hardware bridge's emulated mode runs the plant through the simulator's ROS-free API
    (``sim_bridge.sim``);

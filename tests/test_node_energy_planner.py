@@ -188,3 +188,32 @@ def test_walker_stop_and_start_drive_the_gait_modes(graph):
     sample(3, Event.NONE)
     assert spin_until(lambda: plans[-1].stamp_sec == 23) and plans[-1].mode == GaitMode.START
     assert plans[-1].liftoff_lean_rad == pytest.approx(planner.config[GaitParams].start_liftoff_lean_rad)
+
+
+def test_a_touchdown_state_it_cannot_plan_from_leaves_the_stop_pending(graph):
+    """The fuzz found a finite state the planner cannot plan from (the pendulum at the stance foot: the
+    constraint's end points collinear with it). Such a touchdown is a counted rejection, and the gait does
+    not move on: a requested stop is still planned at the next touchdown it can plan from."""
+    import dataclasses
+
+    from gait.planner import GaitMode
+
+    planner, pubs, plans, spin_until = graph
+
+    def sample(k: int, event: Event, **state) -> None:
+        s = dataclasses.replace(STATE_AT_TOUCHDOWN, stamp_sec=30 + k, stamp_nanosec=0, **state)
+        pubs[STATE].publish(to_msg(s))
+        assert spin_until(lambda: planner.state == s)
+        pubs[PHASE].publish(to_msg(WalkerPhase(stamp_sec=30 + k, phase=int(Phase.DS), event=int(event),
+                                               step_index=k)))
+
+    sample(0, Event.NONE)
+    assert spin_until(lambda: plans and plans[-1].stamp_sec == 30)
+    assert planner.sequencer.request_stop()[0]
+    sample(1, Event.TOUCHDOWN, x_p_m=0.0, z_p_m=0.0)
+    # counted under the topic whose message completed the (state, phase) pair: here the phase
+    assert spin_until(lambda: sum(planner.rejected.values()) == 1)
+    assert plans[-1].stamp_sec == 30 and planner.sequencer.stop_requested  # no plan, the stop still asked
+    sample(2, Event.TOUCHDOWN)
+    assert spin_until(lambda: plans[-1].stamp_sec == 32)
+    assert plans[-1].mode == GaitMode.LAST_STEP and plans[-1].step_index == 2

@@ -77,14 +77,17 @@ def test_the_robot_walks_through_the_multiprocess_graph(repo_root, tmp_path):
     messages, info = read_bag(bag, ["/walker/steps"])
     assert info["trial"]["target_speed"] == 0.3
     summaries = [m.msg for m in messages if m.topic == "/walker/steps"]
-    assert [m.index for m in summaries] == list(range(len(report["steps"]) - 1))  # the last is running
+    # indexed as /walker/phase and /walker/plan count steps (the start-up plan is step 0, so the first
+    # touchdown starts step 1), where the trial's JSON counts from its first touchdown
+    first = summaries[0].index
+    assert first == 1 and [m.index - first for m in summaries] == list(range(len(report["steps"]) - 1))
     for m in summaries:
-        want = report["steps"][m.index]
+        want = report["steps"][m.index - first]
         assert m.period_s == pytest.approx(want["period"], abs=1e-9)
         assert m.kick_work_j == pytest.approx(want["kick_work_j"], abs=1e-9)
         assert m.energy_ss_ii_j == pytest.approx(want["energy"]["SS_II"], abs=1e-9)
         assert m.target_speed_mps == 0.3 and abs(m.midstance_speed_mps - want["midstance_speed"]) < 0.03
-        assert m.index == 0 or m.stride_m == pytest.approx(want["step_length"], abs=1e-9)
+        assert m.index == first or m.stride_m == pytest.approx(want["step_length"], abs=1e-9)
 
 
 def test_a_composed_trial_walks_as_the_separate_graph_and_records_through_the_tap(repo_root, tmp_path):

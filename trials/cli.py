@@ -6,9 +6,9 @@
     walker graph [--composed] [--params-file F ...] [--ros-args ...]
     walker trial --robot sim [--speed 0.3] [--duration 20] [--push T:F[:D] | @STEP:F[:D] ...]
                  [--speed-at T:V ...] [--step-length T:L ...] [--floor-friction MU] [--composed] [--realtime]
-                 [--batch] [--no-record] [--out DIR] [--json]
+                 [--batch] [--no-record] [--video] [--out DIR] [--json]
     walker record [--out DIR] [--topics T ...] [--ros-args ...]
-    walker report BAG [--out DIR] [--json]
+    walker report BAG [--out DIR] [--video] [--json]
     walker can [--emulate] [--json] scan | status | enable | disable | zero J | jog J --by D | monitor
                | bus-load   (the options of ``walker can`` also after the subcommand)
     walker sweep [--targets 0.1:0.5:0.05] [--duration 20] [--workers 2] [--out DIR] [--json]
@@ -59,10 +59,13 @@ def json_stdout(enabled: bool):
     try:
         yield
     finally:
-        sys.stdout.flush()
-        os.dup2(real, 1)
-        sys.stdout.close()
-        sys.stdout = sys.__stdout__
+        try:
+            sys.stdout.flush()  # BrokenPipeError when the reader left (walker ... --json | head)
+        finally:
+            os.dup2(real, 1)
+            with contextlib.suppress(OSError):
+                sys.stdout.close()
+            sys.stdout = sys.__stdout__
 
 
 def main(argv: list[str] | None = None) -> int:

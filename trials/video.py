@@ -33,6 +33,9 @@ def joint_positions(bag: str | Path) -> tuple[np.ndarray, dict[str, np.ndarray]]
     times = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in samples])
     columns: dict[str, list[float]] = {}
     for k, m in enumerate(samples):
+        if len(m.position) != len(m.name):
+            raise VideoError(f"{bag}: a {JOINT_STATES} message has {len(m.name)} names and "
+                             f"{len(m.position)} positions")
         for name, value in zip(m.name, m.position, strict=True):
             columns.setdefault(name, [np.nan] * len(samples))[k] = float(value)
     return times, {name: np.array(v) for name, v in columns.items()}
@@ -52,4 +55,7 @@ def video_from_bag(bag: str | Path, out_dir: str | Path, terrain: str = "flat") 
             raise VideoError(f"rendering took longer than {RENDER_TIMEOUT_S} s") from None
     if proc.returncode != 0:
         raise VideoError(proc.stderr.strip()[-2000:] or f"the renderer exited with {proc.returncode}")
-    return json.loads(proc.stdout)
+    try:
+        return json.loads(proc.stdout.strip().splitlines()[-1])  # its answer is its last line
+    except (IndexError, ValueError) as err:
+        raise VideoError(f"the renderer's answer is not JSON ({err}): {proc.stdout[-500:]!r}") from None

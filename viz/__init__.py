@@ -1,2 +1,2 @@
-"""Seeing the robot: ``/walker/markers`` (viz.node, drawn by viz.scene), the trial video (viz.video) and the
-Foxglove and PlotJuggler layouts (viz/*.json, viz/*.xml)."""
+"""Seeing the robot: ``/walker/markers`` (viz.node, drawn by viz.scene) and the Foxglove and PlotJuggler
+layouts (viz/*.json, viz/*.xml). The trial video is sim_bridge.video's (it replays into the MuJoCo model)."""

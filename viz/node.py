@@ -1,11 +1,11 @@
 """``viz``: ``/walker/markers``, the robot drawn for RViz and Foxglove (viz.scene), at ``rate_hz`` of wall
-time, outside the control-rate path.
+time, outside the control-rate path (a frame is drawn from the newest joint states, state and speed).
 
 The control-rate streams (``/joint_states``, ``/walker/state``, ``/odom``) are subscribed best effort, one
 deep, on a node no executor spins: nothing runs per message, and each frame takes the newest of each
 (the recorder's batched intake, trials.recorder). ``/walker/plan`` and ``/walker/steps`` come through
-ordinary subscriptions (once per step). The torso's speed is ``/odom``'s (the sim's ground truth, or the
-boom's encoders), else the estimated state's ``dx_p_mps``.
+ordinary subscriptions (once per step). The torso's speed is ``/odom``'s where a bridge publishes it (the
+sim; the emulated robot), else the estimated state's ``dx_p_mps``.
 
     ros2 run intermittent_walker viz --ros-args --params-file params/robot.yaml
     ros2 topic echo --once /walker/markers
@@ -58,6 +58,21 @@ class VizParams:
     frame_id: str = param("world", "", "the frame the markers are drawn in")
 
 
+def _odom_speed(data: bytes) -> float:
+    """The torso's forward speed in a serialized nav_msgs/Odometry; CodecError for bytes that are not one."""
+    import math
+
+    from rclpy.serialization import deserialize_message
+
+    try:
+        v = float(deserialize_message(data, Odometry).twist.twist.linear.x)
+    except Exception as err:  # rclpy raises a bare RuntimeError for bytes it cannot read
+        raise CodecError(ODOM, None, f"not an Odometry: {err}") from err
+    if not math.isfinite(v):
+        raise CodecError(ODOM, "twist.twist.linear.x", f"value is {v}: not a finite number")
+    return v
+
+
 class Viz(WalkerNode):
     def __init__(self, **kwargs):
         super().__init__(VIZ, (RobotParams, VizParams), **kwargs)
@@ -90,9 +105,7 @@ class Viz(WalkerNode):
                 elif topic == STATE:
                     self.latest[topic] = from_cdr(WalkerState, newest, topic)
                 else:
-                    from rclpy.serialization import deserialize_message
-
-                    self.latest[topic] = float(deserialize_message(newest, Odometry).twist.twist.linear.x)
+                    self.latest[topic] = _odom_speed(newest)
             except CodecError as err:
                 self.reject(topic, err)
 

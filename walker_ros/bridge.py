@@ -129,7 +129,8 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
         self.subscribe_commands(self.params.mode == "lockstep")
         self.create_subscription(Header, OBSERVED, self._on_observed, OBSERVED_QOS)
         # the controllers' heartbeats (walker_ros.liveness), checked on the wall clock
-        self.liveness = Liveness((f"/{n}" for n in CONTROLLERS), self.bridge_params.silent_after_s)
+        ns = self.get_namespace().rstrip("/")  # the controllers run in the bridge's namespace
+        self.liveness = Liveness((f"{ns}/{n}" for n in CONTROLLERS), self.bridge_params.silent_after_s)
         self.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on_diagnostics, DIAGNOSTICS_QOS)
         self.create_timer(0.5, self._check_liveness, clock=self._wall)
 

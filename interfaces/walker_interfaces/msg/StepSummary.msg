@@ -1,7 +1,7 @@
 # /walker/steps: one per step, from one touchdown to the next.
 
 builtin_interfaces/Time stamp   # the touchdown that started the step
-uint32 index
+uint32 index                    # /walker/phase's step_index (the start-up plan is step 0)
 float64 midstance_speed_mps     # torso speed when the pendulum crosses the stance foot, m/s (NaN: none)
 float64 target_speed_mps        # the planned target, m/s
 float64 stride_m                # step length, m (NaN: first step)
