@@ -5,8 +5,8 @@ From the joint positions (``/joint_states``: ``boom_x``, ``boom_z``, ``boom_pitc
 the step's plan (``/walker/plan``), the torso's speed and the last step's summary (``/walker/steps``):
 
 * ``torso``: a box at the hip, pitched with the torso;
-* ``legs``: hip -> top of the spring, per leg: ``phi = boom_pitch + hip``, length
-  ``l = l0_m + leg - spring`` (gait.kinematics.leg_length), the foot at ``hip + l u(phi)``;
+* ``legs``: hip -> top of the spring, per leg: the feet of gait.kinematics.forward (``phi = boom_pitch +
+  hip``, length ``l = l0_m + leg - spring``, the foot at ``hip + l u(phi)``);
 * ``springs``: the spring of each leg (its last ``SPRING_DRAWN_M``), coloured by its load, green
   (unloaded) to red (``spring_full_m`` compressed);
 * ``feet``: a sphere per foot;
@@ -27,10 +27,10 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from gait.kinematics import leg_length
+from gait.kinematics import forward, leg_length
 from gait.params import RobotParams
 
-__all__ = ["LEG_Y_M", "SPRING_DRAWN_M", "Shape", "foot", "scene", "swing_path"]
+__all__ = ["LEG_Y_M", "SPRING_DRAWN_M", "Shape", "feet", "foot", "scene", "swing_path"]
 
 LEG_Y_M = 0.06  # the hips' offset from the plane, m (sim_bridge/model/robot.xml)
 SPRING_DRAWN_M = 0.1  # how much of the leg above the foot is drawn as its spring, m
@@ -57,17 +57,19 @@ class Shape:
     text: str = ""
 
 
-def _u(phi: float) -> tuple[float, float]:
-    """gait.kinematics.leg_direction of one angle: hip -> foot."""
-    return math.sin(phi), -math.cos(phi)
+def feet(robot: RobotParams, positions: Mapping[str, float]) -> dict[str, tuple[float, float]]:
+    """Both feet in the world's (x, z), by side: gait.kinematics.forward with the left leg as its stance
+    leg (which leg stands does not change where the feet are)."""
+    lengths = {side: leg_length(robot, positions[f"{side}_leg"], positions[f"{side}_spring"])
+               for side in ("left", "right")}
+    pose = forward(robot, positions["boom_x"], positions["boom_z"], positions["boom_pitch"],
+                   positions["left_hip"], lengths["left"], positions["right_hip"], lengths["right"])
+    return {"left": pose.stance_foot, "right": pose.swing_foot}
 
 
 def foot(robot: RobotParams, positions: Mapping[str, float], side: str) -> tuple[float, float]:
     """The foot of leg ``side`` ("left", "right") in the world's (x, z)."""
-    phi = positions["boom_pitch"] + positions[f"{side}_hip"]
-    length = leg_length(robot, positions[f"{side}_leg"], positions[f"{side}_spring"])
-    ux, uz = _u(phi)
-    return positions["boom_x"] + length * ux, positions["boom_z"] + length * uz
+    return feet(robot, positions)[side]
 
 
 def swing_path(plan, distance: float, lean_from: float, lean_to: float, n: int = SWING_POINTS
@@ -99,20 +101,21 @@ def scene(robot: RobotParams, positions: Mapping[str, float], *, state=None, pla
     cx = hip[0] - TORSO_CENTRE_M * math.sin(pitch)  # the box centre, TORSO_CENTRE_M up the pitched torso
     cz = hip[2] + TORSO_CENTRE_M * math.cos(pitch)
     shapes = [Shape("torso", "cube", ((cx, 0.0, cz),), (0.3, 0.45, 0.7, 1.0), TORSO_SIZE_M, pitch=pitch)]
-    legs, feet = [], []
+    legs, dots = [], []
+    where = feet(robot, positions)
     for side, y in (("left", LEG_Y_M), ("right", -LEG_Y_M)):
-        fx, fz = foot(robot, positions, side)
-        ux, uz = _u(pitch + positions[f"{side}_hip"])
-        top = (fx - SPRING_DRAWN_M * ux, y, fz - SPRING_DRAWN_M * uz)
+        fx, fz = where[side]
+        length = math.hypot(fx - hip[0], fz - hip[2])  # the spring's top: SPRING_DRAWN_M up the leg
+        k = SPRING_DRAWN_M / length if length > 0.0 else 0.0
+        top = (fx - k * (fx - hip[0]), y, fz - k * (fz - hip[2]))
         legs += [(hip[0], y, hip[2]), top]
-        feet.append((fx, y, fz))
+        dots.append((fx, y, fz))
         shapes.append(Shape(f"springs/{side}", "line_strip", (top, (fx, y, fz)),
                             _load_colour(positions[f"{side}_spring"], spring_full_m), (0.02, 0.0, 0.0)))
     shapes.append(Shape("legs", "line_list", tuple(legs), (0.6, 0.6, 0.65, 1.0), (0.03, 0.0, 0.0)))
-    shapes.append(Shape("feet", "sphere_list", tuple(feet), (0.2, 0.2, 0.2, 1.0), (0.03, 0.03, 0.03)))
+    shapes.append(Shape("feet", "sphere_list", tuple(dots), (0.2, 0.2, 0.2, 1.0), (0.03, 0.03, 0.03)))
     if state is not None:
-        side = "left" if state.stance_left else "right"
-        sx, sz = foot(robot, positions, side)
+        sx, sz = where["left" if state.stance_left else "right"]
         holds = [(sx, 0.0, sz)]
         if plan is not None and math.isfinite(plan.stride_m) and plan.stride_m > 0.0:
             holds.append((sx + plan.stride_m, 0.0, sz + plan.rise_m))
