@@ -105,6 +105,11 @@ class HardwareBridgeParams:
         return node_names(self.service_allowlist)
 
 
+def _node_name(node: str, namespace: str) -> str:
+    """A node's name as the allowlists give it: bare at the top level, ``ns/name`` in a namespace."""
+    return node if namespace in ("/", "") else f"{namespace.rstrip('/')}/{node}"
+
+
 class HardwareBridge(BridgeNode):
     """The bridge node; drive it with :meth:`spin_once` (the bus cycle never runs inside a callback)."""
 
@@ -175,9 +180,8 @@ class HardwareBridge(BridgeNode):
             self._unnamed_since = None
         elif self._unnamed_since is None:
             self._unnamed_since = now
-        names = Counter(i.node_name if i.node_namespace in ("/", "") else
-                        f"{i.node_namespace.rstrip('/')}/{i.node_name}"
-                        for i in infos if i.node_name != UNKNOWN_NODE)
+        names = Counter(_node_name(i.node_name, i.node_namespace) for i in infos
+                        if i.node_name != UNKNOWN_NODE)
         intruders = sorted(n for n, k in names.items() if n not in allow or k > 1)
         if self._unnamed_since is not None and now - self._unnamed_since >= UNNAMED_GRACE_S:
             intruders.append("a publisher of unknown node name")
@@ -327,7 +331,7 @@ class HardwareBridge(BridgeNode):
             except Exception:  # noqa: BLE001 - rclpy raises a bare RuntimeError for a node that just left
                 continue
             if any(c == service for c, _ in clients):
-                out.append(node if namespace in ("/", "") else f"{namespace.rstrip('/')}/{node}")
+                out.append(_node_name(node, namespace))
         return out
 
     def _srv_arm(self, request, response):
