@@ -24,7 +24,8 @@ from .topics import JOINT_COMMANDS, JOINT_STATES
 __all__ = [
     "ACTUATED_JOINTS", "BOOM_JOINTS", "JOINT_NAMES", "SPRING_JOINTS", "JointCommand", "JointSample",
     "decode_joint_command", "decode_joint_state", "encode_joint_command", "encode_joint_state",
-    "header_from_cdr", "stamp_from_cdr",
+    "header_from_cdr", "joint_command_cdr", "joint_command_from_cdr", "joint_sample_cdr", "joint_state_cdr",
+    "joint_state_from_cdr", "stamp_from_cdr",
 ]
 
 ACTUATED_JOINTS = ("left_hip", "left_leg", "right_hip", "right_leg")
@@ -187,16 +188,68 @@ def _names_cdr(frame_id: str, names: tuple[str, ...]) -> bytes:
     return bytes(out)
 
 
+class _Layout:
+    """The CDR layout of the JointStates of one stream: a frame_id, joint names and column lengths fix
+    every byte but the stamp and the values, so one ``struct.Struct`` writes (and reads) the whole message
+    after the encapsulation header -- stamp, the names block (:func:`_names_cdr`), each column's count and
+    values with their padding -- in one call."""
+
+    def __init__(self, frame_id: str, names: tuple[str, ...], lengths: tuple[int, int, int]):
+        self.frame_id, self.names, self.lengths = frame_id, names, lengths
+        self.block = _names_cdr(frame_id, names)
+        fmt, off = [f"<iI{len(self.block)}s"], 8 + len(self.block)
+        for n in lengths:
+            fmt.append(f"{-off % 4}xI")
+            off += -off % 4 + 4
+            if n:
+                fmt.append(f"{-off % 8}x{n}d")
+                off += -off % 8 + 8 * n
+        self.struct = struct.Struct("".join(fmt))
+
+    def pack(self, sec: int, nanosec: int, columns: tuple) -> bytes:
+        args: list = [sec, nanosec, self.block]
+        for values in columns:
+            args.append(len(values))
+            args.extend(values)
+        return _ENCAPSULATION + self.struct.pack(*args)
+
+    def unpack(self, data: bytes) -> tuple | None:
+        """The three columns of ``data`` if it has this layout (its names block and counts), else None."""
+        if not data.startswith(self.block, 12):
+            return None
+        fields = self.struct.unpack_from(data, 4)
+        columns, k = [], 3
+        for n in self.lengths:
+            if fields[k] != n:
+                return None
+            columns.append(fields[k + 1:k + 1 + n])
+            k += 1 + n
+        return tuple(columns)
+
+
+@functools.lru_cache(maxsize=64)
+def _layout(frame_id: str, names: tuple[str, ...], lengths: tuple[int, int, int]) -> _Layout:
+    return _Layout(frame_id, names, lengths)
+
+
+_read_layouts: dict[int, list[_Layout]] = {}  # message length -> the layouts read at that length
+_READ_LAYOUTS_MAX = 64
+
+
 def joint_state_cdr(sec: int, nanosec: int, frame_id: str, names: tuple[str, ...], columns: tuple) -> bytes:
     """The CDR bytes of a JointState: ``columns`` is (position, velocity, effort), each empty or one
     float per name. rclpy's ``deserialize_message`` reads them back (tests/test_msgs_codecs.py)."""
-    out = bytearray(_ENCAPSULATION)
-    out += _STAMP.pack(sec, nanosec) + _names_cdr(frame_id, names)
-    for values in columns:
-        out += _pad(len(out) - 4, 4) + _U32.pack(len(values))
-        if values:
-            out += _pad(len(out) - 4, 8) + struct.pack(f"<{len(values)}d", *values)
-    return bytes(out)
+    return _layout(frame_id, names, (len(columns[0]), len(columns[1]), len(columns[2]))).pack(sec, nanosec,
+                                                                                               columns)
+
+
+def joint_sample_cdr(sample: JointSample) -> bytes:
+    """:func:`encode_joint_state`'s message, serialized (the bridges publish their samples raw)."""
+    names = tuple(sample.position)
+    velocity = sample.velocity
+    columns = (list(sample.position.values()), [velocity.get(n, 0.0) for n in names],
+               [sample.effort[n] for n in names] if sample.effort else ())
+    return joint_state_cdr(sample.stamp_sec, sample.stamp_nanosec, "", names, columns)
 
 
 def joint_command_cdr(cmd: JointCommand) -> bytes:
@@ -234,8 +287,25 @@ def header_from_cdr(data: bytes) -> tuple[int, int, str]:
 
 def _read_cdr(data: bytes) -> tuple[int, int, str, list[str], tuple]:
     """(sec, nanosec, frame_id, names, columns) of a little-endian JointState; ValueError (also
-    UnicodeDecodeError), IndexError or struct.error for bytes that are not one."""
+    UnicodeDecodeError), IndexError or struct.error for bytes that are not one. A stream's messages share
+    their layout (:class:`_Layout`): once one has been read field by field, the next of the same length,
+    names block and counts is read in one unpack."""
     sec, nanosec = stamp_from_cdr(data)
+    for layout in _read_layouts.get(len(data), ()):
+        columns = layout.unpack(data)
+        if columns is not None:
+            return sec, nanosec, layout.frame_id, list(layout.names), columns
+    frame_id, names, columns = _read_fields(data)
+    layout = _layout(frame_id, tuple(names), (len(columns[0]), len(columns[1]), len(columns[2])))
+    if layout.unpack(data) is not None:  # this message has the layout's bytes (zero padding, no inner NUL)
+        if sum(map(len, _read_layouts.values())) >= _READ_LAYOUTS_MAX:
+            _read_layouts.clear()
+        _read_layouts.setdefault(len(data), []).append(layout)
+    return sec, nanosec, frame_id, names, columns
+
+
+def _read_fields(data: bytes) -> tuple[str, list[str], tuple]:
+    """:func:`_read_cdr` field by field."""
     frame_id, off = _string_at(data, 12)
     off += -(off - 4) % 4
     (count,) = _U32.unpack_from(data, off)
@@ -257,7 +327,7 @@ def _read_cdr(data: bytes) -> tuple[int, int, str, list[str], tuple]:
             off += 8 * n
         else:
             columns.append(())
-    return sec, nanosec, frame_id, names, tuple(columns)
+    return frame_id, names, tuple(columns)
 
 
 def joint_state_from_cdr(data: bytes, topic: str = JOINT_STATES) -> JointSample:
@@ -275,3 +345,20 @@ def joint_state_from_cdr(data: bytes, topic: str = JOINT_STATES) -> JointSample:
             raise CodecError(topic, None, f"not a JointState: {err}") from err
         return decode_joint_state(msg, topic)
     return _joint_sample(sec, nanosec, names, columns, topic)
+
+
+def joint_command_from_cdr(data: bytes, topic: str = JOINT_COMMANDS) -> JointCommand:
+    """:func:`decode_joint_command` of a raw message: the same checks, the same CodecError (through rclpy's
+    deserializer for bytes this reader does not take, as :func:`joint_state_from_cdr`)."""
+    try:
+        sec, nanosec, frame_id, names, columns = _read_cdr(data)
+    except (ValueError, IndexError, struct.error):
+        from rclpy.serialization import deserialize_message
+
+        try:
+            msg = deserialize_message(data, JointState)
+        except Exception as err:  # rclpy raises a bare RuntimeError for bytes it cannot read
+            raise CodecError(topic, None, f"not a JointState: {err}") from err
+        return decode_joint_command(msg, topic)
+    cols = _columns(names, columns, topic, ACTUATED_JOINTS, nan_is_absent=True)
+    return JointCommand(sec, nanosec, cols["position"], cols["velocity"], cols["effort"], frame_id)

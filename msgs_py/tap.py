@@ -33,16 +33,26 @@ import time
 from collections.abc import Callable
 
 from msgs_py.records import EnergyStatus, WalkerPhase, WalkerState
-from msgs_py.topics import ENERGY, JOINT_COMMANDS, JOINT_STATES, PHASE, STATE, TAP, TAP_QOS
+from msgs_py.topics import CLOCK, ENERGY, JOINT_COMMANDS, JOINT_STATES, ODOM, PHASE, STATE, TAP, TAP_QOS
 from msgs_py.typed import type_name
 
-__all__ = ["TAP", "TAP_PERIOD_S", "TAP_QOS", "TAP_TOPICS", "TapBatch", "TapError", "pack", "unpack"]
+__all__ = ["BRIDGE_TAP_TOPICS", "TAP", "TAP_PERIOD_S", "TAP_QOS", "TAP_TOPICS", "TapBatch", "TapError",
+           "pack", "tap_topics", "unpack"]
 
 TAP_PERIOD_S = 0.01  # a batch every 10 ms (wall time): 10 samples at 1 kHz, about 30 kB
 JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"
 #: topic -> type of what the tap carries
 TAP_TOPICS = {JOINT_STATES: JOINT_STATE_TYPE, JOINT_COMMANDS: JOINT_STATE_TYPE, STATE: type_name(WalkerState),
               PHASE: type_name(WalkerPhase), ENERGY: type_name(EnergyStatus)}
+#: and, when the sim bridge is composed with the controllers (``walker graph --composed --with-sim-bridge``),
+#: its plant's time and ground truth
+BRIDGE_TAP_TOPICS = {CLOCK: "rosgraph_msgs/msg/Clock", ODOM: "nav_msgs/msg/Odometry"}
+
+
+def tap_topics(with_bridge: bool) -> dict[str, str]:
+    """What the tap of a composed graph carries (topic -> type): TAP_TOPICS, and BRIDGE_TAP_TOPICS
+    ``with_bridge``."""
+    return {**TAP_TOPICS, **(BRIDGE_TAP_TOPICS if with_bridge else {})}
 
 _MAGIC = b"WTAP1"
 _ENTRY = struct.Struct("<BqI")
@@ -100,14 +110,15 @@ def unpack(data: bytes) -> tuple[list[tuple[str, str]], list[tuple[str, int, byt
 
 
 class TapBatch:
-    """The messages of :data:`TAP_TOPICS` kept since the last batch, with the system time each was taken
-    or made (``time.time_ns``, as the rmw stamps a reception), and when the next batch is due: a period
-    (``period_s``) of ``clock`` (seconds, ``time.monotonic`` unless one is given) after the last
-    :meth:`take`. Messages of other topics are not kept."""
+    """The messages of ``topics`` (:data:`TAP_TOPICS` unless given; topic -> type) kept since the last
+    batch, with the system time each was taken or made (``time.time_ns``, as the rmw stamps a reception),
+    and when the next batch is due: a period (``period_s``) of ``clock`` (seconds, ``time.monotonic``
+    unless one is given) after the last :meth:`take`. Messages of other topics are not kept."""
 
-    def __init__(self, period_s: float = TAP_PERIOD_S, clock: Callable[[], float] = time.monotonic):
+    def __init__(self, period_s: float = TAP_PERIOD_S, clock: Callable[[], float] = time.monotonic,
+                 topics: dict[str, str] = TAP_TOPICS):
         self.period_s = period_s
-        self.topics = list(TAP_TOPICS.items())
+        self.topics = list(topics.items())
         self._index = {topic: k for k, (topic, _) in enumerate(self.topics)}
         self._clock = clock
         self._entries: list[tuple[int, int, bytes]] = []

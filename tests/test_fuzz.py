@@ -16,6 +16,7 @@ import random
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 from msgs_py.joints import joint_state_cdr, joint_state_from_cdr
@@ -280,7 +281,7 @@ def test_no_fuzzed_command_escapes_the_sim_bridge(ros, repo_root):
             msg = JointState(name=names, position=values[:len(names)], velocity=values[len(names):],
                              effort=[])
             msg.header.frame_id = source
-            sub.callback(msg)
+            sub.callback(serialize_message(msg))  # the bridges read /joint_commands raw
 
         command()
     finally:

@@ -21,6 +21,9 @@ from msgs_py.joints import (
     encode_joint_command,
     encode_joint_state,
     joint_command_cdr,
+    joint_command_from_cdr,
+    joint_sample_cdr,
+    joint_state_cdr,
     joint_state_from_cdr,
 )
 from msgs_py.labelled import OLDER, SCHEMA, decode, encode, from_cdr, to_cdr
@@ -270,6 +273,83 @@ def test_a_truncated_joint_state_is_refused():
     data = serialize_message(msg)
     with pytest.raises(CodecError, match="/joint_states: not a JointState"):
         joint_state_from_cdr(data[:-12])
+
+
+@given(st.dictionaries(st.sampled_from(JOINT_NAMES), finite),
+       st.dictionaries(st.sampled_from(JOINT_NAMES), finite),
+       st.booleans(), st.integers(-2**31, 2**31 - 1), st.integers(0, 2**32 - 1))
+def test_a_raw_sample_is_the_encoded_message_serialized(position, velocity, with_effort, sec, nsec):
+    """joint_sample_cdr's bytes read, by rclpy's deserializer, as encode_joint_state's message (rclpy's own
+    serialization leaves its padding bytes uninitialised, so the bytes themselves are not compared)."""
+    effort = {n: 0.5 for n in position} if with_effort else {}
+    sample = JointSample(sec, nsec, position, velocity, effort)
+    assert _same(deserialize_message(joint_sample_cdr(sample), JointState), encode_joint_state(sample))
+
+
+@given(names, st.lists(values, max_size=10), st.lists(values, max_size=10), st.lists(values, max_size=10),
+       st.text(max_size=12), st.integers(-2**31, 2**31 - 1), st.integers(0, 2**32 - 1))
+@settings(max_examples=300)
+def test_a_raw_command_reads_as_the_message_does(names, position, velocity, effort, frame_id, sec, nsec):
+    """joint_command_from_cdr on rclpy's serialization gives decode_joint_command's command, or the same
+    CodecError (the bridge reads its commands raw)."""
+    msg = JointState(name=names, position=position, velocity=velocity, effort=effort)
+    msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = sec, nsec, frame_id
+    data = serialize_message(msg)
+    try:
+        expected = decode_joint_command(deserialize_message(data, JointState))
+    except CodecError as err:
+        with pytest.raises(CodecError) as raised:
+            joint_command_from_cdr(data)
+        assert (raised.value.topic, raised.value.field, raised.value.reason) == (err.topic, err.field,
+                                                                                   err.reason)
+    else:
+        got = joint_command_from_cdr(data)
+        assert (got.stamp_sec, got.stamp_nanosec, got.source) == (expected.stamp_sec, expected.stamp_nanosec,
+                                                                  expected.source)
+        for col in ("position", "velocity", "effort"):
+            assert getattr(got, col) == getattr(expected, col)
+
+
+@given(st.binary(max_size=80))
+def test_bytes_that_are_no_command_are_refused_by_name(data):
+    try:
+        joint_command_from_cdr(data)
+    except CodecError as err:
+        assert err.topic == "/joint_commands"
+
+
+def _outcome(read, data):
+    try:
+        return read(data)
+    except CodecError as err:
+        return (err.topic, err.field, err.reason)
+
+
+@given(names, st.lists(values, max_size=10), st.lists(values, max_size=10), st.lists(values, max_size=10),
+       st.text(max_size=12), st.integers(-2**31, 2**31 - 1), st.integers(0, 2**32 - 1))
+@settings(max_examples=300)
+def test_a_stream_read_by_its_layout_reads_as_field_by_field(names, position, velocity, effort, frame_id, sec,
+                                                             nsec):
+    """Our own bytes (zero padding) are read in one unpack from the second message of a layout on: the same
+    sample, command or CodecError as rclpy's deserializer and the first, field-by-field read."""
+    data = joint_state_cdr(sec, nsec, frame_id, tuple(names), (position, velocity, effort))
+    msg = deserialize_message(data, JointState)
+    for read, from_msg in ((joint_state_from_cdr, decode_joint_state), (joint_command_from_cdr,
+                                                                       decode_joint_command)):
+        expected = _outcome(from_msg, msg)
+        assert repr(_outcome(read, data)) == repr(expected)
+        assert repr(_outcome(read, data)) == repr(expected)  # the layout is known now
+
+
+def test_layouts_of_the_same_length_are_told_apart():
+    """Two positions and no efforts, or the other way round: the same length, other counts."""
+    a = joint_state_cdr(1, 0, "", ("left_hip", "left_leg"), ((0.1, 0.2), (), ()))
+    b = joint_state_cdr(2, 0, "", ("left_hip", "left_leg"), ((), (), (0.3, 0.4)))
+    assert len(a) == len(b)
+    for _ in range(2):
+        assert joint_command_from_cdr(a).position == {"left_hip": 0.1, "left_leg": 0.2}
+        assert joint_command_from_cdr(b).effort == {"left_hip": 0.3, "left_leg": 0.4}
+        assert joint_command_from_cdr(b).position == {}
 
 
 def test_qos_contract():

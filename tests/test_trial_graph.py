@@ -91,9 +91,10 @@ def test_the_robot_walks_through_the_multiprocess_graph(repo_root, tmp_path):
 
 
 def test_a_composed_trial_walks_as_the_separate_graph_and_records_through_the_tap(repo_root, tmp_path):
-    """``--composed``: the nodes on one in-process bus (walker_ros.intra) take the very steps of the separate
-    graph, and the recorder gets the control-rate topics from the graph's /walker/tap batches -- every
-    sample, under the topics' own names and types."""
+    """``--composed``: the sim bridge and the nodes on one in-process bus (walker_ros.intra) take the very
+    steps of the separate graph, and the recorder gets the control-rate topics, the bridge's /clock and
+    /odom too, from the graph's /walker/tap batches -- every sample, under the topics' own names and
+    types."""
     report = trial(repo_root, 3, "--composed", "--out", str(tmp_path / "t"))
     separate = trial(repo_root, 3, "--no-record")
     assert report["mode"] == "composed lockstep" and report["fell"] is False
@@ -101,7 +102,8 @@ def test_a_composed_trial_walks_as_the_separate_graph_and_records_through_the_ta
     assert report["unmatched_phase_samples"] == 0
     recorder = report["diagnostics"]["/recorder"]
     assert recorder["from the tap"] == ", ".join(sorted(
-        ["/joint_commands", "/joint_states", "/walker/energy", "/walker/phase", "/walker/state"]))
+        ["/clock", "/joint_commands", "/joint_states", "/odom", "/walker/energy", "/walker/phase",
+         "/walker/state"]))
     from rosbags.highlevel import AnyReader
 
     bag = tmp_path / "t" / "bag"
@@ -110,8 +112,10 @@ def test_a_composed_trial_walks_as_the_separate_graph_and_records_through_the_ta
         counts = {t: sum(c.msgcount for c in reader.connections if c.topic == t) for t in types}
     assert types["/joint_states"] == "sensor_msgs/msg/JointState"
     assert types["/walker/state"] == "walker_interfaces/msg/WalkerState"
+    assert types["/odom"] == "nav_msgs/msg/Odometry" and types["/clock"] == "rosgraph_msgs/msg/Clock"
     assert "/walker/tap" not in types
     assert counts["/joint_states"] >= 3000 and counts["/walker/phase"] >= 2900  # 1 kHz, 3 s
+    assert counts["/odom"] >= 3000 and counts["/clock"] >= 3000
     assert counts["/joint_commands"] >= 2 * 2900  # both controllers, every sample
     summary = json.loads((tmp_path / "t" / "report" / "summary.json").read_text())
     assert summary["steps"] == report["steps"] and not summary["missing_topics"]

@@ -86,16 +86,22 @@ def run_separate(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
 
 
 def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nodes: Sequence[str] = NODES,
-                 intra_process: bool = True) -> int:
+                 intra_process: bool = True, sim_bridge: bool = False) -> int:
     """All nodes in this process on one executor (walker_ros.runtime.make_executor), the walker topics between
-    them on one walker_ros.intra.IntraProcess bus unless ``intra_process`` is false."""
+    them on one walker_ros.intra.IntraProcess bus unless ``intra_process`` is false.
+
+    ``sim_bridge``: the sim bridge too, created first, so that the controllers take its ``/joint_states``
+    from the bus and it takes their ``/joint_commands`` there, inside each sample's chain; the process then
+    runs the bridge's own loop (its lockstep), and its ``/clock`` and ``/odom`` go into the recording tap."""
     import importlib
 
+    import rclpy
     from rclpy.executors import ExternalShutdownException
 
+    from msgs_py.tap import tap_topics
     from walker_config import ParamError
     from walker_ros.intra import IntraProcess, Tap
-    from walker_ros.runtime import executor_kind, make_executor, rclpy_session, spin_until_shutdown
+    from walker_ros.runtime import executor_kind, make_executor, own_loop, rclpy_session, spin_until_shutdown
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     factories = {STATE_ESTIMATOR: ("nodes.state_estimator", "StateEstimatorNode"),
@@ -115,22 +121,35 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
             return 0
         created = []
         bus = IntraProcess() if intra_process else None
+        bridge = None
         try:
             executor = make_executor()
+            if sim_bridge:  # first: the controllers subscribe its samples on the bus
+                from sim_bridge.bridge_node import SimBridge
+
+                bridge = SimBridge(intra_process=bus)
+                created.append(bridge)
+                executor.add_node(bridge)
             for name in nodes:
                 module, cls = factories[name]
                 node = getattr(importlib.import_module(module), cls)(intra_process=bus)
                 created.append(node)
                 executor.add_node(node)
             if bus is not None:  # the recording tap's batches (a stop loses the last, at most 10 ms)
-                Tap.start(bus, created[0])
+                Tap.start(bus, created[0], tap_topics(bridge is not None))
             created[0].apply_realtime()  # one process: the first node's real-time options serve them all
-            spin_until_shutdown(executor)
+            if bridge is None:
+                spin_until_shutdown(executor)
+            else:
+                own_loop(bridge, executor)
         except ParamError as err:
             print(f"walker graph: parameter error: {err}", file=sys.stderr)
             return 2
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
+        except RuntimeError:  # the shutdown race of walker_ros.runtime.run_node: only then a clean stop
+            if rclpy.ok():
+                raise
         finally:
             for node in created:
                 node.destroy_node()

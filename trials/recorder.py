@@ -164,7 +164,8 @@ class Recorder(WalkerNode):
         if TAP not in self._subs and TAP in types and self.get_publishers_info_by_topic(TAP):
             self._take_from_tap()
         for topic in self._wanted:
-            if topic in self._subs or topic not in types or (TAP in self._subs and topic in TAP_TOPICS):
+            if (topic in self._subs or topic not in types or topic in self._tapped
+                    or (TAP in self._subs and topic in TAP_TOPICS)):
                 continue
             pubs = self.get_publishers_info_by_topic(topic)
             if not pubs:

@@ -38,7 +38,7 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, UInt8MultiArray
 from std_srvs.srv import SetBool, Trigger
 from walker_interfaces.msg import TrialInfo
 from walker_interfaces.srv import Push as PushSrv
@@ -47,9 +47,11 @@ from gait.phase import Event, Phase
 from gait.planner import GaitMode
 from gait.steps import StopWatch
 from gait.terrain import Terrain
+from msgs_py.joints import stamp_from_cdr
+from msgs_py.odom import odom_from_cdr
 from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, stamp_ns
 from msgs_py.stamps import StreamProgress
-from msgs_py.tap import TAP_TOPICS
+from msgs_py.tap import tap_topics, unpack
 from msgs_py.topics import (
     CLOCK,
     CMD_VEL,
@@ -127,12 +129,23 @@ class GraphTrialConfig:
             return "hardware_bridge.bridge_node", "hardware_bridge"
         return "sim_bridge.bridge_node", "sim_bridge"
 
+    @property
+    def bridge_composed(self) -> bool:
+        """The sim bridge runs in the composed graph's process (``walker graph --composed
+        --with-sim-bridge``); the hardware bridge always runs on its own."""
+        return self.composed and self.robot == "sim"
+
 
 def bridge_command(cfg: GraphTrialConfig) -> list[str]:
     """The bridge's command line: the sim bridge (or, ``can-emulated``, the hardware bridge on the CAN
     emulator), paused until the monitor has heard the graph, in lockstep unless ``cfg.realtime``."""
     module, _ = cfg.bridge
-    cmd = [sys.executable, "-m", module, "--ros-args", "-p", "use_sim_time:=true"]
+    return [sys.executable, "-m", module, "--ros-args", *bridge_ros_args(cfg)]
+
+
+def bridge_ros_args(cfg: GraphTrialConfig) -> list[str]:
+    """The bridge's ROS arguments (:func:`bridge_command`'s, after ``--ros-args``)."""
+    cmd = ["-p", "use_sim_time:=true"]
     if cfg.sim_params and cfg.robot == "sim":
         cmd += ["--params-file", str(cfg.sim_params)]
     if cfg.robot == "can-emulated":
@@ -162,8 +175,13 @@ def observers(cfg: GraphTrialConfig) -> tuple[str, ...]:
 
 def graph_command(cfg: GraphTrialConfig) -> list[str]:
     """``walker graph``'s command line (``--composed`` with ``cfg.composed``): the params files, sim time,
-    the target speed, and the floor friction, start and terrain the bridge has too."""
+    the target speed, and the floor friction, start and terrain the bridge has too; with
+    ``cfg.bridge_composed`` the sim bridge in the same process, with its own arguments (every node gets
+    them; no other node declares the bridge's parameters but ``terrain`` and ``fall_height_m``, which mean
+    the same to the phase detector and the energy planner)."""
     cmd = [sys.executable, "-m", "trials.cli", "graph"] + (["--composed"] if cfg.composed else [])
+    if cfg.bridge_composed:
+        cmd += ["--with-sim-bridge"]
     if not cfg.realtime:
         cmd += ["--lockstep"]
     for f in cfg.params_files:
@@ -175,6 +193,8 @@ def graph_command(cfg: GraphTrialConfig) -> list[str]:
         cmd += ["-p", "start_standing:=true"]
     if cfg.terrain != "flat":
         cmd += ["-p", f"terrain:={cfg.terrain}"]
+    if cfg.bridge_composed:
+        cmd += bridge_ros_args(cfg)
     return cmd
 
 
@@ -193,7 +213,8 @@ def recorder_topics(cfg: GraphTrialConfig) -> tuple[str, ...]:
     """The topics the recorder must subscribe before the sim runs: TRIAL_OBSERVED, or from a composed
     graph its control-rate topics through the graph's tap (msgs_py.tap)."""
     if cfg.composed:
-        return (*(t for t in TRIAL_OBSERVED if t not in TAP_TOPICS), TAP)
+        tapped = tap_topics(cfg.bridge_composed)
+        return (*(t for t in TRIAL_OBSERVED if t not in tapped), TAP)
     return TRIAL_OBSERVED
 
 
@@ -246,12 +267,19 @@ class TrialMonitor(Node):
         self.schedule = TrialSchedule(cfg.pushes, cfg.speed_schedule, cfg.stride_schedule, start=cfg.start,
                                       start_at_s=cfg.start_at_s, stop_at_s=cfg.stop_at_s)
 
-        self.create_subscription(message_class(WalkerState), STATE, self._on_state, deep, raw=True)
-        self.create_subscription(message_class(EnergyStatus), ENERGY, self._on_energy, deep, raw=True)
-        self.create_subscription(Odometry, ODOM, self._on_odom, deep)
-        self.create_subscription(message_class(WalkerPhase), PHASE, self._on_phase, deep, raw=True)
+        # every stream read raw; from a composed graph, the ones its tap carries come in its batches
+        # (msgs_py.tap), so that the graph's loop pays no delivery per sample to this process
+        self.tapped = frozenset(tap_topics(cfg.bridge_composed)) if cfg.composed else frozenset()
+        self._readers = {STATE: self._on_state, ENERGY: self._on_energy, ODOM: self._on_odom,
+                         PHASE: self._on_phase, CLOCK: self._on_clock}
+        types = {STATE: message_class(WalkerState), ENERGY: message_class(EnergyStatus), ODOM: Odometry,
+                 PHASE: message_class(WalkerPhase), CLOCK: Clock}
+        for topic, reader in self._readers.items():
+            if topic not in self.tapped:
+                self.create_subscription(types[topic], topic, reader, deep, raw=True)
+        if self.tapped:
+            self.create_subscription(UInt8MultiArray, TAP, self._on_tap, deep, raw=True)
         self.create_subscription(message_class(WalkerPlan), PLAN, self._on_plan, PLAN_QOS, raw=True)
-        self.create_subscription(Clock, CLOCK, self._on_clock, deep)
         self.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on_diagnostics, DIAGNOSTICS_QOS)
         self.cmd_vel = self.create_publisher(Twist, CMD_VEL, USER_QOS)
         self.step_length = self.create_publisher(Float64, STEP_LENGTH, USER_QOS)
@@ -290,18 +318,26 @@ class TrialMonitor(Node):
         self.matcher.phase(ph)
         odom = self.latest.get("odom")
         self.stops.sample(ph.stamp_s, self.latest.get("plan"), Event(ph.event),
-                          math.nan if odom is None else float(odom.twist.twist.linear.x))
+                          math.nan if odom is None else odom.velocity[0])
         self._seen(PHASE, ph.stamp_ns)
 
-    def _on_odom(self, m) -> None:
-        self.latest["odom"] = m
-        sec, nanosec = m.header.stamp.sec, m.header.stamp.nanosec
-        self.matcher.odom(sec, nanosec, float(m.twist.twist.linear.x))
-        self._seen(ODOM, stamp_ns(sec, nanosec))
+    def _on_odom(self, data: bytes) -> None:
+        odom = odom_from_cdr(data, ODOM)
+        self.latest["odom"] = odom
+        self.matcher.odom(*divmod(odom.stamp_ns, 1_000_000_000), odom.velocity[0])
+        self._seen(ODOM, odom.stamp_ns)
 
-    def _on_clock(self, m) -> None:
-        self.sim_t = m.clock.sec + m.clock.nanosec * 1e-9
-        self._seen(CLOCK, stamp_ns(m.clock.sec, m.clock.nanosec))
+    def _on_clock(self, data: bytes) -> None:
+        sec, nanosec = stamp_from_cdr(data)
+        self.sim_t = sec + nanosec * 1e-9
+        self._seen(CLOCK, stamp_ns(sec, nanosec))
+
+    def _on_tap(self, data: bytes) -> None:
+        """A batch of the composed graph's tap: each message it carries of a stream read here, in order."""
+        for topic, _, payload in unpack(data)[1]:
+            reader = self._readers.get(topic)
+            if reader is not None and topic in self.tapped:
+                reader(payload)
 
     def _on_diagnostics(self, msg) -> None:
         for st in msg.status:
@@ -414,9 +450,9 @@ class TrialMonitor(Node):
                     self.on_step(steps.steps[n_seen - 1])
                 n_seen = len(steps.steps)
             odom = self.latest.get("odom")
-            if odom is not None and odom.pose.pose.position.z < cfg.fall_height_m:
+            if odom is not None and odom.position[2] < cfg.fall_height_m:
                 result.fell = True
-                result.fall_reason = (f"t = {t:.3f} s: torso at {odom.pose.pose.position.z:.3f} m, "
+                result.fall_reason = (f"t = {t:.3f} s: torso at {odom.position[2]:.3f} m, "
                                       f"below {cfg.fall_height_m} m")
                 break
 
@@ -440,7 +476,7 @@ class TrialMonitor(Node):
         result.floor_friction = cfg.floor_friction
         odom, plan = self.latest.get("odom"), self.latest.get("plan")
         if odom is not None:
-            result.final_speed = float(odom.twist.twist.linear.x)
+            result.final_speed = odom.velocity[0]
         result.stopped = (cfg.stop_at_s is not None and not result.fell and plan is not None
                           and plan.mode == GaitMode.STAND)
         result.stop = self.stops.summary()
@@ -465,7 +501,8 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
             with ProcessGroup(grace_s=STOP_GRACE_S) as group:
                 graph: list[subprocess.Popen] = []
                 try:
-                    graph.append(group.start(bridge_command(cfg), env=env))
+                    if not cfg.bridge_composed:
+                        graph.append(group.start(bridge_command(cfg), env=env))
                     graph.append(group.start(graph_command(cfg), env=env))
                     if cfg.record is not None:  # stopped last (on the group's exit), so it has everything
                         recorder = group.start(recorder_command(cfg), env=env)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import abc
 import math
+import struct
 from dataclasses import dataclass
 from typing import Any
 
@@ -35,7 +36,13 @@ from std_msgs.msg import Header, String
 from std_srvs.srv import SetBool
 from walker_interfaces.srv import Push as PushSrv
 
-from msgs_py.joints import JointCommand, JointSample, decode_joint_command, encode_joint_state
+from msgs_py.joints import (
+    JointCommand,
+    JointSample,
+    header_from_cdr,
+    joint_command_from_cdr,
+    joint_sample_cdr,
+)
 from msgs_py.odom import ground_truth
 from msgs_py.records import CodecError, stamp_ns
 from msgs_py.topics import (
@@ -123,10 +130,15 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
         self.step_budget = 0  # control periods to run while paused (the sim's ~/step)
         self.applied = 0  # commands applied
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)  # timers never run on /clock (the plant's)
-        self._js_pub = self.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
+        # raw, and in a composed graph through the bus first (walker_ros.intra): the controllers created
+        # after this node take the samples from there
+        self._js_pub = self.create_tapped_publisher(JointState, JOINT_STATES, CONTROL_QOS)
         self._clock_pub = self._odom_pub = None
         self._cmd_sub = None
         self.subscribe_commands(self.params.mode == "lockstep")
+        if self.intra_process is not None:  # the composed controllers' commands, in their chain
+            self.intra_process.subscribe_raw(JOINT_COMMANDS, self._on_command)
+            self.intra_process.note_dds_subscription(JOINT_COMMANDS)  # and others' over DDS
         self.create_subscription(Header, OBSERVED, self._on_observed, OBSERVED_QOS)
         # the controllers' heartbeats (walker_ros.liveness), checked on the wall clock
         ns = self.get_namespace().rstrip("/")  # the controllers run in the bridge's namespace
@@ -148,16 +160,16 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
         """(Re)subscribe ``/joint_commands``: reliably in lockstep, best effort on a wall-clock loop."""
         if self._cmd_sub is not None:
             self.destroy_subscription(self._cmd_sub)
-        self._cmd_sub = self.create_subscription(JointState, JOINT_COMMANDS, self._on_command,
-                                                 command_qos(lockstep))
+        self._cmd_sub = self.create_subscription(JointState, JOINT_COMMANDS, self._on_dds_command,
+                                                 command_qos(lockstep), raw=True)
 
     def attach_plant(self, sim) -> None:
         """Run on the simulated plant ``sim``: with every sample its time on ``/clock`` and its ground
         truth on ``/odom``; its URDF on ``/robot_description`` (latched); ``~/pause`` and ``~/push``; paused
         from the start if ``start_paused``."""
         self.sim = sim
-        self._clock_pub = self.create_publisher(ClockMsg, CLOCK, TOPIC_QOS[CLOCK])
-        self._odom_pub = self.create_publisher(Odometry, ODOM, CONTROL_QOS)
+        self._clock_pub = self.create_tapped_publisher(ClockMsg, CLOCK, TOPIC_QOS[CLOCK])
+        self._odom_pub = self.create_tapped_publisher(Odometry, ODOM, CONTROL_QOS)
         self._description_pub = self.create_publisher(String, ROBOT_DESCRIPTION, TOPIC_QOS[ROBOT_DESCRIPTION])
         self._description_pub.publish(String(data=sim.urdf()))  # latched: for RViz, Foxglove, late joiners
         self.create_service(SetBool, "~/pause", self._srv_pause)
@@ -195,11 +207,29 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
         return "odom", "torso"
 
     # -- input -----------------------------------------------------------------------------------------
-    def _on_command(self, msg: JointState) -> None:
-        if not self.admits(msg.header.frame_id):
+    def _on_dds_command(self, data: bytes) -> None:
+        """A ``/joint_commands`` message over DDS; in a composed graph one from a node of this process is
+        ignored here: it came through the bus, in its sample's chain."""
+        if self.intra_process is not None:
+            try:
+                source = header_from_cdr(data)[2]
+            except (ValueError, IndexError, struct.error):
+                source = None  # malformed: _on_command rejects it
+            if source in self.intra_process.publishers(JOINT_COMMANDS):
+                return
+        self._on_command(data)
+
+    def _on_command(self, data: bytes) -> None:
+        """One serialized ``/joint_commands`` message: decoded (a malformed one rejected), counted by the
+        lockstep's gate and held for the period it answers."""
+        try:
+            source = header_from_cdr(data)[2]
+        except (ValueError, IndexError, struct.error):
+            source = ""  # not even a header: decoded below only if "" is admitted, and rejected there
+        if not self.admits(source):
             return
         try:
-            cmd = decode_joint_command(msg, JOINT_COMMANDS)
+            cmd = joint_command_from_cdr(data, JOINT_COMMANDS)
         except CodecError as err:
             self.reject(JOINT_COMMANDS, err)
             return
@@ -291,12 +321,14 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
         """``/joint_states`` (and, with a plant, ``/clock`` and ``/odom``) of :meth:`read_sample`."""
         sample = self.read_sample()
         stamp = stamp_ns(sample.stamp_sec, sample.stamp_nanosec)
-        self._js_pub.publish(encode_joint_state(sample))
+        # published first: in a composed graph the sample's whole chain, its commands included, runs
+        # inside the publish below (walker_ros.intra), and each command must find its sample published
+        self.gate.published(stamp)
+        self._js_pub.publish(joint_sample_cdr(sample))
         if self.sim is not None:
             clock, odom = ground_truth(self.sim, stamp, *self.odom_frames())
             self._clock_pub.publish(clock)
             self._odom_pub.publish(odom)
-        self.gate.published(stamp)
 
     # -- services --------------------------------------------------------------------------------------
     def _srv_pause(self, request, response):

@@ -27,7 +27,7 @@ from collections.abc import Callable
 from typing import Any
 
 from msgs_py.records import CodecError
-from msgs_py.tap import TAP, TAP_PERIOD_S, TAP_QOS, TapBatch, pack
+from msgs_py.tap import TAP, TAP_PERIOD_S, TAP_QOS, TAP_TOPICS, TapBatch, pack
 from msgs_py.typed import from_cdr, to_cdr
 
 __all__ = ["IntraProcess", "RecordPublisher", "Tap", "TappedPublisher"]
@@ -36,11 +36,15 @@ _Subscriber = tuple[Callable[[Any], None], Callable[[str, Exception], None]]  # 
 
 
 class IntraProcess:
-    """The bus: ``subscribe`` a callback to a topic, ``publish`` a record's bytes to it."""
+    """The bus: ``subscribe`` a callback to a record topic (``subscribe_raw``: to a topic's bytes), and
+    ``publish`` a record's bytes to it (``publish_raw``: bytes to raw subscribers)."""
 
     def __init__(self) -> None:
         self._subscribers: dict[str, list[_Subscriber]] = {}
-        self._held: list[tuple[Any, bytes]] = []  # (DDS publisher, bytes), in publish order
+        self._raw: dict[str, list[Callable[[bytes], None]]] = {}  # topic -> callbacks taking the bytes
+        self._publishers: dict[str, set[str]] = {}  # topic -> the nodes of this process publishing it here
+        self._local_dds: dict[str, int] = {}  # topic -> DDS subscriptions of it in this process
+        self._held: list[tuple[Any, str, bytes]] = []  # (DDS publisher, topic, bytes), in publish order
         self._depth = 0  # publishes in progress: a callback publishing is a nested publish
         self.tap: Tap | None = None  # the graph's recording tap, once started (Tap.start)
 
@@ -49,20 +53,56 @@ class IntraProcess:
         if self.tap is not None:
             self.tap.add(topic, data)
 
+    def announce(self, topic: str, node: str) -> None:
+        """Node ``node`` of this process publishes ``topic`` on the bus: its subscribers in this process
+        take it from here (:meth:`publishes`), not over DDS."""
+        self._publishers.setdefault(topic, set()).add(node)
+
+    def publishes(self, topic: str) -> bool:
+        """Whether a node of this process publishes ``topic`` on the bus."""
+        return topic in self._publishers
+
+    def publishers(self, topic: str) -> frozenset[str]:
+        """The nodes of this process that publish ``topic`` on the bus (a DDS subscriber of the same topic
+        in this process ignores their messages: it has them from the bus)."""
+        return frozenset(self._publishers.get(topic, ()))
+
+    def note_dds_subscription(self, topic: str) -> None:
+        """A node of this process also subscribes ``topic`` over DDS, for other processes' messages (a
+        composed bridge's ``/joint_commands``): what the bus delivers goes out over DDS only when someone
+        else subscribes too."""
+        self._local_dds[topic] = self._local_dds.get(topic, 0) + 1
+
     def subscribe(self, topic: str, callback: Callable[[Any], None],
                   reject: Callable[[str, Exception], None]) -> None:
         """``callback(record)`` for every valid record published on ``topic`` in this process;
         ``reject(topic, error)`` for a malformed one."""
         self._subscribers.setdefault(topic, []).append((callback, reject))
 
+    def subscribe_raw(self, topic: str, callback: Callable[[bytes], None]) -> None:
+        """``callback(data)`` with the bytes of every message :meth:`publish_raw` sends on ``topic`` (it
+        decodes them, and rejects what it cannot read, itself)."""
+        self._raw.setdefault(topic, []).append(callback)
+
+    def has_raw_subscribers(self, topic: str) -> bool:
+        return topic in self._raw
+
     def publish(self, cls: type, topic: str, data: bytes, dds_publisher: Any) -> None:
         """Deliver ``data`` (a ``cls`` record's CDR) to this process's subscribers of ``topic`` now, and
         publish it on ``dds_publisher`` once the outermost publish in progress returns."""
-        self._held.append((dds_publisher, data))
+        self._run(topic, data, dds_publisher, self._deliver, cls)
+
+    def publish_raw(self, topic: str, data: bytes, dds_publisher: Any) -> None:
+        """:meth:`publish` for the raw subscribers of ``topic`` (``/joint_states``, ``/joint_commands``
+        between a composed bridge and the controllers)."""
+        self._run(topic, data, dds_publisher, self._deliver_raw, None)
+
+    def _run(self, topic: str, data: bytes, dds_publisher: Any, deliver: Callable, cls: type | None) -> None:
+        self._held.append((dds_publisher, topic, data))
         self.to_tap(topic, data)
         self._depth += 1
         try:
-            self._deliver(cls, topic, data)
+            deliver(cls, topic, data)
         except BaseException:
             self._depth -= 1
             if self._depth == 0:  # still send what was made; the error that stopped the chain goes on
@@ -85,10 +125,17 @@ class IntraProcess:
                 for callback, _ in subscribers:
                     callback(record)
 
+    def _deliver_raw(self, _cls: None, topic: str, data: bytes) -> None:
+        for callback in self._raw.get(topic, ()):
+            callback(data)
+
     def _send_held(self) -> None:
         held, self._held = self._held, []
-        for publisher, payload in held:
-            publisher.publish(payload)
+        local = self._local_dds
+        for publisher, topic, payload in held:
+            # a message only this process subscribes is not sent again over DDS: the bus delivered it
+            if topic not in local or publisher.get_subscription_count() > local[topic]:
+                publisher.publish(payload)
         if self.tap is not None:
             self.tap.flush_if_due()  # the chain is done: the loop is idle until the next sample
 
@@ -110,16 +157,22 @@ class RecordPublisher:
 
 
 class TappedPublisher:
-    """A publisher of serialized messages (a controller's ``/joint_commands``) that also puts each into
-    the graph's recording tap, after its DDS publish."""
+    """A publisher of serialized messages (a controller's ``/joint_commands``, a composed bridge's
+    ``/joint_states``) that, in a composed graph, also puts each into the graph's recording tap, and
+    delivers it on the bus first when a node of the process takes it from there (a composed bridge)."""
 
     def __init__(self, dds_publisher: Any, topic: str, intra: IntraProcess | None = None):
         self.dds_publisher, self.topic, self.intra = dds_publisher, topic, intra
 
     def publish(self, data: bytes) -> None:
-        self.dds_publisher.publish(data)
-        if self.intra is not None:
-            self.intra.to_tap(self.topic, data)
+        bus = self.intra
+        if bus is None:
+            self.dds_publisher.publish(data)
+        elif bus.has_raw_subscribers(self.topic):
+            bus.publish_raw(self.topic, data, self.dds_publisher)
+        else:
+            self.dds_publisher.publish(data)
+            bus.to_tap(self.topic, data)
 
 
 class Tap:
@@ -134,20 +187,23 @@ class Tap:
     so packing and sending the batch never holds up a sample that has come in. A timer is the fallback
     when no chain has run for a period (the stream stopped): what was kept still goes out."""
 
-    def __init__(self, node, period_s: float = TAP_PERIOD_S, clock: Callable[[], float] = time.monotonic):
-        """``clock``: the batching's (msgs_py.tap.TapBatch); the fallback timer runs on steady time."""
+    def __init__(self, node, period_s: float = TAP_PERIOD_S, clock: Callable[[], float] = time.monotonic,
+                 topics: dict[str, str] = TAP_TOPICS):
+        """``clock``: the batching's (msgs_py.tap.TapBatch); the fallback timer runs on steady time;
+        ``topics``: what it keeps (msgs_py.tap.tap_topics)."""
         from rclpy.clock import Clock, ClockType
         from std_msgs.msg import UInt8MultiArray
 
         self._pub = node.create_publisher(UInt8MultiArray, TAP, TAP_QOS)
-        self.batch = TapBatch(period_s, clock)
+        self.batch = TapBatch(period_s, clock, topics)
         self.add = self.batch.add  # once per message at the control rate: no extra call
         node.create_timer(period_s, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     @classmethod
-    def start(cls, bus: IntraProcess, node, period_s: float = TAP_PERIOD_S) -> Tap:
-        """A tap on ``node`` (its publisher and flush timer), fed by ``bus``."""
-        bus.tap = tap = cls(node, period_s)
+    def start(cls, bus: IntraProcess, node, topics: dict[str, str] = TAP_TOPICS,
+              period_s: float = TAP_PERIOD_S) -> Tap:
+        """A tap on ``node`` (its publisher and flush timer) of ``topics``, fed by ``bus``."""
+        bus.tap = tap = cls(node, period_s, topics=topics)
         return tap
 
     def flush_if_due(self) -> None:

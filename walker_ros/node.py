@@ -144,15 +144,23 @@ class WalkerNode(Node):
 
     def create_tapped_publisher(self, msg_type: type, topic: str, qos) -> TappedPublisher:
         """A publisher of serialized ``msg_type`` messages that, in a composed graph, also puts each into
-        the graph's recording tap (walker_ros.intra.Tap)."""
+        the graph's recording tap, and hands it to the nodes of the process that take ``topic`` from the
+        bus (walker_ros.intra.TappedPublisher)."""
+        if self.intra_process is not None:
+            self.intra_process.announce(topic, self.get_name())
         return TappedPublisher(self.create_publisher(msg_type, topic, qos), topic, self.intra_process)
 
     def create_tapped_subscription(self, msg_type: type, topic: str, callback: Callable[[bytes], None],
                                    qos) -> None:
-        """A raw subscription whose messages, in a composed graph, also go into its recording tap."""
+        """A raw subscription whose messages, in a composed graph, also go into its recording tap; taken
+        from the bus instead of DDS when a node created before this one publishes ``topic`` there (a
+        composed bridge's ``/joint_states``)."""
         bus = self.intra_process
         if bus is None:
             self.create_subscription(msg_type, topic, callback, qos, raw=True)
+            return
+        if bus.publishes(topic):
+            bus.subscribe_raw(topic, callback)  # the publisher's bus puts it into the tap
             return
 
         def on_message(data: bytes) -> None:
