@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Collection, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -159,7 +159,7 @@ class BagMessage:
     topic: str
     msgtype: str
     timestamp_ns: int
-    msg: object  # the deserialized message (rosbags' dataclass of the type)
+    msg: object  # the deserialized message (rosbags' dataclass of the type), or its CDR bytes (raw_types)
 
 
 def _bag_dirs(path: Path) -> list[Path]:
@@ -172,10 +172,16 @@ def _bag_dirs(path: Path) -> list[Path]:
     return dirs
 
 
-def read_bag(path: str | Path, topics: Sequence[str] | None = None) -> tuple[list[BagMessage], dict]:
+def read_bag(path: str | Path, topics: Sequence[str] | None = None,
+             raw_types: Collection[str] = ()) -> tuple[list[BagMessage], dict]:
     """All messages (optionally of ``topics``) in time order, and ``info``: the trial metadata (from the
     bag's custom data or its ``/walker/trial_info`` topic), whether it was recovered from a truncated
-    file, and the topics found. Raises FileNotFoundError for a path without a bag."""
+    file, and the topics found. Raises FileNotFoundError for a path without a bag.
+
+    A message of one of ``raw_types`` is left as its CDR bytes, for the caller's own codec (the report
+    reads the control-rate streams with msgs_py's, about ten times faster than rosbags' deserializer):
+    a Jazzy type always, one of this project's only when the bag's definition of it has the same fields
+    as the installed one (else it is deserialized, as any other)."""
     path = Path(path)
     if path.is_file() and path.suffix == ".mcap":
         dirs, files = [], [path]
@@ -187,15 +193,16 @@ def read_bag(path: str | Path, topics: Sequence[str] | None = None) -> tuple[lis
     info: dict = {"recovered": False, "trial": None}
     store = get_typestore(Stores.ROS2_JAZZY)  # this bag's: its own types are registered from its schemas
     wanted = set(topics) if topics else None
+    raw = _RawTypes(store, raw_types)
     for d in dirs:
         if (d / "metadata.yaml").is_file():
-            out += _read_complete(d, wanted, info, store)
+            out += _read_complete(d, wanted, info, store, raw)
         else:
             files += sorted(d.glob("*.mcap"))
             if not files:
                 raise FileNotFoundError(f"{d}: neither metadata.yaml nor an .mcap file")
     for f in files:
-        out += _read_stream(f, wanted, info, store)
+        out += _read_stream(f, wanted, info, store, raw)
     out.sort(key=lambda m: m.timestamp_ns)
     if info["trial"] is None:
         for m in out:
@@ -206,9 +213,34 @@ def read_bag(path: str | Path, topics: Sequence[str] | None = None) -> tuple[lis
     return out, info
 
 
-def _deserializer(store, msgtype: str, definition: str | None):
+class _RawTypes:
+    """Which of the requested ``raw_types`` a bag's messages may be left raw for (read_bag)."""
+
+    def __init__(self, store, types: Collection[str]):
+        self.store, self.types = store, frozenset(types)
+        self._jazzy = frozenset(get_typestore(Stores.ROS2_JAZZY).types)
+        self._installed = None  # a type store of the installed definitions, made when first needed
+
+    def __contains__(self, msgtype: str) -> bool:
+        """``msgtype`` (already registered in the bag's store) is wanted raw and means what it does here."""
+        if msgtype not in self.types:
+            return False
+        if msgtype in self._jazzy:
+            return True
+        if self._installed is None:
+            self._installed = get_typestore(Stores.ROS2_JAZZY)
+        try:
+            if msgtype not in self._installed.types:
+                _register(self._installed, msgtype, message_definition(msgtype))
+        except (KeyError, OSError):  # not installed here: the bag's own definition decodes it
+            return False
+        return self._installed.fielddefs[msgtype] == self.store.fielddefs[msgtype]
+
+
+def _deserializer(store, msgtype: str, definition: str | None, raw: _RawTypes):
     """``deserialize(cdr)`` for ``msgtype``, registered from the bag's own ``definition`` when the store
-    does not have it; None when it cannot be (the topic is then left out)."""
+    does not have it (or the identity, for a type read raw); None when it cannot be (the topic is then
+    left out)."""
     if msgtype not in store.types:
         if not definition:
             return None
@@ -216,11 +248,13 @@ def _deserializer(store, msgtype: str, definition: str | None):
             _register(store, msgtype, definition)
         except Exception:  # rosbags raises its own errors for a definition it cannot parse
             return None
-    return lambda raw: store.deserialize_cdr(raw, msgtype)
+    if msgtype in raw:
+        return bytes
+    return lambda data: store.deserialize_cdr(data, msgtype)
 
 
 
-def _read_complete(path: Path, wanted, info: dict, store) -> list[BagMessage]:
+def _read_complete(path: Path, wanted, info: dict, store, raw: _RawTypes) -> list[BagMessage]:
     import yaml
     from rosbags.rosbag2 import Reader
 
@@ -230,7 +264,7 @@ def _read_complete(path: Path, wanted, info: dict, store) -> list[BagMessage]:
     with Reader(path) as reader:
         if TRIAL_INFO_KEY in custom and info["trial"] is None:
             info["trial"] = json.loads(custom[TRIAL_INFO_KEY])
-        conns = {c.id: (c, _deserializer(store, c.msgtype, c.msgdef.data)) for c in reader.connections
+        conns = {c.id: (c, _deserializer(store, c.msgtype, c.msgdef.data, raw)) for c in reader.connections
                  if wanted is None or c.topic in wanted or c.topic == TRIAL_INFO_TOPIC}
         readable = [c for c, read in conns.values() if read is not None]
         for conn, t, raw in reader.messages(connections=readable):
@@ -238,7 +272,7 @@ def _read_complete(path: Path, wanted, info: dict, store) -> list[BagMessage]:
     return out
 
 
-def _read_stream(path: Path, wanted, info: dict, store) -> list[BagMessage]:
+def _read_stream(path: Path, wanted, info: dict, store, raw: _RawTypes) -> list[BagMessage]:
     """A (possibly truncated) MCAP file, record by record with the ``mcap`` library."""
     from mcap.exceptions import McapError
     from mcap.stream_reader import StreamReader
@@ -253,7 +287,7 @@ def _read_stream(path: Path, wanted, info: dict, store) -> list[BagMessage]:
             schemas[rec.id] = (rec.name, rec.data.decode() if rec.encoding == "ros2msg" else None)
         elif isinstance(rec, Channel):
             msgtype, definition = schemas.get(rec.schema_id, ("", None))
-            channels[rec.id] = (rec.topic, msgtype, _deserializer(store, msgtype, definition))
+            channels[rec.id] = (rec.topic, msgtype, _deserializer(store, msgtype, definition, raw))
         elif isinstance(rec, Message) and rec.channel_id in channels:
             topic, msgtype, read = channels[rec.channel_id]
             if read is not None and (wanted is None or topic in wanted or topic == TRIAL_INFO_TOPIC):

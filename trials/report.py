@@ -30,9 +30,11 @@ A bag without some topic still reports what it can and lists what is missing.
 from __future__ import annotations
 
 import bisect
+import contextlib
 import dataclasses
 import json
 import math
+import struct
 from collections import defaultdict
 from pathlib import Path
 
@@ -44,6 +46,8 @@ from gait.planner import GaitMode
 from gait.steps import StopWatch, mean_sd, steady_speeds
 from gait.terrain import Terrain
 from msgs_py import labelled
+from msgs_py.joints import stamp_from_cdr
+from msgs_py.odom import OdomSample, odom_from_cdr
 from msgs_py.records import CodecError, stamp_ns
 from msgs_py.topics import (
     CMD_VEL,
@@ -57,7 +61,7 @@ from msgs_py.topics import (
     STATE,
     TRIAL_INFO,
 )
-from msgs_py.typed import TOPICS, from_msg
+from msgs_py.typed import TOPICS, from_cdr, from_msg, message_class, type_name
 from trials.bag import read_bag
 from trials.matcher import StepMatcher
 from walker_config import from_mapping
@@ -77,23 +81,57 @@ _SERIES = {PHASE: "phase", STATE: "state", ENERGY: "energy", PLAN: "plan"}
 
 
 def _record(m):
-    """The record of a bag message on a record topic: a typed message (msgs_py.typed), or the labelled
-    array of a bag recorded before them (msgs_py.labelled, any of its versions)."""
+    """The record of a bag message on a record topic: a typed message (msgs_py.typed; its CDR bytes, read
+    raw), or the labelled array of a bag recorded before them (msgs_py.labelled, any of its versions)."""
     cls = TOPICS[m.topic]
+    if isinstance(m.msg, bytes):
+        return from_cdr(cls, m.msg, m.topic)
     if m.msgtype == labelled.TYPE:
         return labelled.decode(cls, m.msg, m.topic, older=True)
     return from_msg(cls, m.msg, m.topic)
 
 
+def _stamp(m) -> int:
+    """The header stamp (ns) of a JointState, read raw or deserialized."""
+    if isinstance(m, bytes):
+        try:
+            sec, nanosec = stamp_from_cdr(m)
+        except (ValueError, struct.error) as err:
+            raise CodecError(JOINT_STATES, "header", f"no stamp: {err}") from err
+        return stamp_ns(sec, nanosec)
+    return stamp_ns(m.header.stamp.sec, m.header.stamp.nanosec)
+
+
+def _odom(m) -> OdomSample:
+    if isinstance(m, bytes):
+        return odom_from_cdr(m, ODOM)
+    p, v = m.pose.pose.position, m.twist.twist.linear
+    return OdomSample(stamp_ns(m.header.stamp.sec, m.header.stamp.nanosec), (p.x, p.y, p.z), (v.x, v.y, v.z))
+
+
+def _raw_types() -> set[str]:
+    """The types the report reads from their CDR bytes (trials.bag.read_bag's ``raw_types``): the joint
+    streams and odometry, and the walker records when walker_interfaces is here for their codec."""
+    types = {"sensor_msgs/msg/JointState", "nav_msgs/msg/Odometry"}
+    with contextlib.suppress(ImportError):
+        types.update(type_name(cls) for cls in set(TOPICS.values()) if message_class(cls))
+    return types
+
+
 def _decode_all(messages):
-    """Records per topic; malformed ones counted."""
+    """Records per topic -- ``/joint_states`` and ``/joint_commands`` as their stamps (ns), ``/odom`` as
+    msgs_py.odom.OdomSample --; malformed ones counted."""
     out = defaultdict(list)
     bad = defaultdict(int)
     for m in messages:
         try:
             if m.topic in _SERIES:
                 out[_SERIES[m.topic]].append((m.timestamp_ns, _record(m)))
-            elif m.topic in (ODOM, JOINT_STATES, JOINT_COMMANDS, DIAGNOSTICS, CMD_VEL):
+            elif m.topic in (JOINT_STATES, JOINT_COMMANDS):
+                out[m.topic].append((m.timestamp_ns, _stamp(m.msg)))
+            elif m.topic == ODOM:
+                out[m.topic].append((m.timestamp_ns, _odom(m.msg)))
+            elif m.topic in (DIAGNOSTICS, CMD_VEL):
                 out[m.topic].append((m.timestamp_ns, m.msg))
         except CodecError:
             bad[m.topic] += 1
@@ -102,7 +140,7 @@ def _decode_all(messages):
 
 def summarize(bag: str | Path) -> tuple[dict, dict]:
     """The summary dict and the decoded series (for the plots)."""
-    messages, info = read_bag(bag)
+    messages, info = read_bag(bag, raw_types=_raw_types())
     rec, bad = _decode_all(messages)
     trial = info.get("trial") or {}
     target = trial.get("target_speed", math.nan)
@@ -115,7 +153,7 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
     for _, e in rec["energy"]:
         matcher.energy(e)
     for _, o in rec[ODOM]:
-        matcher.odom(o.header.stamp.sec, o.header.stamp.nanosec, float(o.twist.twist.linear.x))
+        matcher.odom(*divmod(o.stamp_ns, 1_000_000_000), o.velocity[0])
     for _, ph in rec["phase"]:
         t = ph.stamp_sec + ph.stamp_nanosec * 1e-9
         while schedule and schedule[0][0] <= t:
@@ -164,8 +202,7 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
 
     # sample gaps: missing /joint_states samples (by stamp period), and states missing for samples
     gaps = {}
-    js = sorted({stamp_ns(m.header.stamp.sec, m.header.stamp.nanosec)
-                 for _, m in rec[JOINT_STATES]})
+    js = sorted({stamp for _, stamp in rec[JOINT_STATES]})
     if len(js) > 2:
         d = np.diff(js)
         d = d[d > 0]
@@ -227,7 +264,7 @@ def _missing_samples(rec: dict) -> tuple[list[float], float]:
     """The sample times (s) missing from any of the streams the step figures come from (state, phase,
     odometry, energy), over the span they all cover, and the sample period (s): a sample the recording
     lost (a realtime recorder that fell behind) in one stream, or in all of them at once."""
-    streams = [{stamp_ns(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in rec[ODOM]},
+    streams = [{o.stamp_ns for _, o in rec[ODOM]},
                *({r.stamp_ns for _, r in rec[key]} for key in ("state", "phase", "energy"))]
     streams = [st for st in streams if len(st) > 2]
     if not streams:
@@ -278,7 +315,7 @@ def _stop(rec: dict, trial: dict) -> dict:
         return {}
     watch = StopWatch()
     watch.request(float(trial["stop_at"]))
-    odom = [(o.header.stamp.sec + o.header.stamp.nanosec * 1e-9, "odom", o) for _, o in rec[ODOM]]
+    odom = [(o.stamp_ns * 1e-9, "odom", o) for _, o in rec[ODOM]]
     events = sorted([(p.stamp_s, "phase", p) for _, p in rec["phase"]]
                     + [(p.stamp_s, "plan", p) for _, p in rec["plan"]] + odom, key=lambda e: e[0])
     plan, vx = None, math.nan
@@ -286,7 +323,7 @@ def _stop(rec: dict, trial: dict) -> dict:
         if kind == "plan":
             plan = m
         elif kind == "odom":
-            vx = float(m.twist.twist.linear.x)
+            vx = m.velocity[0]
         elif t >= watch.request_s:
             watch.sample(t, plan, Event(m.event), vx)
     out = watch.summary()
@@ -335,11 +372,11 @@ def _command_ages_ms(rec: dict) -> list[float]:
     """Receive time of each command minus the receive time of the ``/joint_states`` sample it answers
     (same stamp), in ms: the sensor -> command latency at the recorder's clock."""
     sample_t = {}
-    for t, m in rec[JOINT_STATES]:
-        sample_t.setdefault(stamp_ns(m.header.stamp.sec, m.header.stamp.nanosec), t)
+    for t, stamp in rec[JOINT_STATES]:
+        sample_t.setdefault(stamp, t)
     ages = []
-    for t, m in rec[JOINT_COMMANDS]:
-        t0 = sample_t.get(stamp_ns(m.header.stamp.sec, m.header.stamp.nanosec))
+    for t, stamp in rec[JOINT_COMMANDS]:
+        t0 = sample_t.get(stamp)
         if t0 is not None:
             ages.append((t - t0) * 1e-6)
     return ages
@@ -502,8 +539,8 @@ def _plots(summary: dict, rec: dict, out: Path) -> list[Path]:
         ax.legend()
         save(fig, "terrain.png")
     if summary["stop"] and rec[ODOM]:
-        t = np.array([o.header.stamp.sec + o.header.stamp.nanosec * 1e-9 for _, o in rec[ODOM]])
-        v = np.array([o.twist.twist.linear.x for _, o in rec[ODOM]])
+        t = np.array([o.stamp_ns * 1e-9 for _, o in rec[ODOM]])
+        v = np.array([o.velocity[0] for _, o in rec[ODOM]])
         at = summary["stop"]["requested_at"]
         keep = t >= at - 2.0
         fig, ax = plt.subplots(figsize=(7, 3.0))
