@@ -145,6 +145,10 @@ class TrialResult:
     final_speed: float = math.nan  # torso horizontal speed at the end of the trial, m/s
     stop: dict = field(default_factory=dict)  # the stop: stride planned, steps and time to rest
     terrain: str = "flat"
+    #: through the graph: the wall time of the walk alone, from the unpause to the end of the sim time
+    #: (``wall_s`` also counts the start-up and the wind-down); NaN in a batch trial
+    walk_wall_s: float = math.nan
+
     def complete(self) -> list[Step]:
         """Steps that reached midstance."""
         return [s for s in self.steps if math.isfinite(s.midstance_speed)]
@@ -153,6 +157,7 @@ class TrialResult:
         return {"robot": "sim", "target_speed": self.target_speed, "fell": self.fell,
                 "fall_reason": self.fall_reason or None, "wall_s": round(self.wall_s, 3),
                 "sim_s": round(self.sim_s, 4), "swing_rms_m": self.swing_rms_m,
+                "walk_wall_s": None if math.isnan(self.walk_wall_s) else round(self.walk_wall_s, 3),
                 "pushes": [p.as_dict() for p in self.pushes], "diagnostics": self.diagnostics,
                 "unmatched_phase_samples": self.unmatched_phase_samples,
                 "floor_friction": self.floor_friction, "contact_events": list(self.contact_events),

@@ -411,9 +411,16 @@ class TrialMonitor(Node):
     def walk(self, procs: Sequence[subprocess.Popen]) -> None:
         """Spin until sim time reaches the trial's duration or the robot falls, playing the schedule;
         RuntimeError when sim time stalls for ``cfg.stall_timeout_s`` or a child exits."""
+        started = time.monotonic()
+        try:
+            self._walk(procs, started)
+        finally:
+            self.result.walk_wall_s = time.monotonic() - started
+
+    def _walk(self, procs: Sequence[subprocess.Popen], started: float) -> None:
         cfg, steps, result = self.cfg, self.steps, self.result
-        last_t, last_progress = self.sim_t, time.monotonic()
-        started = next_every = last_progress
+        last_t, last_progress = self.sim_t, started
+        next_every = started
         n_seen = 0
         while self.sim_t < cfg.duration_s:
             now = time.monotonic()

@@ -24,6 +24,7 @@ from __future__ import annotations
 import abc
 import math
 import struct
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -71,6 +72,9 @@ from .node import WalkerNode
 __all__ = ["DEFAULT_SOURCES", "REPUBLISH_S", "BridgeNode", "BridgeParams", "node_names"]
 
 REPUBLISH_S = 0.05  # waiting or paused: republish the latest sample this often (wall)
+#: running without waiting (a composed bridge), the executor's callbacks -- services, the observers'
+#: acknowledgements, timers -- still run this often (wall)
+SPIN_EVERY_S = 0.001
 #: the default of the command-source lists (the sim's lockstep_sources, the hardware's command_allowlist)
 DEFAULT_SOURCES = ",".join(COMMAND_SOURCES)
 
@@ -135,6 +139,7 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
         self._js_pub = self.create_tapped_publisher(JointState, JOINT_STATES, CONTROL_QOS)
         self._clock_pub = self._odom_pub = None
         self._cmd_sub = None
+        self._spun_at = -math.inf  # when spin_once last ran the executor (wall)
         self.subscribe_commands(self.params.mode == "lockstep")
         if self.intra_process is not None:  # the composed controllers' commands, in their chain
             self.intra_process.subscribe_raw(JOINT_COMMANDS, self._on_command)
@@ -280,8 +285,16 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
     # -- the loop --------------------------------------------------------------------------------------
     def spin_once(self, executor, timeout_sec: float = 0.05) -> None:
         """One turn of the node's main loop: advance if it may (:meth:`poll`), then let ``executor`` run
-        callbacks (waiting at most ``timeout_sec``, less when a deadline is nearer)."""
+        callbacks (waiting at most ``timeout_sec``, less when a deadline is nearer). Right after a period
+        the executor runs only if SPIN_EVERY_S has passed since it last did: a composed bridge, whose
+        commands come in inside the period (walker_ros.intra), steps again at once, and one executor turn
+        costs more than the period's own work (rclpy 7.1's EventsExecutor: about 50 us even when idle)."""
         wait = self.poll()
+        if wait <= 0.0:
+            now = time.monotonic()
+            if now - self._spun_at < SPIN_EVERY_S:
+                return
+            self._spun_at = now
         executor.spin_once(timeout_sec=max(0.0, min(wait, timeout_sec)))
 
     def poll_lockstep(self) -> float:
@@ -329,6 +342,8 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
             clock, odom = ground_truth(self.sim, stamp, *self.odom_frames())
             self._clock_pub.publish(clock)
             self._odom_pub.publish(odom)
+            if self.intra_process is not None:  # the composed nodes' sim time (IntraProcess.follow_clock)
+                self.intra_process.set_time(stamp)
 
     # -- services --------------------------------------------------------------------------------------
     def _srv_pause(self, request, response):

@@ -184,11 +184,14 @@ def _trial(args) -> dict:
                 log(f"video not made: {summary['video']['error']}")
         log(f"report: {args.out / 'report'} ({len(written)} files)")
     mean, sd = mean_sd(steady_speeds(result.steps))
+    walk_s = result.walk_wall_s
     report.update(robot=args.robot, mode=mode, steady_mean_speed=mean, steady_sd_speed=sd,
-                  real_time_factor=round(result.sim_s / result.wall_s, 3) if result.wall_s else None)
+                  real_time_factor=round(result.sim_s / result.wall_s, 3) if result.wall_s else None,
+                  walk_real_time_factor=round(result.sim_s / walk_s, 3) if walk_s > 0 else None)
     if not args.json:
         print(f"{mode} trial at {args.speed} m/s: {len(result.steps)} steps in {result.sim_s:.2f} s sim, "
-              f"{result.wall_s:.1f} s wall (RTF {report['real_time_factor']}); steady midstance speed "
+              f"{result.wall_s:.1f} s wall (RTF {report['real_time_factor']}, walking "
+              f"{report['walk_real_time_factor']}); steady midstance speed "
               f"{num(mean)} ± {num(sd)} m/s; swing CoM RMS {num(result.swing_rms_m)} m"
               + (f"; FELL: {result.fall_reason}" if result.fell else "")
               + (f"; stopped {result.stopped}, final speed {num(result.final_speed)} m/s"
