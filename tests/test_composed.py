@@ -77,3 +77,40 @@ def test_the_bus_changes_nothing_the_nodes_do():
         assert [r.stamp_ns for r in bus_seen[topic]] == [r.stamp_ns for r in dds_seen[topic]], topic
     assert bus_seen[STATE] == dds_seen[STATE] and bus_seen[PHASE] == dds_seen[PHASE]
     assert [p.step_index for p in bus_seen[PLAN]][:2] == [0, 1]
+
+
+def test_a_composed_sim_bridge_steps_in_the_chain_and_drives_the_nodes_clocks(ros):
+    """``walker graph --composed --with-sim-bridge``: the bridge first on the bus, the five nodes after it.
+    Every lockstep period is answered inside the bridge's own publish (no period waits, none times out),
+    the nodes' clocks follow the sim time with no /clock subscription of their own, and a DDS subscriber
+    in another context still gets the samples and both controllers' commands."""
+    from rclpy.parameter import Parameter
+
+    from sim_bridge.bridge_node import SimBridge
+
+    sim_time = [Parameter("use_sim_time", value=True), Parameter("lockstep", value=True)]
+    bus = IntraProcess()
+    bridge = ros.add(SimBridge(context=ros.context, intra_process=bus, parameter_overrides=sim_time))
+    nodes = [ros.add(cls(context=ros.context, intra_process=bus, parameter_overrides=sim_time)) for cls in (
+        StateEstimatorNode, PhaseDetector, EnergyPlanner, KickController, SwingGenerator)]
+    for node in (bridge, *nodes):
+        bus.follow_clock(node)
+        assert not any(s.topic_name == "/clock" for s in node.subscriptions)
+    outside = RosProbe()  # another process's view: its own context, over DDS
+    try:
+        heard = {"js": 0, "kick_controller": 0, "swing_generator": 0}
+
+        def on_command(msg):
+            heard[msg.header.frame_id] = heard.get(msg.header.frame_id, 0) + 1
+
+        outside.node.create_subscription(JointState, JOINT_STATES,
+                                         lambda m: heard.__setitem__("js", heard["js"] + 1), CONTROL_QOS)
+        outside.node.create_subscription(JointState, JOINT_COMMANDS, on_command, CONTROL_QOS)
+        assert ros.spin_until(lambda: bridge.steps >= 200, bridge=bridge)
+        assert bridge.gate.timeouts == 0 and not bridge.fell
+        t_ns = round(bridge.sim.time_s * 1e9)
+        for node in nodes:
+            assert node.get_clock().now().nanoseconds == t_ns, node.get_name()
+        assert outside.spin_until(lambda: min(heard.values()) > 0, timeout=20.0), heard
+    finally:
+        outside.close()
