@@ -1,15 +1,24 @@
-"""Benchmark: real-time factor of the MuJoCo walker (issue 4 goals), one figure per mode.
+"""Benchmark: real-time factor of the MuJoCo walker (issues 4 and 21), one figure per mode, each beside
+its comparison figure of the same run.
 
-* ``raw``: ``mj_step`` alone on the walker model, 2 steps per 1 ms control period (the ceiling);
-* ``batch``: the ROS-free batch runner (gait.controller against the simulator; goal >= 0.5 x raw);
-* ``separate`` / ``composed``: ``walker trial`` through the node graph in lockstep at 1 kHz control
-  (goal >= 1.0); ``--graph-duration`` of sim time each.
+* ``raw``: ``mj_step`` alone on the walker model, 2 steps per 1 ms control period: the ceiling, and the
+  comparison figure of every other mode (``x_raw``);
+* ``batch``: the ROS-free batch runner (gait.controller against the simulator; issue 21 goal >= 0.4 x raw);
+* ``separate`` / ``composed``: ``walker trial`` through the node graph in lockstep at 1 kHz control, not
+  recorded, ``--graph-duration`` of sim time each: ``walk_rtf`` is sim time over the walk's wall time
+  (from the unpause to the end: the graph's own speed; issue 21 goals >= 0.8 separate, >= 2.0 composed),
+  ``rtf`` over the whole trial's (start-up and wind-down included; the figure the first versions quoted).
 
-Prints what it measured: sim seconds per wall second, and the controller's share per tick in batch mode.
-A figure, not a pass/fail test: this machine is shared and noisy.
+``--baseline DIR`` (a checkout of an older commit, e.g. ``git worktree add /tmp/base <rev>``) measures
+every mode but ``raw`` again on that tree's code in the same run, in turn with this one (``--repeat``
+rounds), and prints each figure beside its baseline: the before and after of one machine in one run.
+Every mode runs in a fresh subprocess (``--worker``), so the trees' modules never mix; the graph modes
+time the walk with the same wrapper around trials.trial.TrialMonitor.walk for both trees.
 
-    python bench/bench_rtf.py [--duration 10] [--graph-duration 4] [--modes raw batch separate composed]
-                              [--json]
+A figure, not a pass/fail test: this machine is shared and noisy (each figure is the median of its rounds).
+
+    python bench/bench_rtf.py [--duration 10] [--graph-duration 10] [--modes raw batch separate composed]
+                              [--baseline DIR] [--repeat 1] [--json]
 """
 
 from __future__ import annotations
@@ -18,27 +27,48 @@ import argparse
 import json
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-import mujoco
-
 ROOT = Path(__file__).resolve().parents[1]
 MODES = ("raw", "batch", "separate", "composed")
+GOALS = {"batch": ("x_raw", 0.4), "separate": ("walk_rtf", 0.8), "composed": ("walk_rtf", 2.0)}
+
+#: run in a tree's own interpreter context (cwd and PYTHONPATH the tree): its ``walker trial`` with the
+#: walk timed from outside, so that a tree older than walk_wall_s is measured as this one is
+_TRIAL_DRIVER = """
+import json, sys, time
+import trials.trial as trial
+walk = trial.TrialMonitor.walk
+def timed(self, *args, **kwargs):
+    t0 = time.monotonic()
+    try:
+        return walk(self, *args, **kwargs)
+    finally:
+        print("BENCH_WALK " + json.dumps({"walk_wall_s": time.monotonic() - t0, "sim_t": self.sim_t}),
+              file=sys.stderr, flush=True)
+trial.TrialMonitor.walk = timed
+from trials.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
 
 
 def raw(duration_s: float) -> dict:
+    import mujoco
+
     from sim_bridge.sim import WalkerSim
 
     sim = WalkerSim(keyframe="ready")
     n = round(duration_s / sim.dt_s)
+    model, data = sim.model, sim.data
     t0 = time.perf_counter()
     for _ in range(n):
-        mujoco.mj_step(sim.model, sim.data)
+        mujoco.mj_step(model, data)
     wall = time.perf_counter() - t0
-    return {"sim_s": duration_s, "wall_s": wall, "rtf": duration_s / wall, "steps_per_s": n / wall}
+    return {"sim_s": duration_s, "wall_s": wall, "rtf": duration_s / wall, "us_per_tick": 2e6 * wall / n}
 
 
 def batch(duration_s: float) -> dict:
@@ -46,58 +76,143 @@ def batch(duration_s: float) -> dict:
     from trials.batch import run_trial
     from walker_config import load_yaml
 
-    robot = load_yaml(RobotParams, ROOT / "params" / "robot.yaml")
-    gait = load_yaml(GaitParams, ROOT / "params" / "gait.yaml")
-    swing = load_yaml(SwingParams, ROOT / "params" / "swing.yaml")
+    here = Path.cwd() / "params"
+    robot = load_yaml(RobotParams, here / "robot.yaml")
+    gait = load_yaml(GaitParams, here / "gait.yaml")
+    swing = load_yaml(SwingParams, here / "swing.yaml")
     r = run_trial(robot, gait, swing, duration_s=duration_s)
-    ticks = r.sim_s / 0.001
     return {"sim_s": r.sim_s, "wall_s": r.wall_s, "rtf": r.sim_s / r.wall_s, "fell": r.fell,
-            "us_per_tick": 1e6 * r.wall_s / ticks}
+            "us_per_tick": 1e6 * r.wall_s / (r.sim_s / 0.001),
+            "midstance_speeds": [s.midstance_speed for s in r.steps]}
 
 
-def graph(duration_s: float, composed: bool) -> dict:
-    cmd = [sys.executable, "-m", "trials.cli", "trial", "--duration", str(duration_s), "--json",
+def graph(tree: Path, duration_s: float, composed: bool) -> dict:
+    cmd = [sys.executable, "-c", _TRIAL_DRIVER, "trial", "--duration", str(duration_s), "--json",
            "--no-record"]  # the control graph alone; recording costs extra (bench_graph_latency --record)
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    out = subprocess.run(cmd + (["--composed"] if composed else []), cwd=ROOT, env=env, text=True,
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONPATH=str(tree))
+    out = subprocess.run(cmd + (["--composed"] if composed else []), cwd=tree, env=env, text=True,
                          capture_output=True, timeout=1800)
-    if out.returncode != 0:
+    walks = [json.loads(line.split(" ", 1)[1]) for line in out.stderr.splitlines()
+             if line.startswith("BENCH_WALK ")]
+    if out.returncode != 0 or not walks:
         return {"error": out.stderr.strip().splitlines()[-1:]}
     r = json.loads(out.stdout)
-    return {"sim_s": r["sim_s"], "wall_s": r["wall_s"], "rtf": r["real_time_factor"], "fell": r["fell"]}
+    walk_s = walks[-1]["walk_wall_s"]
+    return {"sim_s": r["sim_s"], "wall_s": r["wall_s"], "rtf": r["sim_s"] / r["wall_s"],
+            "walk_wall_s": walk_s, "walk_rtf": r["sim_s"] / walk_s, "fell": r["fell"],
+            "midstance_speeds": [s["midstance_speed"] for s in r["steps"]]}
+
+
+def worker(mode: str, duration_s: float, graph_duration_s: float) -> dict:
+    """One mode on the code of the tree this process imports from (its cwd)."""
+    if mode == "raw":
+        return raw(duration_s)
+    if mode == "batch":
+        return batch(duration_s)
+    return graph(Path.cwd(), graph_duration_s, mode == "composed")
+
+
+def measure(tree: Path, mode: str, args) -> dict:
+    """:func:`worker` in a subprocess on ``tree``'s code."""
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONPATH=str(tree))
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", mode, "--duration", str(args.duration),
+           "--graph-duration", str(args.graph_duration)]
+    out = subprocess.run(cmd, cwd=tree, env=env, text=True, capture_output=True, timeout=3600)
+    if out.returncode != 0:
+        return {"error": out.stderr.strip().splitlines()[-3:]}
+    return json.loads(out.stdout)
+
+
+def _median(runs: list[dict]) -> dict:
+    """The rounds of one mode: the median of each figure, the runs' spread of the main one."""
+    ok = [r for r in runs if "error" not in r]
+    if not ok:
+        return runs[-1]
+    out = dict(ok[len(ok) // 2])
+    for key in ("rtf", "walk_rtf", "us_per_tick", "wall_s", "walk_wall_s"):
+        if key in ok[0]:
+            out[key] = statistics.median(r[key] for r in ok)
+    key = "walk_rtf" if "walk_rtf" in out else "rtf"
+    out["rounds"] = [round(r[key], 3) for r in ok]
+    return out
+
+
+def _same_steps(r: dict, b: dict) -> str:
+    """Whether a mode's midstance speeds equal its baseline's (behaviour unchanged), to 1e-9."""
+    mine, theirs = r.get("midstance_speeds", []), b.get("midstance_speeds", [])
+    if len(mine) != len(theirs):
+        return f"differ ({len(mine)} against {len(theirs)})"
+    worst = max((abs(x - y) for x, y in zip(mine, theirs, strict=True) if x == x and y == y), default=0.0)
+    return f"equal (max |diff| {worst:.1e})" if worst <= 1e-9 else f"differ (max |diff| {worst:.1e})"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=10.0, help="sim seconds for raw and batch")
-    ap.add_argument("--graph-duration", type=float, default=4.0, help="sim seconds through the graph")
+    ap.add_argument("--graph-duration", type=float, default=10.0, help="sim seconds through the graph")
     ap.add_argument("--modes", nargs="+", choices=MODES, default=list(MODES))
+    ap.add_argument("--baseline", type=Path, metavar="DIR",
+                    help="an older checkout to measure in the same run")
+    ap.add_argument("--repeat", type=int, default=1, help="rounds per mode and tree (median; default 1)")
+    ap.add_argument("--worker", choices=MODES, help=argparse.SUPPRESS)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    results = {}
-    for mode in args.modes:
-        print(f"[bench_rtf] {mode} ...", file=sys.stderr, flush=True)
-        if mode == "raw":
-            results[mode] = raw(args.duration)
-        elif mode == "batch":
-            results[mode] = batch(args.duration)
-        else:
-            results[mode] = graph(args.graph_duration, mode == "composed")
-    if "raw" in results and "batch" in results:
-        results["batch"]["fraction_of_raw"] = results["batch"]["rtf"] / results["raw"]["rtf"]
-    report = {"machine": platform.machine(), "cpus": os.cpu_count(), "results": results}
+    if args.worker:
+        print(json.dumps(worker(args.worker, args.duration, args.graph_duration)))
+        return
+    if args.baseline is not None and not (args.baseline / "trials" / "trial.py").is_file():
+        ap.error(f"--baseline {args.baseline}: not a checkout of this project (no trials/trial.py)")
+    modes = ["raw", *(m for m in args.modes if m != "raw")]  # raw always: every figure's comparison
+    trees = {"this": ROOT, **({"baseline": args.baseline.resolve()} if args.baseline else {})}
+    runs: dict[str, dict[str, list]] = {name: {m: [] for m in modes} for name in trees}
+    for k in range(args.repeat):
+        for mode in modes:
+            for name, tree in trees.items():
+                if mode == "raw" and name != "this":
+                    continue  # the same MuJoCo for both trees
+                print(f"[bench_rtf] round {k + 1}/{args.repeat}: {mode} on {name} ...", file=sys.stderr,
+                      flush=True)
+                runs[name][mode].append(measure(tree, mode, args))
+    results = {name: {m: _median(r) for m, r in per.items() if r} for name, per in runs.items()}
+    raw_rtf = results["this"]["raw"].get("rtf")
+    for per in results.values():
+        for mode, r in per.items():
+            if mode != "raw" and raw_rtf and "rtf" in r:
+                r["x_raw"] = r.get("walk_rtf", r["rtf"]) / raw_rtf
+    report = {"benchmark": "rtf", "machine": platform.machine(), "cpus": os.cpu_count(),
+              "load_avg_1min": os.getloadavg()[0], "results": results["this"],
+              **({"baseline": {"tree": str(trees["baseline"]), "results": results["baseline"],
+                               "steps": {m: _same_steps(results["this"][m], r)
+                                         for m, r in results["baseline"].items()}}}
+                 if "baseline" in results else {})}
     if args.json:
         print(json.dumps(report, indent=1))
         return
-    for mode, r in results.items():
+    base = results.get("baseline", {})
+    for mode in modes:
+        r = results["this"][mode]
         if "error" in r:
             print(f"{mode:9s} error: {r['error']}")
             continue
-        extra = ""
+        line = f"{mode:9s} RTF {r['rtf']:7.2f}"
+        if "walk_rtf" in r:
+            line += f"  walking {r['walk_rtf']:6.2f}"
         if "us_per_tick" in r:
-            extra = f"  {r['us_per_tick']:.0f} us/tick, {r.get('fraction_of_raw', float('nan')):.3f} x raw"
-        print(f"{mode:9s} RTF {r['rtf']:8.2f}  ({r['sim_s']:.1f} s sim in {r['wall_s']:.2f} s wall){extra}")
+            line += f"  {r['us_per_tick']:6.1f} us/tick"
+        if mode != "raw":
+            line += f"  {r['x_raw']:.3f} x raw"
+            if mode in GOALS:
+                key, goal = GOALS[mode]
+                line += f"  (goal {key} >= {goal})"
+        b = base.get(mode)
+        if b and "error" not in b:
+            key = "walk_rtf" if "walk_rtf" in r else "rtf"
+            line += f"  | baseline {b[key]:6.2f}: x{r[key] / b[key]:.2f}"
+            line += f", steps {_same_steps(r, b)}"
+        elif b:
+            line += f"  | baseline error: {b['error']}"
+        print(line)
 
 
 if __name__ == "__main__":
