@@ -73,8 +73,9 @@ __all__ = ["DEFAULT_SOURCES", "REPUBLISH_S", "BridgeNode", "BridgeParams", "node
 
 REPUBLISH_S = 0.05  # waiting or paused: republish the latest sample this often (wall)
 #: running without waiting (a composed bridge), the executor's callbacks -- services, the observers'
-#: acknowledgements, timers -- still run this often (wall)
-SPIN_EVERY_S = 0.001
+#: acknowledgements, timers -- still run this often (wall): a small part of the observers' lead
+#: (BridgeParams.observer_lead, 64 periods), and of a service call's patience
+SPIN_EVERY_S = 0.005
 #: the default of the command-source lists (the sim's lockstep_sources, the hardware's command_allowlist)
 DEFAULT_SOURCES = ",".join(COMMAND_SOURCES)
 
@@ -288,7 +289,8 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
         callbacks (waiting at most ``timeout_sec``, less when a deadline is nearer). Right after a period
         the executor runs only if SPIN_EVERY_S has passed since it last did: a composed bridge, whose
         commands come in inside the period (walker_ros.intra), steps again at once, and one executor turn
-        costs more than the period's own work (rclpy 7.1's EventsExecutor: about 50 us even when idle)."""
+        costs a good part of the period's own work (rclpy 7.1's EventsExecutor: about 75 us even when
+        idle, here); a turn runs every callback that is ready by then."""
         wait = self.poll()
         if wait <= 0.0:
             now = time.monotonic()

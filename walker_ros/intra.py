@@ -26,6 +26,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from rclpy.qos import DurabilityPolicy
 from rclpy.time import Time
 
 from msgs_py.records import CodecError
@@ -48,6 +49,7 @@ class IntraProcess:
         self._local_dds: dict[str, int] = {}  # topic -> DDS subscriptions of it in this process
         self._held: list[tuple[Any, str, bytes]] = []  # (DDS publisher, topic, bytes), in publish order
         self._clocks: list[Any] = []  # the ROS clocks of the nodes that take sim time from the bus
+        self._latched: dict[int, bool] = {}  # id(DDS publisher) -> sent whether or not anyone listens
         self._depth = 0  # publishes in progress: a callback publishing is a nested publish
         self.tap: Tap | None = None  # the graph's recording tap, once started (Tap.start)
 
@@ -155,13 +157,25 @@ class IntraProcess:
 
     def _send_held(self) -> None:
         held, self._held = self._held, []
-        local = self._local_dds
         for publisher, topic, payload in held:
-            # a message only this process subscribes is not sent again over DDS: the bus delivered it
-            if topic not in local or publisher.get_subscription_count() > local[topic]:
+            if self.heard(publisher, topic):
                 publisher.publish(payload)
         if self.tap is not None:
             self.tap.flush_if_due()  # the chain is done: the loop is idle until the next sample
+
+    def heard(self, publisher: Any, topic: str) -> bool:
+        """Whether a DDS publish on ``publisher`` would reach anyone: a subscriber outside this process
+        (those of this process take the topic from the bus, or are counted by note_dds_subscription), or,
+        for a transient-local publisher, a later one. A volatile message no one subscribes would reach no
+        one who subscribes later either, and the publish itself costs more than the asking (rclpy 7.1: a
+        raw publish about 3-8 us, the count about 1.5 us)."""
+        latched = self._latched.get(id(publisher))
+        if latched is None:
+            qos = getattr(publisher, "qos_profile", None)
+            latched = self._latched[id(publisher)] = (
+                not hasattr(publisher, "get_subscription_count")  # not an rclpy publisher: always sent
+                or (qos is not None and qos.durability == DurabilityPolicy.TRANSIENT_LOCAL))
+        return latched or publisher.get_subscription_count() > self._local_dds.get(topic, 0)
 
 
 class RecordPublisher:
@@ -195,7 +209,8 @@ class TappedPublisher:
         elif bus.has_raw_subscribers(self.topic):
             bus.publish_raw(self.topic, data, self.dds_publisher)
         else:
-            self.dds_publisher.publish(data)
+            if bus.heard(self.dds_publisher, self.topic):
+                self.dds_publisher.publish(data)
             bus.to_tap(self.topic, data)
 
 
