@@ -121,3 +121,42 @@ def test_the_tap_is_offered_its_flush_once_per_chain_after_the_records_went_out(
     state_pub.publish(_state())
     assert [e[:2] for e in log] == [("tap add", "/walker/state"), ("tap add", "/walker/phase"), ("command",),
                                     ("dds", "/walker/state"), ("dds", "/walker/phase"), ("tap flush?",)]
+
+
+class CountingDds(FakeDds):
+    """An rclpy-like publisher: ``subscribers`` matched, volatile or transient local."""
+
+    def __init__(self, topic, log, subscribers, latched=False):
+        from rclpy.qos import DurabilityPolicy, QoSProfile
+
+        super().__init__(topic, log)
+        self.subscribers = subscribers
+        self.qos_profile = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                                      else DurabilityPolicy.VOLATILE)
+
+    def get_subscription_count(self):
+        return self.subscribers
+
+
+def test_what_no_one_else_hears_is_not_sent_over_dds():
+    """A volatile record no subscriber outside the process would get is delivered on the bus only; one
+    someone subscribes, or a transient-local one (a late joiner gets it), goes out over DDS too. A DDS
+    subscription of the process's own (a composed bridge's /joint_commands) does not count as someone."""
+    bus, log = IntraProcess(), []
+    heard = []
+    bus.subscribe("/walker/state", heard.append, lambda t, e: None)
+    bus.subscribe_raw("/joint_commands", heard.append)
+    bus.note_dds_subscription("/joint_commands")
+    alone = RecordPublisher(CountingDds("/walker/state", log, 0), "/walker/state", bus)
+    alone.publish(_state(1_000))
+    assert heard and not log
+    RecordPublisher(CountingDds("/walker/state", log, 1), "/walker/state", bus).publish(_state(2_000))
+    RecordPublisher(CountingDds("/walker/plan", log, 0, latched=True), "/walker/plan", bus).publish(
+        _state(3_000))
+    own = CountingDds("/joint_commands", log, 1)  # only the bridge's own DDS subscription
+    bus.publish_raw("/joint_commands", b"cmd", own)
+    own.subscribers = 2  # and someone else's
+    bus.publish_raw("/joint_commands", b"cmd2", own)
+    assert [(kind, topic) for kind, topic, _ in log] == [("dds", "/walker/state"), ("dds", "/walker/plan"),
+                                                           ("dds", "/joint_commands")]
+    assert log[-1][2] == b"cmd2" and heard[-2:] == [b"cmd", b"cmd2"]

@@ -49,7 +49,6 @@ class IntraProcess:
         self._local_dds: dict[str, int] = {}  # topic -> DDS subscriptions of it in this process
         self._held: list[tuple[Any, str, bytes]] = []  # (DDS publisher, topic, bytes), in publish order
         self._clocks: list[Any] = []  # the ROS clocks of the nodes that take sim time from the bus
-        self._latched: dict[int, bool] = {}  # id(DDS publisher) -> sent whether or not anyone listens
         self._depth = 0  # publishes in progress: a callback publishing is a nested publish
         self.tap: Tap | None = None  # the graph's recording tap, once started (Tap.start)
 
@@ -166,16 +165,24 @@ class IntraProcess:
     def heard(self, publisher: Any, topic: str) -> bool:
         """Whether a DDS publish on ``publisher`` would reach anyone: a subscriber outside this process
         (those of this process take the topic from the bus, or are counted by note_dds_subscription), or,
-        for a transient-local publisher, a later one. A volatile message no one subscribes would reach no
-        one who subscribes later either, and the publish itself costs more than the asking (rclpy 7.1: a
-        raw publish about 3-8 us, the count about 1.5 us)."""
-        latched = self._latched.get(id(publisher))
-        if latched is None:
-            qos = getattr(publisher, "qos_profile", None)
-            latched = self._latched[id(publisher)] = (
-                not hasattr(publisher, "get_subscription_count")  # not an rclpy publisher: always sent
+        for a transient-local publisher, a later one (:func:`always_sent`). A volatile message no one
+        subscribes would reach no one who subscribes later either, and the publish itself costs more than
+        the asking (rclpy 7.1: a raw publish about 3-8 us, the count about 1.5 us)."""
+        return always_sent(publisher) or publisher.get_subscription_count() > self._local_dds.get(topic, 0)
+
+
+def always_sent(publisher: Any) -> bool:
+    """A publisher whose messages go out whether or not anyone subscribes now: transient local (a late
+    subscriber gets its history), or not an rclpy publisher (nothing to ask). Asked once per publisher and
+    kept on it."""
+    try:
+        return publisher._walker_always_sent
+    except AttributeError:
+        qos = getattr(publisher, "qos_profile", None)
+        sent = (not hasattr(publisher, "get_subscription_count")
                 or (qos is not None and qos.durability == DurabilityPolicy.TRANSIENT_LOCAL))
-        return latched or publisher.get_subscription_count() > self._local_dds.get(topic, 0)
+        publisher._walker_always_sent = sent
+        return sent
 
 
 class RecordPublisher:
