@@ -345,3 +345,18 @@ def test_the_robot_description_is_latched_for_late_subscribers(harness):
                                    TOPIC_QOS[ROBOT_DESCRIPTION])
     assert h.spin_until(lambda: got)
     assert got[0] == h.bridge.sim.urdf() and '<joint name="left_hip" type="revolute">' in got[0]
+
+
+def test_the_bridge_pauses_itself_at_pause_at_s_once(harness):
+    """``pause_at_s``: the plant stops at that time exactly, whoever lags (a trial ends at its duration);
+    ``~/pause false`` then runs on, and it does not pause again."""
+    h = harness(lockstep_timeout_s=60.0, start_push_n=0.0, pause_at_s=0.05)
+    bridge = h.bridge
+    h.start()
+    assert h.spin_until(lambda: bridge.paused)
+    assert bridge.steps == 50 and abs(bridge.sim.time_s - 0.05) < 1e-9
+    assert h.republished()
+    assert bridge.steps == 50
+    assert h.call(SetBool, "pause", SetBool.Request(data=False)).success
+    assert h.spin_until(lambda: bridge.steps >= 80)
+    assert not bridge.paused

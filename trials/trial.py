@@ -89,6 +89,7 @@ CAN_LOCKSTEP_TIMEOUT_S = 5.0  # --robot can-emulated: the hardware bridge's wait
 #: way (the bridge waits for their acknowledgements, walker_ros.lockstep), and ahead of the graph in the
 #: scheduler they seldom make it wait (needs CAP_SYS_NICE)
 OBSERVER_NICE = -5
+WIND_DOWN_S = 3.0  # the longest the monitor waits, once the sim is paused, for every node's last status
 STOP_GRACE_S = 20.0  # > the graph runner's own SIGINT/SIGTERM escalation (2 x trials.graph.STOP_GRACE_S)
 MONITOR = "walker_trial_monitor"  # the monitor's node name
 #: what the monitor must have heard of before the sim is unpaused
@@ -155,7 +156,8 @@ def bridge_ros_args(cfg: GraphTrialConfig) -> list[str]:
         # by a busy machine: a lockstep timeout counts as a missed period, and two of them trip the watchdog
         cmd += ["-p", "emulate:=true", "-p", "arm_ramp_s:=0.0", "-p", "control_period_s:=0.001",
                 "-p", f"lockstep_timeout_s:={CAN_LOCKSTEP_TIMEOUT_S}"]
-    cmd += ["-p", f"mode:={'realtime' if cfg.realtime else 'lockstep'}", "-p", "start_paused:=true"]
+    cmd += ["-p", f"mode:={'realtime' if cfg.realtime else 'lockstep'}", "-p", "start_paused:=true",
+            "-p", f"pause_at_s:={float(cfg.duration_s)}"]  # the trial ends at its duration exactly
     if not cfg.realtime:  # the monitor and the recorder miss no sample, however busy the machine is
         cmd += ["-p", f"lockstep_observers:={','.join(observers(cfg))}"]
     cmd += list(cfg.bridge_args)
@@ -264,6 +266,7 @@ class TrialMonitor(Node):
                                   start=cfg.start, stop_at_s=cfg.stop_at_s, terrain=cfg.terrain)
         self.stops = StopWatch()
         self.diagnostics: dict[str, dict[str, str]] = {}
+        self.diagnostics_at: dict[str, float] = {}  # node -> when its last status came (monotonic)
         self.schedule = TrialSchedule(cfg.pushes, cfg.speed_schedule, cfg.stride_schedule, start=cfg.start,
                                       start_at_s=cfg.start_at_s, stop_at_s=cfg.stop_at_s)
 
@@ -341,6 +344,7 @@ class TrialMonitor(Node):
 
     def _on_diagnostics(self, msg) -> None:
         for st in msg.status:
+            self.diagnostics_at[st.name] = time.monotonic()
             self.diagnostics[st.name] = {
                 "level": int.from_bytes(st.level, "little") if isinstance(st.level, bytes) else int(st.level),
                 "message": st.message, **{kv.key: kv.value for kv in st.values}}
@@ -465,13 +469,18 @@ class TrialMonitor(Node):
 
     def wind_down(self) -> None:
         """Pause the sim, take in what is still in flight, and hear the last word of every node (the
-        bridge's lockstep counters and latency, the nodes' late plans)."""
+        bridge's lockstep counters and latency, the nodes' late plans): a /diagnostics status from each
+        node heard so far, sent after the pause (the nodes send one a second), and the bridge's in any
+        case; at most WIND_DOWN_S."""
         self._call(self.pause_cli, SetBool.Request(data=True), 5.0)
-        end = time.monotonic() + 2.0
-        while time.monotonic() < end or f"/{self.bridge_name}" not in self.diagnostics:
+        paused_at = time.monotonic()
+        bridge = f"/{self.bridge_name}"
+
+        def heard_all() -> bool:
+            return bridge in self.diagnostics and all(t > paused_at for t in self.diagnostics_at.values())
+
+        while not heard_all() and time.monotonic() < paused_at + WIND_DOWN_S:
             self.spinner.spin_once(timeout_sec=0.1)
-            if time.monotonic() > end + 3.0:
-                break
 
     def finish(self, wall_s: float) -> TrialResult:
         """The result, from whatever was heard (also after a failure)."""

@@ -95,6 +95,9 @@ class BridgeParams:
     push_force_n: float = spec(10.0, "N", "~/push with an empty request: horizontal force on the torso "
                                "(+ = forward)", lo=-1000.0, hi=1000.0)
     push_duration_s: float = spec(0.15, "s", "~/push with an empty request: duration", lo=0.0, hi=10.0)
+    pause_at_s: float = spec(0.0, "s", "pause by itself once the plant's time reaches this (0: never; "
+                             "~/pause false runs on): walker trial sets its duration, so that the trial "
+                             "ends there exactly, whatever its observers' lag", lo=0.0)
     start_paused: bool = spec(False, "", "start paused (sample 0 is still published and answered, the "
                               "bus still polled): a recorder or monitor unpauses with ~/pause false once it "
                               "listens")
@@ -141,6 +144,7 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
         self._clock_pub = self._odom_pub = None
         self._cmd_sub = None
         self._spun_at = -math.inf  # when spin_once last ran the executor (wall)
+        self._paused_at_end = False  # pause_at_s has paused the plant
         self.subscribe_commands(self.params.mode == "lockstep")
         if self.intra_process is not None:  # the composed controllers' commands, in their chain
             self.intra_process.subscribe_raw(JOINT_COMMANDS, self._on_command)
@@ -326,10 +330,16 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
         return 0.0
 
     def advance(self, upto_ns: float | None) -> None:
-        """One control period (:meth:`run_cycle`), then the new sample out."""
+        """One control period (:meth:`run_cycle`), then the new sample out; paused once the plant's time
+        reaches ``pause_at_s``."""
         self.run_cycle(upto_ns)
         self.gate.stepped()
         self.publish_sample()
+        pause_at = self.bridge_params.pause_at_s
+        if (pause_at and not self._paused_at_end and self.sim is not None
+                and self.sim.time_s >= pause_at - 1e-9):  # once: ~/pause false runs on
+            self.paused, self.step_budget, self._paused_at_end = True, 0, True
+            self.get_logger().info(f"paused at t = {self.sim.time_s:.4f} s (pause_at_s)")
 
     # -- output ----------------------------------------------------------------------------------------
     def publish_sample(self) -> None:
