@@ -111,8 +111,9 @@ def _odom(m) -> OdomSample:
 
 def _raw_types() -> set[str]:
     """The types the report reads from their CDR bytes (trials.bag.read_bag's ``raw_types``): the joint
-    streams and odometry, and the walker records when walker_interfaces is here for their codec."""
-    types = {"sensor_msgs/msg/JointState", "nav_msgs/msg/Odometry"}
+    streams and odometry, and the walker records when walker_interfaces is here for their codec; and
+    /clock's, which it does not read at all (one per sample, as many as the joint states)."""
+    types = {"sensor_msgs/msg/JointState", "nav_msgs/msg/Odometry", "rosgraph_msgs/msg/Clock"}
     with contextlib.suppress(ImportError):
         types.update(type_name(cls) for cls in set(TOPICS.values()) if message_class(cls))
     return types
