@@ -78,6 +78,7 @@ from trials.batch import START_STANDING_AT_S, Push, TrialResult, TrialSchedule
 from trials.matcher import StepMatcher
 from trials.recorder import NAME as RECORDER
 from trials.recorder import subscribes as recorder_subscribes
+from walker_ros.discovery import announcing
 from walker_ros.observer import ObserverAcks
 from walker_ros.processes import ProcessGroup, python_env
 from walker_ros.realtime import set_niceness
@@ -510,7 +511,10 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
     rclpy.init(context=context)
     recorder = None
     try:
-        monitor = TrialMonitor(cfg, log, context, on_step)
+        # the children start after this process's participant (rmw_fastrtps makes it with the context's
+        # first node): let them find it at once
+        with announcing():
+            monitor = TrialMonitor(cfg, log, context, on_step)
         env = python_env(PYTHONUNBUFFERED="1")
         t0 = time.perf_counter()
         try:
