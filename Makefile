@@ -7,7 +7,7 @@ setup:
 	bash scripts/setup.sh
 
 trial: setup
-	. scripts/env.sh && walker trial --robot sim --speed 0.3 --duration 20
+	. scripts/env.sh && walker trial --robot sim --speed 0.3 --duration 20 --composed
 
 sweep: setup
 	. scripts/env.sh && walker sweep --out out/sweep
