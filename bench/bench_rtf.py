@@ -142,7 +142,12 @@ def _same_steps(r: dict, b: dict) -> str:
     mine, theirs = r.get("midstance_speeds", []), b.get("midstance_speeds", [])
     if len(mine) != len(theirs):
         return f"differ ({len(mine)} against {len(theirs)})"
-    worst = max((abs(x - y) for x, y in zip(mine, theirs, strict=True) if x == x and y == y), default=0.0)
+    def known(v) -> bool:  # a step without a midstance: NaN, or null in a trial's JSON
+        return v is not None and v == v
+
+    if any(known(x) != known(y) for x, y in zip(mine, theirs, strict=True)):
+        return "differ (a midstance speed missing on one side)"
+    worst = max((abs(x - y) for x, y in zip(mine, theirs, strict=True) if known(x)), default=0.0)
     return f"equal (max |diff| {worst:.1e})" if worst <= 1e-9 else f"differ (max |diff| {worst:.1e})"
 
 
