@@ -23,8 +23,10 @@ at lift-off it takes the trajectory's velocity ``J dp`` -- the idealisation the 
 make (issue 4 handles it there).
 
 All the walkers of one run share the robot, the gait and the trajectory method; they differ in target
-speed. The loop is vectorised across walkers (numpy), so a 21-target sweep costs about what one
-walker does.
+speed. The sample loop -- legs, swing mass, the 2x2 solve, the kick, the phase transitions -- is compiled
+(:mod:`gait.twomass_kernel`, numba), walker by walker; this class keeps the state and does what happens a
+few times a step in numpy: the planning at lift-off and touchdown (the constraint (10), the target energy
+(14)) and the step records.
 """
 
 from __future__ import annotations
@@ -34,16 +36,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import twomass_kernel as kernel
 from .energy import conserved_energy, mechanical_energy, spring_energy
 from .kick import KickGains, KickLaw
 from .params import GaitParams, NumericalSimParams, RobotParams
-from .phase import Event, Phase, advance
-from .planar import cross, lean_angle, perp, solve2
+from .phase import Event, Phase
+from .planar import perp
 from .planner import StepPlanner, liftoff_pose
 from .trajectory import METHODS, PROPOSED_METHODS, ConstrainedSwing, CurveSwing
 
-_DS, _SS_I = int(Phase.DS), int(Phase.SS_I)
-_EYE = np.eye(2)
+#: double support ends by timeout after this long (gait.phase.advance's default, which the sim uses)
+DS_TIMEOUT_S = 0.5
+_METHOD_CODES = {"condition_1": kernel.CONSTRAINED, "condition_2": kernel.CONSTRAINED,
+                 "linear_length": kernel.LINEAR_LENGTH, "cubic_spline": kernel.CUBIC_SPLINE,
+                 "bezier": kernel.BEZIER}
 
 __all__ = ["SimResult", "StepRecord", "TwoMassSim", "rigid_ss_acceleration", "simulate_rigid_ss"]
 
@@ -79,7 +85,7 @@ class SimResult:
 
 
 class TwoMassSim:
-    """Vectorised two-mass walker. Deterministic: no randomness, the same inputs give the same output."""
+    """Two-mass walkers, N at once. Deterministic: no randomness, the same inputs give the same output."""
 
     def __init__(self, robot: RobotParams, gait: GaitParams, sim: NumericalSimParams,
                  targets: Sequence[float], method: str = "condition_2", record: bool = False,
@@ -101,7 +107,17 @@ class TwoMassSim:
             self.traj = CurveSwing(self.events, method, robot.l0_m)
         self.kick = KickLaw(KickGains.from_gait(gait), n)
         self.rows = np.arange(n)
-        self._l0 = np.full(n, robot.l0_m)
+        self._theta_iii = np.array(self.events.theta_iii, dtype=float)
+        self._theta_iv = np.array(self.events.theta_iv, dtype=float)
+        k = self.kick.gains
+        curve = isinstance(self.traj, CurveSwing)
+        self._model = kernel.Model(
+            m_p=robot.m_p_kg, m_a=robot.m_a_kg, g=robot.g_mps2, k0=robot.k0_npm, c0=robot.c0_nspm,
+            l0=robot.l0_m, dt=sim.dt_s, fall_height=sim.fall_height_m,
+            liftoff_fraction=gait.liftoff_lean_fraction, ds_timeout=DS_TIMEOUT_S, kp=k.kp, ki=k.ki, kd=k.kd,
+            rate_max=k.rate_max_mps, lf_max=k.lf_max_m, lf_min=k.lf_min_m, method=_METHOD_CODES[method],
+            ll_min=CurveSwing.LL_MIN_M, ll_max=self.traj.ll_max if curve else CurveSwing.LL_MAX_M,
+            k_ratio=CurveSwing.K_RATIO, ll_reach=CurveSwing.LL_REACH_M, record=record)
         self._reset_state()
 
     # -- state -------------------------------------------------------------------------------------
@@ -123,32 +139,35 @@ class TwoMassSim:
         self.t_fall = np.full(n, np.nan)
         self.steps: list[list[StepRecord]] = [[] for _ in range(n)]
         self.last_stride = np.full(n, np.nan)
-        self._trace: dict[str, list[np.ndarray]] = {}
         self.e_target = np.zeros(n)
+        self.event = np.zeros(n, dtype=np.int64)  # gait.phase.Event of each walker's last sample
+        self._trace = self._trace_rows(0)
+        self._recorded = 0  # trace rows written
 
-    # -- physics -----------------------------------------------------------------------------------
-    def _leg_force(self, rel: np.ndarray, vel: np.ndarray, natural: np.ndarray,
-                   natural_rate: np.ndarray | float = 0.0) -> np.ndarray:
-        """Spring (A3) + damper (A4) of a leg from its foot to the pendulum, zero when not compressed.
+    # -- the kernel's view of the state ------------------------------------------------------------
+    def _walkers(self) -> kernel.Walkers:
+        return kernel.Walkers(self.pos, self.vel, self.foot, self.rear, self.swing_pos, self.phase,
+                              self.ds_time, self.fell, self.t_fall, self.e_target, self._theta_iii,
+                              self._theta_iv, self.event)
 
-        The damper sits in parallel with the spring, so it acts on the spring's deflection rate,
-        ``d(l0 + l_f - |p|)/dt``; with ``l_f`` still (every leg but a kicking one) that is (A4) as printed.
-        (A4) read literally would also damp the kick's own extension (docs/errata.md E12).
-        """
-        r = self.robot
-        dist = np.sqrt(rel[:, 0] ** 2 + rel[:, 1] ** 2)
-        compressed = dist < natural
-        radial_speed = (rel[:, 0] * vel[:, 0] + rel[:, 1] * vel[:, 1]) / dist
-        deflection_rate = natural_rate - radial_speed
-        mag = np.where(compressed, r.k0_npm * (natural - dist) + r.c0_nspm * deflection_rate, 0.0)
-        mag = np.maximum(mag, 0.0)  # a foot pushes, never pulls
-        return (mag / dist)[:, None] * rel
+    def _swing(self) -> kernel.Swing:
+        """The trajectory's arrays (updated in place by its ``lift_off``), zeros for the other kind's."""
+        n, tr = self.n, self.traj
+        if isinstance(tr, CurveSwing):
+            return kernel.Swing(np.zeros((n, 3, 2, 2)), np.zeros((n, 3, 2)), tr.knots_x, tr.values, tr.lift_p,
+                                tr.lift_a)
+        return kernel.Swing(tr.C, tr.B, np.zeros((n, 4)), np.zeros((n, 4, 2)), np.zeros((n, 2)),
+                            np.zeros((n, 2)))
 
-    def _swing_effect(self, rel, vel):
-        """(p_a, J, h) of every walker, with DS walkers evaluated on their phase-I plan."""
-        swing_idx = np.maximum(self.phase - 1, 0)
-        return self.traj.evaluate(rel, vel, swing_idx)
+    def _trace_rows(self, rows: int) -> kernel.Trace:
+        """Trace arrays of ``rows`` samples (none unless recording): sample, walker, (x, z)."""
+        n, rows = self.n, rows if self.record else 0
+        one, two = (rows, n), (rows, n, 2)
+        return kernel.Trace(t=np.zeros(one), phase=np.zeros(one, dtype=np.int64), energy=np.zeros(one),
+                            pos=np.zeros(two), rel=np.zeros(two), swing=np.zeros(two), lf=np.zeros(one),
+                            foot=np.zeros(two))
 
+    # -- energy (planning) ---------------------------------------------------------------------------
     def _energy(self, rel, vel, p_a, J, swing_idx) -> np.ndarray:
         """The energy the kick controls: (12) for the proposed method, mechanical for the comparisons."""
         r = self.robot
@@ -167,59 +186,39 @@ class TwoMassSim:
         p_a, J, _ = self.traj.evaluate(p_d, v_d, zero)
         return (self._energy(p_d, v_d, p_a, J, zero) + spring_energy(p_d, r.l0_m, r.k0_npm) + self.offset)
 
+    # -- samples and events ----------------------------------------------------------------------------
     def step(self) -> None:
         """Advance every walker by one Euler step."""
-        r, dt = self.robot, self.sim.dt_s
-        g = np.array([0.0, r.g_mps2])
-        ds = (self.phase == _DS) & ~self.fell
-        any_ds = bool(ds.any())
-        rel = self.pos - self.foot
-        f_stance = self._leg_force(rel, self.vel, self._l0)
-        p_a, J, h = self._swing_effect(rel, self.vel)
+        self._advance(1)
 
-        # single support: (m_p I - m_a K J) ddp = -m_p g + f_s + m_a K (h + g), K = M_tau - I
-        d = rel - p_a
-        dist2 = rel[:, 0] ** 2 + rel[:, 1] ** 2
-        cross_row = np.stack([d[:, 1], -d[:, 0]], axis=-1)  # (d x w) = cross_row . w
-        K = perp(rel)[:, :, None] * cross_row[:, None, :] / dist2[:, None, None] - _EYE
-        lhs = r.m_p_kg * _EYE - r.m_a_kg * np.einsum("nij,njk->nik", K, J)
-        rhs = -r.m_p_kg * g + f_stance + r.m_a_kg * np.einsum("nij,nj->ni", K, h + g)
-        acc = solve2(lhs, rhs)
+    def _reserve_trace(self, n_steps: int) -> None:
+        """Room in the trace for ``n_steps`` more samples (recording only)."""
+        if self.record and len(self._trace.t) < self._recorded + n_steps:
+            grown = self._trace_rows(self._recorded + n_steps)
+            for old, new in zip(self._trace, grown, strict=True):
+                new[:self._recorded] = old[:self._recorded]
+            self._trace = grown
 
-        e_cur = None
-        if any_ds or self.record:
-            swing_idx = np.maximum(self.phase - 1, 0)
-            e_cur = self._energy(rel, self.vel, p_a, J, swing_idx) + spring_energy(rel, r.l0_m, r.k0_npm)
-        if any_ds:
-            # double support: both legs push, the rear one with the kick (15) on the energy error (14)
-            f_rear = self._leg_force(self.pos - self.rear, self.vel, r.l0_m + self.kick.lf, self.kick.rate)
-            acc = np.where(ds[:, None], (f_stance + f_rear) / r.m_p_kg - g, acc)
-            self.kick.step(self.e_target - e_cur, dt, ds)
-        if self.record:
-            self._record(rel, p_a, e_cur)
-
-        # semi-implicit Euler
-        if self.fell.any():
-            acc[self.fell] = 0.0
-        self.vel = self.vel + acc * dt
-        self.pos = self.pos + self.vel * dt
-        self.swing_pos = p_a
-        self.t += dt
-        self.ds_time = np.where(ds, self.ds_time + dt, 0.0)
-        self._events()
+    def _advance(self, n_steps: int) -> None:
+        """Up to ``n_steps`` samples (at least one), fewer once every walker has fallen: the kernel runs the
+        samples, this handles the events it stops at."""
+        self._reserve_trace(n_steps)
+        while n_steps > 0:
+            done, self.t = kernel.simulate(self._model, self._walkers(), kernel.Kick(
+                self.kick.lf, self.kick.rate, self.kick.integral, self.kick.prev_err), self._swing(),
+                self._trace, self.t, n_steps, self._recorded)
+            n_steps -= done
+            if self.record:
+                self._recorded += done
+            self._events()
+            if self.fell.all():
+                break
 
     def _events(self) -> None:
+        """The planner's part of the last sample's events (the kernel did the transitions and the falls)."""
         rel = self.pos - self.foot
-        theta = lean_angle(rel)
-        swing_down = self.swing_pos[:, 1] <= 0.0
-        new_phase, event = advance(self.phase, theta, self.events.theta_iii, self.ds_time, swing_down,
-                                   liftoff_fraction=self.gait.liftoff_lean_fraction)
-        if self.fell.any():
-            event[self.fell] = Event.NONE
-            new_phase[self.fell] = self.phase[self.fell]
-        self.phase = new_phase
-        for i in np.flatnonzero(event):
-            ev = event[i]
+        for i in np.flatnonzero(self.event):
+            ev = self.event[i]
             if ev == Event.LIFT_OFF:
                 self.traj.lift_off(np.array([i]), rel[i:i + 1], (self.rear[i] - self.foot[i])[None])
                 self.kick.reset(i)
@@ -227,12 +226,6 @@ class TwoMassSim:
                 self._midstance(i)
             elif ev == Event.TOUCHDOWN:
                 self._touchdown(i)
-        # falls: too low, or rolling back before midstance (zero input cannot save it)
-        low = self.pos[:, 1] < self.sim.fall_height_m
-        back = (self.phase == _SS_I) & (cross(rel, self.vel) < 0) & (theta < self.events.theta_iv * -1.2)
-        new_fall = (low | back) & ~self.fell
-        self.t_fall[new_fall] = self.t
-        self.fell |= new_fall
 
     def _midstance(self, i: int) -> None:
         steps = self.steps[i]
@@ -259,27 +252,19 @@ class TwoMassSim:
         self.traj.lift_off(idx, p_lift, self.rear[idx] - self.foot[idx])
         self.e_target[idx] = self.target_energy()[idx]
 
-    def _record(self, rel, p_a, e_cur) -> None:
-        for key, val in (("t", np.full(self.n, self.t)), ("phase", self.phase.copy()), ("energy", e_cur),
-                         ("pos", self.pos.copy()), ("rel", rel.copy()), ("swing", p_a + self.foot),
-                         ("lf", self.kick.lf.copy()), ("foot", self.foot.copy())):
-            self._trace.setdefault(key, []).append(val)
-
     # -- running -----------------------------------------------------------------------------------
     def run(self, duration_s: float | None = None) -> list[SimResult]:
         """Simulate ``duration_s`` (default: the sim params'), stop early when every walker fell."""
         duration = self.sim.duration_s if duration_s is None else duration_s
         n_steps = int(round(duration / self.sim.dt_s))
-        for _ in range(n_steps):
-            self.step()
-            if self.fell.all():
-                break
+        if n_steps > 0:
+            self._advance(n_steps)
         return self.results()
 
     def results(self) -> list[SimResult]:
         trace = None
-        if self.record and self._trace:
-            trace = {k: np.stack(v, axis=0) for k, v in self._trace.items()}
+        if self.record and self._recorded:
+            trace = {k: v[:self._recorded] for k, v in self._trace._asdict().items()}
         out = []
         for i in range(self.n):
             res = SimResult(float(self.targets[i]), self.method, bool(self.fell[i]),
