@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from .records import CodecError
+from .topics import ODOM
 
 __all__ = ["OdomSample", "Plant", "clock_cdr", "ground_truth", "odom_from_cdr"]
 
@@ -71,7 +72,7 @@ def ground_truth(plant: Plant, stamp_ns: int, frame: str = "odom",
     return clock_cdr(stamp_ns), bytes(out)
 
 
-def odom_from_cdr(data: bytes, topic: str = "/odom") -> OdomSample:
+def odom_from_cdr(data: bytes, topic: str = ODOM) -> OdomSample:
     """The :class:`OdomSample` of a serialized little-endian nav_msgs/Odometry; CodecError naming
     ``topic`` for bytes that are not one."""
     try:

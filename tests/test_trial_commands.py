@@ -31,7 +31,7 @@ def test_a_default_trial_runs_the_sim_bridge_paused_in_lockstep_and_the_separate
     c = cfg()
     assert bridge_command(c) == [sys.executable, "-m", "sim_bridge.bridge_node", "--ros-args",
                                  "-p", "use_sim_time:=true", "--params-file", "/p/sim.yaml",
-                                 "-p", "mode:=lockstep", "-p", "start_paused:=true",
+                                 "-p", "mode:=lockstep", "-p", "start_paused:=true", "-p", "pause_at_s:=20.0",
                                  "-p", "lockstep_observers:=walker_trial_monitor"]  # no bag: no recorder
     with_bag = bridge_command(cfg(record=Path("/o/bag")))
     assert with_bag[-1] == "lockstep_observers:=walker_trial_monitor,recorder"
@@ -42,13 +42,16 @@ def test_a_default_trial_runs_the_sim_bridge_paused_in_lockstep_and_the_separate
 
 
 def test_composed_realtime_with_a_floor_friction():
+    """Composed, the sim bridge runs in the graph's process: its arguments come after the graph's."""
     c = cfg(composed=True, realtime=True, floor_friction=0.3, speed=0.25, params_files=FILES[:1])
-    assert bridge_command(c)[3:] == ["--ros-args", "-p", "use_sim_time:=true", "--params-file", "/p/sim.yaml",
-                                     "-p", "mode:=realtime", "-p", "start_paused:=true",
-                                     "-p", "floor_friction:=0.3"]
-    assert graph_command(c)[3:] == ["graph", "--composed", "--params-file", "/p/robot.yaml",
+    bridge_args = ["-p", "use_sim_time:=true", "--params-file", "/p/sim.yaml", "-p", "mode:=realtime",
+                   "-p", "start_paused:=true", "-p", "pause_at_s:=20.0", "-p", "floor_friction:=0.3"]
+    assert bridge_command(c)[3:] == ["--ros-args", *bridge_args]
+    assert graph_command(c)[3:] == ["graph", "--composed", "--with-sim-bridge",
+                                    "--params-file", "/p/robot.yaml",
                                     "--ros-args", "-p", "use_sim_time:=true", "-p", "target_speed_mps:=0.25",
-                                    "-p", "friction_mu:=0.3"]
+                                    "-p", "friction_mu:=0.3", *bridge_args]
+    assert c.bridge_composed and not cfg(composed=True, robot="can-emulated").bridge_composed
 
 
 def test_the_can_emulated_robot_runs_the_hardware_bridge_without_the_sim_params():
@@ -58,7 +61,7 @@ def test_the_can_emulated_robot_runs_the_hardware_bridge_without_the_sim_params(
                                  "-p", "emulate:=true", "-p", "arm_ramp_s:=0.0",
                                  "-p", "control_period_s:=0.001",
                                  "-p", f"lockstep_timeout_s:={CAN_LOCKSTEP_TIMEOUT_S}",
-                                 "-p", "mode:=lockstep", "-p", "start_paused:=true",
+                                 "-p", "mode:=lockstep", "-p", "start_paused:=true", "-p", "pause_at_s:=20.0",
                                  "-p", "lockstep_observers:=walker_trial_monitor",
                                  "-p", "lockstep_timeout_s:=0.05"]  # bridge_args after the defaults: they win
     assert c.bridge == ("hardware_bridge.bridge_node", "hardware_bridge")
@@ -83,9 +86,12 @@ def test_the_recorder_runs_ahead_of_a_lockstep_graph_and_yields_to_a_realtime_on
 
 def test_the_recorder_listens_to_the_observed_topics_or_to_the_composed_graphs_tap():
     assert recorder_topics(cfg()) == TRIAL_OBSERVED
-    composed = recorder_topics(cfg(composed=True))
-    assert TAP in composed and not set(composed) & set(TAP_TOPICS)
-    assert {ODOM, CLOCK, TRIAL_INFO} <= set(composed)
+    composed = recorder_topics(cfg(composed=True))  # the sim bridge in the graph: its /clock and /odom too
+    assert TAP in composed and not set(composed) & (set(TAP_TOPICS) | {ODOM, CLOCK})
+    assert TRIAL_INFO in composed
+    beside = recorder_topics(cfg(composed=True, robot="can-emulated"))  # the hardware bridge on its own
+    assert TAP in beside and not set(beside) & set(TAP_TOPICS)
+    assert {ODOM, CLOCK, TRIAL_INFO} <= set(beside)
 
 
 def test_the_commands_need_no_working_directory():
