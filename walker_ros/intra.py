@@ -17,6 +17,13 @@ graph owns ``/walker/state``, ``/walker/phase``, ``/walker/plan`` and ``/walker/
 The bus also feeds the graph's recording :class:`Tap` (msgs_py.tap): the control-rate messages the graph
 takes and makes, published in batches for the recorder, so that recording them costs the loop no extra
 delivery per message.
+
+With the sim bridge in the process (``walker graph --composed --with-sim-bridge``), created first, the bus
+also carries the bridge's ``/joint_states`` to the estimator and the controllers' ``/joint_commands`` back
+(raw bytes: :meth:`IntraProcess.publish_raw`, read by msgs_py.joints' codecs), so a sample's whole chain,
+its commands included, runs inside the bridge's publish; the bridge's plant also sets the nodes' sim time
+(:meth:`IntraProcess.follow_clock`). A bus message goes out over DDS only if someone outside the process
+subscribes it (or it is transient local): :meth:`IntraProcess.heard`.
 """
 
 from __future__ import annotations
