@@ -28,8 +28,9 @@ def test_two_minutes_of_walking_leave_every_process_and_queue_bounded(repo_root,
     assert goals["no_fall"] and goals["no_lockstep_timeout"] and goals["no_rejected_input"], final
     assert final["observer_timeouts"] == "0" and final["unmatched_phase_samples"] == 0, final
     assert doc["steps"] >= 5, final  # it walked (at any speed of this machine)
-    assert set(doc["rss_growth"]) >= {"-m sim_bridge.bridge_node --ros-args", "-m trials.cli graph",
-                                      "-m trials.recorder --ros-args"}
+    # the composed graph runs the sim bridge in its own process (walker graph --composed --with-sim-bridge)
+    assert set(doc["rss_growth"]) >= {"-m trials.cli graph", "-m trials.recorder --ros-args"}
     assert goals["rss_growth_below_5pct"], doc["rss_growth"]
     sizes = [s["bag_bytes"] for s in doc["samples"]]
-    assert sizes == sorted(sizes) and sizes[-1] > sizes[0] > 0  # the recording grows with the walk
+    # the recording grows with the walk (the first sample may come before its first chunk is on disk)
+    assert len(sizes) >= 3 and sizes == sorted(sizes) and sizes[-1] > sizes[1] > 0, sizes
