@@ -101,6 +101,7 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
     from msgs_py.tap import tap_topics
     from walker_config import ParamError
     from walker_ros.intra import IntraProcess, Tap
+    from walker_ros.realtime import RealtimeParams
     from walker_ros.runtime import executor_kind, make_executor, own_loop, rclpy_session, spin_until_shutdown
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -140,7 +141,10 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
                     bus.follow_clock(node)
             if bus is not None:  # the recording tap's batches (a stop loses the last, at most 10 ms)
                 Tap.start(bus, created[0], tap_topics(bridge is not None))
-            created[0].apply_realtime()  # one process: the first node's real-time options serve them all
+            # one process: the real-time options of the first node that has them serve them all (a composed
+            # sim bridge, created first, has none)
+            rt_node = next((n for n in created if n.config.get(RealtimeParams) is not None), created[0])
+            rt_node.apply_realtime()
             if bridge is None:
                 spin_until_shutdown(executor)
             else:
