@@ -330,6 +330,17 @@ def _read_fields(data: bytes) -> tuple[str, list[str], tuple]:
     return frame_id, names, tuple(columns)
 
 
+def _deserialized(data: bytes, topic: str) -> JointState:
+    """rclpy's reading of bytes :func:`_read_cdr` does not take (another byte order, a malformed message);
+    CodecError naming ``topic`` and what rclpy could not read."""
+    from rclpy.serialization import deserialize_message
+
+    try:
+        return deserialize_message(data, JointState)
+    except Exception as err:  # rclpy raises a bare RuntimeError for bytes it cannot read
+        raise CodecError(topic, None, f"not a JointState: {err}") from err
+
+
 def joint_state_from_cdr(data: bytes, topic: str = JOINT_STATES) -> JointSample:
     """:func:`decode_joint_state` of a raw (serialized) message: the same checks, the same CodecError.
     Bytes this reader does not take (another byte order, a malformed message) go through rclpy's
@@ -337,13 +348,7 @@ def joint_state_from_cdr(data: bytes, topic: str = JOINT_STATES) -> JointSample:
     try:
         sec, nanosec, _, names, columns = _read_cdr(data)
     except (ValueError, IndexError, struct.error):
-        from rclpy.serialization import deserialize_message
-
-        try:
-            msg = deserialize_message(data, JointState)
-        except Exception as err:  # rclpy raises a bare RuntimeError for bytes it cannot read
-            raise CodecError(topic, None, f"not a JointState: {err}") from err
-        return decode_joint_state(msg, topic)
+        return decode_joint_state(_deserialized(data, topic), topic)
     return _joint_sample(sec, nanosec, names, columns, topic)
 
 
@@ -353,12 +358,6 @@ def joint_command_from_cdr(data: bytes, topic: str = JOINT_COMMANDS) -> JointCom
     try:
         sec, nanosec, frame_id, names, columns = _read_cdr(data)
     except (ValueError, IndexError, struct.error):
-        from rclpy.serialization import deserialize_message
-
-        try:
-            msg = deserialize_message(data, JointState)
-        except Exception as err:  # rclpy raises a bare RuntimeError for bytes it cannot read
-            raise CodecError(topic, None, f"not a JointState: {err}") from err
-        return decode_joint_command(msg, topic)
+        return decode_joint_command(_deserialized(data, topic), topic)
     cols = _columns(names, columns, topic, ACTUATED_JOINTS, nan_is_absent=True)
     return JointCommand(sec, nanosec, cols["position"], cols["velocity"], cols["effort"], frame_id)

@@ -237,25 +237,28 @@ names = st.lists(st.one_of(st.sampled_from(JOINT_NAMES), st.text(max_size=12)), 
 values = st.floats(allow_nan=True, allow_infinity=True, width=64)
 
 
+def _outcome(read, data):
+    try:
+        return read(data)
+    except CodecError as err:
+        return (err.topic, err.field, err.reason)
+
+
+@pytest.mark.parametrize("read, from_msg", [(joint_state_from_cdr, decode_joint_state),
+                                             (joint_command_from_cdr, decode_joint_command)])
 @given(names, st.lists(values, max_size=10), st.lists(values, max_size=10), st.lists(values, max_size=10),
        st.text(max_size=12), st.integers(-2**31, 2**31 - 1), st.integers(0, 2**32 - 1))
 @settings(max_examples=300)
-def test_a_raw_joint_state_reads_as_the_message_does(names, position, velocity, effort, frame_id, sec, nsec):
-    """joint_state_from_cdr on rclpy's serialization gives decode_joint_state's sample of the message a
+def test_a_raw_joint_state_reads_as_the_message_does(read, from_msg, names, position, velocity, effort,
+                                                     frame_id, sec, nsec):
+    """joint_state_from_cdr (joint_command_from_cdr, the bridges' reading of their commands) on rclpy's
+    serialization gives decode_joint_state's sample (decode_joint_command's command) of the message a
     typed subscription would get, or the same CodecError (topic, field, reason): unknown or repeated
     names, ragged columns, NaN/inf."""
     msg = JointState(name=names, position=position, velocity=velocity, effort=effort)
     msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = sec, nsec, frame_id
     data = serialize_message(msg)
-    try:
-        expected = decode_joint_state(deserialize_message(data, JointState))
-    except CodecError as err:
-        with pytest.raises(CodecError) as raised:
-            joint_state_from_cdr(data)
-        assert (raised.value.topic, raised.value.field, raised.value.reason) == (err.topic, err.field,
-                                                                                   err.reason)
-    else:
-        assert joint_state_from_cdr(data) == expected
+    assert repr(_outcome(read, data)) == repr(_outcome(from_msg, deserialize_message(data, JointState)))
 
 
 @given(st.binary(max_size=80))
@@ -286,43 +289,12 @@ def test_a_raw_sample_is_the_encoded_message_serialized(position, velocity, with
     assert _same(deserialize_message(joint_sample_cdr(sample), JointState), encode_joint_state(sample))
 
 
-@given(names, st.lists(values, max_size=10), st.lists(values, max_size=10), st.lists(values, max_size=10),
-       st.text(max_size=12), st.integers(-2**31, 2**31 - 1), st.integers(0, 2**32 - 1))
-@settings(max_examples=300)
-def test_a_raw_command_reads_as_the_message_does(names, position, velocity, effort, frame_id, sec, nsec):
-    """joint_command_from_cdr on rclpy's serialization gives decode_joint_command's command, or the same
-    CodecError (the bridge reads its commands raw)."""
-    msg = JointState(name=names, position=position, velocity=velocity, effort=effort)
-    msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = sec, nsec, frame_id
-    data = serialize_message(msg)
-    try:
-        expected = decode_joint_command(deserialize_message(data, JointState))
-    except CodecError as err:
-        with pytest.raises(CodecError) as raised:
-            joint_command_from_cdr(data)
-        assert (raised.value.topic, raised.value.field, raised.value.reason) == (err.topic, err.field,
-                                                                                   err.reason)
-    else:
-        got = joint_command_from_cdr(data)
-        assert (got.stamp_sec, got.stamp_nanosec, got.source) == (expected.stamp_sec, expected.stamp_nanosec,
-                                                                  expected.source)
-        for col in ("position", "velocity", "effort"):
-            assert getattr(got, col) == getattr(expected, col)
-
-
 @given(st.binary(max_size=80))
 def test_bytes_that_are_no_command_are_refused_by_name(data):
     try:
         joint_command_from_cdr(data)
     except CodecError as err:
         assert err.topic == "/joint_commands"
-
-
-def _outcome(read, data):
-    try:
-        return read(data)
-    except CodecError as err:
-        return (err.topic, err.field, err.reason)
 
 
 @given(names, st.lists(values, max_size=10), st.lists(values, max_size=10), st.lists(values, max_size=10),
