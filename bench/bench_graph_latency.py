@@ -224,12 +224,12 @@ def _wait_for_recorder(topic: str, timeout_s: float = 30.0, node=None) -> None:
         time.sleep(0.1)
 
 
-def _graph_procs(group: ProcessGroup, mode: str) -> tuple[str, str]:
-    """Start ``mode``'s processes (the relays, or ``walker graph``) in ``group``; (bridge out, bridge
-    in)."""
+def _graph_procs(group: ProcessGroup, mode: str, wrap: tuple[str, ...] = ()) -> tuple[str, str]:
+    """Start ``mode``'s processes (the relays, or ``walker graph``) in ``group``, each under the command
+    ``wrap`` (--graph-wrap); (bridge out, bridge in)."""
     if mode == "floor":
-        _start(group, [sys.executable, "-c", RELAY, "/bench/a", "/bench/b", "relay_a"])
-        _start(group, [sys.executable, "-c", RELAY, "/bench/b", "/bench/c", "relay_b"])
+        _start(group, [*wrap, sys.executable, "-c", RELAY, "/bench/a", "/bench/b", "relay_a"])
+        _start(group, [*wrap, sys.executable, "-c", RELAY, "/bench/b", "/bench/c", "relay_b"])
         return "/bench/a", "/bench/c"
     cmd = [sys.executable, "-m", "trials.cli", "graph"]
     if mode.startswith("composed"):
@@ -238,7 +238,7 @@ def _graph_procs(group: ProcessGroup, mode: str) -> tuple[str, str]:
         cmd.append("--no-intra-process")
     if mode.endswith("_rt"):
         cmd += ["--ros-args", *(a for opt in RT_OPTIONS for a in ("-p", opt))]
-    _start(group, cmd)
+    _start(group, [*wrap, *cmd])
     return JOINT_STATES, JOINT_COMMANDS
 
 
@@ -285,10 +285,10 @@ def _recorded_joint_states(bag_dir: Path | None) -> int | None:
 
 def run(mode: str, rate_hz: float, duration_s: float, record: bool = False,
         recorder_params: tuple[str, ...] = (), recorder_wrap: tuple[str, ...] = (),
-        null_recorder: bool = False) -> dict:
+        null_recorder: bool = False, graph_wrap: tuple[str, ...] = ()) -> dict:
     bag_dir = None
     with ProcessGroup(grace_s=STOP_GRACE_S) as group:  # the graph (and the recorder) stopped on the way out
-        topics = _graph_procs(group, mode)
+        topics = _graph_procs(group, mode, graph_wrap)
         if record:
             _, bag_dir = _start_recorder(group, mode, recorder_params, recorder_wrap, null_recorder)
         time.sleep(4.0)  # let the processes start and discover each other
@@ -417,8 +417,15 @@ def main() -> None:
                     help="with --record: the pairs as windows of --duration in one run of each graph and "
                          "one fake bridge, the recorder started and stopped between them (P R R P ...; "
                          f"{SETTLE_S:.0f} s of settling after each start or stop)")
+    ap.add_argument("--graph-wrap", default="", metavar="CMD",
+                    help="run the graph (and the floor's relays) under this command, e.g. 'ip netns exec "
+                         "workstation env ROS_STATIC_PEERS=10.213.0.1': across a link from this process's "
+                         "fake bridge (bench/two_hosts.py); not with --interleave")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
+    if args.graph_wrap and args.interleave:
+        ap.error("--graph-wrap: not with --interleave")
+    graph_wrap = tuple(shlex.split(args.graph_wrap))
     recorder = {"recorder_params": tuple(args.recorder_param),
                 "recorder_wrap": tuple(shlex.split(args.recorder_wrap)), "null_recorder": args.null_recorder}
     recorder_label = ("null" if args.null_recorder
@@ -443,7 +450,7 @@ def main() -> None:
             variants = (False, True) * max(args.pairs, 1) if record_pairs else (False,)
             plain, pairs = None, []
             for record in variants:
-                row = run(mode, rate, args.duration, record, **recorder)
+                row = run(mode, rate, args.duration, record, **recorder, graph_wrap=graph_wrap)
                 if mode == "floor":
                     floor = row
                 elif floor and floor.get("p50_ms") and row.get("p50_ms"):
@@ -464,7 +471,8 @@ def main() -> None:
                     print("recording cost: " + " ".join(f"{k}={v}" for k, v in costs[-1].items()), flush=True)
     if args.json:
         results = [{k: v for k, v in row.items() if not k.startswith("_")} for row in rows]
-        print(json.dumps({"benchmark": "graph_latency", "duration_s": args.duration, "results": results,
+        print(json.dumps({"benchmark": "graph_latency", "duration_s": args.duration,
+                          "graph_wrap": args.graph_wrap or None, "results": results,
                           "recording_cost": costs}))
 
 

@@ -24,7 +24,8 @@ counts a timeout and warns, naming the missing source(s). In lockstep ``/joint_c
 reliably, as the controllers read the samples with ``lockstep: true``, so no period runs on held commands
 because a message was lost; observers named in ``lockstep_observers`` (``walker trial`` names its recorder
 and monitor) hold the plant back too (walker_ros.lockstep). ``mode: realtime``: a wall timer at
-``control_period_s / speed_factor`` applies the latest commands, steps and publishes; nothing waits.
+``control_period_s / speed_factor`` applies the latest commands, steps and publishes; nothing waits (paused,
+the latest sample goes out again every ``REPUBLISH_S``, as in lockstep).
 
 Services: ``~/reset`` (Trigger), ``~/pause`` (SetBool), ``~/step`` (Trigger: ``step_count`` periods while
 paused), ``~/push`` (walker_interfaces/srv/Push: ``force_n`` for ``duration_s`` on the torso; an empty
@@ -215,7 +216,11 @@ class SimBridge(BridgeNode):
         return gate.published_at + REPUBLISH_S - now
 
     def _on_realtime_tick(self) -> None:
-        if self.params.mode != "realtime" or (self.paused and self.step_budget <= 0):
+        if self.params.mode != "realtime":
+            return
+        if self.paused and self.step_budget <= 0:  # as the lockstep: the sample again now and then, so that
+            if self.gate.now() - self.gate.published_at >= REPUBLISH_S:  # late subscribers get it (walker
+                self.publish_sample()  # trial --realtime unpauses once the graph has answered it)
             return
         self.advance(math.inf)
 

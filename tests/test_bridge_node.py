@@ -275,14 +275,19 @@ def test_realtime_mode_steps_without_commands(harness):
     assert h.spin_until(lambda: h.bridge.steps >= 20)
     assert h.clock and h.clock[-1] > 0.0 and h.bridge.gate.timeouts == 0
     assert h.call(SetBool, "pause", SetBool.Request(data=True)).success
-    paused_at = h.bridge.steps
-    # realtime publishes nothing while paused: the proof that it went on is its timer's callback, run
-    # again (counted; the executor takes timer.callback at every call)
-    timer = next(t for t in h.bridge.timers if t.callback == h.bridge._on_realtime_tick)
-    ticks = []
-    timer.callback = lambda: (ticks.append(1), h.bridge._on_realtime_tick())
-    assert h.spin_until(lambda: len(ticks) >= 5)
-    assert h.bridge.steps == paused_at
+    paused_at, stamp = h.bridge.steps, ns(h.samples[max(h.samples)])
+    # paused, realtime republishes the latest sample (as the lockstep does: walker trial --realtime waits
+    # to hear the graph's answer to it before it unpauses), and the plant stands still
+    n = len(h.order)
+    assert h.spin_until(lambda: len(h.order) >= n + 3)
+    assert h.bridge.steps == paused_at and set(h.order[n + 1:]) == {stamp}
+
+
+def test_realtime_mode_started_paused_publishes_sample_0(harness):
+    """``walker trial --realtime`` starts the bridge paused and unpauses it once the graph answers."""
+    h = harness(mode="realtime", start_paused=True)
+    assert h.spin_until(lambda: len(h.order) >= 3)
+    assert h.bridge.steps == 0 and set(h.order) == {0}
 
 
 def test_bad_control_period_is_refused_with_the_key(ros):

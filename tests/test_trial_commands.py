@@ -86,6 +86,21 @@ def test_the_robot_runs_the_hardware_bridge_realtime_on_its_own_clock_and_the_gr
     assert c.hardware and c.end_s == 20.0 + STOP_TIMEOUT_S and not c.bridge_composed
 
 
+def test_a_wrapped_bridge_runs_on_its_own_under_its_command_and_at_the_period_given():
+    """--bridge-wrap (the bridge on "the robot", README "Robot and workstation"): the bridge's command
+    line under the wrap, in a process of its own even with the controllers composed."""
+    wrap = ("ip", "netns", "exec", "robot", "env", "ROS_STATIC_PEERS=10.0.0.2")
+    c = cfg(composed=True, realtime=True, bridge_wrap=wrap, control_period_s=0.002)
+    assert bridge_command(c)[:len(wrap) + 3] == [*wrap, sys.executable, "-m", "walker_ros.start"]
+    assert "control_period_s:=0.002" in bridge_command(c) and not c.bridge_composed
+    assert "--with-sim-bridge" not in graph_command(c) and "--composed" in graph_command(c)
+    emulated = bridge_command(cfg(robot="can-emulated", control_period_s=0.002))
+    assert "control_period_s:=0.002" in emulated and "control_period_s:=0.001" not in emulated
+    robot = bridge_command(cfg(robot="can", realtime=True, control_period_s=0.004))
+    assert robot[-2:] == ["-p", "control_period_s:=0.004"]
+    assert not any("control_period_s" in a for a in bridge_command(cfg()))  # the bridge's own default
+
+
 def test_standing_start_and_terrain_reach_both_the_bridge_and_the_graph():
     c = cfg(start="standing", terrain="stairs:0.04:1", params_files=[])
     assert bridge_command(c)[-6:] == ["-p", "keyframe:=standing", "-p", "start_push_n:=0.0",

@@ -148,6 +148,12 @@ class GraphTrialConfig:
     every_s: float = 60.0
     can_config: Path | None = None  # the hardware bridge's can.yaml (None: the package's)
     emulate_faults: str = ""  # can-emulated: the emulated robot's scheduled faults (hardware_bridge.emulator)
+    #: the bridge's control period, s (None: 1 ms for the sim and the emulated robot; the robot's hardware
+    #: bridge's own default, 2 ms)
+    control_period_s: float | None = None
+    #: a command the bridge is started under (``ip netns exec robot ...``: on "the robot", README "Robot
+    #: and workstation"; ``taskset -c 1``); the bridge then runs on its own, with ``composed`` too
+    bridge_wrap: Sequence[str] = ()
 
     def __post_init__(self) -> None:
         if self.boom != "slides" and self.robot != "sim":
@@ -175,15 +181,17 @@ class GraphTrialConfig:
     @property
     def bridge_composed(self) -> bool:
         """The sim bridge runs in the composed graph's process (``walker graph --composed
-        --with-sim-bridge``); the hardware bridge always runs on its own."""
-        return self.composed and self.robot == "sim"
+        --with-sim-bridge``); the hardware bridge always runs on its own, and so does a bridge started under
+        ``bridge_wrap`` (on another host: the controllers composed, the bridge on the robot)."""
+        return self.composed and self.robot == "sim" and not self.bridge_wrap
 
 
 def bridge_command(cfg: GraphTrialConfig) -> list[str]:
     """The bridge's command line: the sim bridge (or, ``can-emulated``, the hardware bridge on the CAN
     emulator), paused until the monitor has heard the graph, in lockstep unless ``cfg.realtime``."""
     module, _ = cfg.bridge
-    return [sys.executable, "-m", "walker_ros.start", module, "--ros-args", *bridge_ros_args(cfg)]
+    return [*cfg.bridge_wrap, sys.executable, "-m", "walker_ros.start", module, "--ros-args",
+            *bridge_ros_args(cfg)]
 
 
 def bridge_ros_args(cfg: GraphTrialConfig) -> list[str]:
@@ -192,6 +200,8 @@ def bridge_ros_args(cfg: GraphTrialConfig) -> list[str]:
         cmd = ["-p", "use_sim_time:=false", "-p", "publish_clock:=true", "-p", "mode:=realtime"]
         if cfg.can_config:
             cmd += ["-p", f"can_config:={cfg.can_config}"]
+        if cfg.control_period_s is not None:
+            cmd += ["-p", f"control_period_s:={cfg.control_period_s}"]
         return cmd + list(cfg.bridge_args)
     cmd = ["-p", "use_sim_time:=true"]
     if cfg.sim_params and cfg.robot == "sim":
@@ -201,12 +211,14 @@ def bridge_ros_args(cfg: GraphTrialConfig) -> list[str]:
         # the monitor once the graph is up, with can.yaml's ramp. The robot's time stands still while the
         # bridge waits, so it may wait long for a controller slowed by a busy machine: a lockstep timeout
         # counts as a missed period, and two of them trip the watchdog
-        cmd += ["-p", "emulate:=true", "-p", "control_period_s:=0.001",
+        cmd += ["-p", "emulate:=true", "-p", f"control_period_s:={cfg.control_period_s or 0.001}",
                 "-p", f"lockstep_timeout_s:={CAN_LOCKSTEP_TIMEOUT_S}"]
         if cfg.can_config:
             cmd += ["-p", f"can_config:={cfg.can_config}"]
         if cfg.emulate_faults:
             cmd += ["-p", f"emulate_faults:={cfg.emulate_faults}"]
+    elif cfg.control_period_s is not None:
+        cmd += ["-p", f"control_period_s:={cfg.control_period_s}"]
     cmd += ["-p", f"mode:={'realtime' if cfg.realtime else 'lockstep'}", "-p", "start_paused:=true",
             "-p", f"pause_at_s:={float(cfg.end_s)}"]  # the trial ends at its duration (and stop) exactly
     if not cfg.realtime:  # the monitor and the recorder miss no sample, however busy the machine is

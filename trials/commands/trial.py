@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import shlex
 import time
 from pathlib import Path
 
@@ -107,6 +108,15 @@ def add_parser(sub) -> None:
                           "(default: slides)")
     tri.add_argument("--composed", action="store_true", help="the five nodes in one process")
     tri.add_argument("--realtime", action="store_true", help="wall-paced sim instead of lockstep")
+    tri.add_argument("--control-period", type=POSITIVE, metavar="S",
+                     help="the bridge's control period, s: one sample and one command per period, a "
+                          "multiple of the sim's 0.5 ms physics step (default: 0.001; --robot can: the "
+                          "hardware bridge's 0.002)")
+    tri.add_argument("--bridge-wrap", type=shlex.split, default=[], metavar="CMD",
+                     help="start the bridge under this command, e.g. 'ip netns exec robot env "
+                          "ROS_STATIC_PEERS=10.0.0.2' (the bridge on another host's network, README "
+                          "\"Robot and workstation\") or 'taskset -c 1'; the bridge then runs in a "
+                          "process of its own, with --composed too (the five controllers composed)")
     tri.add_argument("--batch", action="store_true", help="no ROS: gait.controller against the simulator")
     tri.add_argument("--no-record", dest="record", action="store_false",
                      help="no bag and no report (through the graph a trial records both by default)")
@@ -153,6 +163,8 @@ def _check(args) -> None:
     if args.video and (args.batch or not args.record):
         raise ParamError("--video renders the trial's bag: it needs a recorded trial through the graph "
                          f"(not {'--batch' if args.batch else '--no-record'})")
+    if args.batch and (args.bridge_wrap or args.control_period is not None):
+        raise ParamError("--batch runs no bridge: --bridge-wrap and --control-period are the graph's")
     if args.stop_at is not None and args.stop_at >= args.duration:
         raise ParamError(f"--stop-at {args.stop_at}: not before the end of the trial (--duration "
                          f"{args.duration})")
@@ -197,6 +209,7 @@ def _trial(args) -> dict:
             args.stop_at = args.duration
         mode = ("composed" if args.composed else "separate") + (" realtime" if realtime else " lockstep")
         info = {"robot": args.robot, "target_speed": args.speed, "duration_s": args.duration, "mode": mode,
+                "control_period_s": args.control_period,
                 "floor_friction": args.floor_friction, "start": args.start, "stop_at": args.stop_at,
                 "terrain": args.terrain, "boom": args.boom,
                 "speed_schedule": [list(x) for x in args.speed_schedule],
@@ -211,7 +224,8 @@ def _trial(args) -> dict:
                                stride_schedule=args.stride_schedule, start=args.start,
                                stop_at_s=args.stop_at, terrain=args.terrain, boom=args.boom,
                                can_config=args.can_config,
-                               emulate_faults=",".join(args.emulate_faults))
+                               emulate_faults=",".join(args.emulate_faults),
+                               control_period_s=args.control_period, bridge_wrap=args.bridge_wrap)
         if args.emulate_faults:
             from hardware_bridge.config import load_can_config
             from hardware_bridge.emulator import parse_faults
