@@ -143,3 +143,20 @@ def test_walker_sweep_json_gives_its_skip_and_refuses_a_negative_one(capsys):
     assert abs(row["mean"] - 0.3) < 0.05 and row["steps"] >= 6
     assert main(["sweep", "--targets", "0.3", "--skip", "-1", "--json"]) == 2
     assert "--skip -1" in capsys.readouterr().err
+
+
+def test_a_document_that_cannot_be_saved_still_goes_to_stdout_and_the_exit_status_says_so(tmp_path, capsys):
+    """A full disk (here: --out names a file, so the directory cannot be made): the JSON document is still
+    all of stdout, with ``save_error`` naming the path, and the exit status is 1."""
+    import argparse
+    import json
+
+    from trials.commands.common import reporting
+
+    blocker = tmp_path / "not_a_dir"
+    blocker.write_text("")
+    run = reporting(lambda args: {"steps": [1, 2]}, saved_as="trial.json")
+    status = run(argparse.Namespace(command="trial", out=blocker, json=True))
+    doc = json.loads(capsys.readouterr().out)
+    assert status == 1 and doc["steps"] == [1, 2]
+    assert doc["save_error"].startswith(str(blocker / "trial.json"))

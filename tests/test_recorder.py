@@ -15,7 +15,7 @@ import sys
 import pytest
 import yaml
 from conftest import joint_state_stamps, stop_process
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -55,12 +55,14 @@ class RecorderCounts:
 
     def __init__(self, ros):
         self.values: dict[str, str] = {}
+        self.level, self.message = b"\x00", ""
         ros.node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on, DIAGNOSTICS_QOS)
 
     def _on(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
             if status.name.endswith("/recorder"):
                 self.values = {kv.key: kv.value for kv in status.values}
+                self.level, self.message = status.level, status.message
 
     def recorded(self, topic: str) -> int:
         return int(self.values.get(f"recorded {topic}", -1))
@@ -223,6 +225,48 @@ def test_a_recorder_that_falls_behind_counts_what_it_lost(repo_root, tmp_path, s
     found = re.search(r"lost while recording .*?/joint_states (\d+)", err)
     assert found, err
     assert recorded < len(sent["js"]) and recorded + int(found.group(1)) == len(sent["js"]), err
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A file system of 64 KiB of the test's own (tmpfs; root only), unmounted afterwards."""
+    if os.geteuid() != 0:
+        pytest.skip("mounting a small tmpfs needs root")
+    mnt = tmp_path / "small"
+    mnt.mkdir()
+    subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(mnt)], check=True)
+    try:
+        yield mnt
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], check=False)
+
+
+def test_a_full_disk_stops_the_recording_names_it_and_the_recorder_keeps_acknowledging(repo_root, small_disk,
+                                                                                      stream):
+    """Issue 20's full disk: the recording stops at the first write the disk refuses, ERROR on /diagnostics
+    names the bag and the cause, the recorder goes on taking (and so acknowledging: a lockstep graph is not
+    held back), the bag reads up to the fault, and the recorder's exit status says it ended early."""
+    wait_for_recorder, publish, sent, ros, wait_recorded, counts = stream
+    out = small_disk / "bag"
+    proc = start_recorder(repo_root, out, "-p", "flush_interval_s:=0.2")
+    try:
+        assert wait_for_recorder(), "the recorder did not subscribe"
+        stopped = lambda: "No space left on device" in counts.message  # noqa: E731
+        while not stopped() and len(sent["js"]) < 20_000:
+            publish(200)  # asserts every message acknowledged: taken from the queue, written or not
+            ros.spin_until(stopped, timeout=1.5)  # its next report (once a second)
+        assert stopped(), counts.values
+        assert counts.level == DiagnosticStatus.ERROR and str(out) in counts.message, counts.message
+        publish(200)  # still taken (acknowledged) after the fault, and counted
+        assert ros.spin_until(lambda: int(counts.values.get("not recorded", 0)) >= 200, timeout=30.0), \
+            counts.values
+        assert proc.poll() is None
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 1, proc.stderr.read()[-2000:]
+    finally:
+        stop_process(proc)
+    stamps = joint_state_stamps(read_bag(out)[0])
+    assert len(stamps) > 100 and stamps == sent["js"][:len(stamps)]  # readable up to the fault, in order
 
 
 def test_what_is_queued_at_sigint_is_recorded(repo_root, tmp_path, stream):

@@ -36,7 +36,10 @@ first acknowledgement waits until every publisher of those topics is matched, so
 then: a plan published before a late match would reach the bag only as the latest one.
 
 Crash safety: SIGINT/SIGTERM close the bag (``metadata.yaml`` written); the pending chunk is flushed every
-``flush_interval_s``, so after a SIGKILL everything but the last interval is readable (trials.bag).
+``flush_interval_s``, so after a SIGKILL everything but the last interval is readable (trials.bag). A write
+the file system refuses (a full disk) stops the recording, not the recorder: ERROR on ``/diagnostics``
+naming the bag and the cause, every later message still taken and acknowledged (a lockstep graph goes on)
+and counted as ``not recorded``, the bag readable up to the fault, exit status 1.
 
     ros2 run intermittent_walker recorder --ros-args -p out:=bags/trial1
     walker record --out bags/trial1 [--topics /joint_states /walker/state]
@@ -50,6 +53,7 @@ import time
 from dataclasses import dataclass
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from msgs_py.stamps import StreamProgress
@@ -129,6 +133,12 @@ class Recorder(WalkerNode):
             raise ParamError(f"out: {err}") from err
         self._schedule(p)
         self.recorded: dict[str, int] = {}
+        #: why the recording stopped ("" : it did not): the bag's file system refused a write (a full disk);
+        #: from then on the recorder takes every message (acknowledging, so a lockstep graph goes on) and
+        #: counts it as not recorded, reports ERROR on /diagnostics, and exits with status 1
+        self.stopped = ""
+        self.unrecorded = 0
+        self.exit_status = 0  # walker_ros.runtime.run_node's exit status
         self.lost: dict[str, int] = {}  # per topic, messages its publisher sent that never reached the bag
         self._seq: dict[str, int] = {}  # per topic, the publication sequence number last taken
         self._shared: set[str] = set()  # topics with several publishers, whose numbers interleave
@@ -151,7 +161,7 @@ class Recorder(WalkerNode):
         self.create_timer(p.discovery_period_s, self._discover)
         if self._intake is not None:
             self.create_timer(p.take_period_s, self._take_all)
-        self.create_timer(p.flush_interval_s, self.bag.flush)
+        self.create_timer(p.flush_interval_s, self._flush)
 
     def _schedule(self, p: RecorderParams) -> None:
         """SCHED_IDLE or the niceness, on every thread: the DDS receive threads are already running."""
@@ -188,12 +198,15 @@ class Recorder(WalkerNode):
             latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in pubs)
             try:
                 cls = _msg_class(type_name)
-                self.bag.add_topic(topic, type_name, [qos_of(not best_effort, latched,
-                                                             pubs[0].qos_profile.depth or 1)])
+                if not self.stopped:
+                    self.bag.add_topic(topic, type_name, [qos_of(not best_effort, latched,
+                                                                 pubs[0].qos_profile.depth or 1)])
             except (ImportError, AttributeError, KeyError, ValueError) as err:
                 self.get_logger().warning(f"{topic}: not recorded ({err})")
                 self._subs[topic] = None
                 continue
+            except OSError as err:  # still subscribed: taken and acknowledged, not recorded
+                self._stop(err)
             qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.config[RecorderParams].queue_depth,
                              reliability=ReliabilityPolicy.BEST_EFFORT if best_effort
                              else ReliabilityPolicy.RELIABLE,
@@ -242,13 +255,17 @@ class Recorder(WalkerNode):
                 if direct is not None:
                     (self._intake or self).destroy_subscription(direct)
                 else:  # never recorded directly
-                    self.bag.add_topic(topic, type_name, [qos_of(False, False, 1)])  # best effort, depth 1
                     self.recorded[topic] = 0
+                    if not self.stopped:
+                        try:
+                            self.bag.add_topic(topic, type_name, [qos_of(False, False, 1)])  # best effort
+                        except OSError as err:
+                            self._stop(err)
                 self._tapped.add(topic)
         for topic, t_ns, payload in messages:
             if topic in self._tapped and t_ns > self._last_ns.get(topic, -1):
-                self.bag.write(topic, t_ns, payload)
-                self.recorded[topic] += 1
+                if self._write(topic, t_ns, payload):
+                    self.recorded[topic] += 1
                 self.progress.take(topic, payload)
         if self._intake is None:  # one callback per batch: acknowledge here (else once per take)
             self.acks.update()
@@ -286,8 +303,8 @@ class Recorder(WalkerNode):
     def _writer_for(self, topic: str):
         def on_message(data: bytes, t_ns: int | None = None) -> None:
             t_ns = self.get_clock().now().nanoseconds if t_ns is None else t_ns
-            self.bag.write(topic, t_ns, data)
-            self.recorded[topic] += 1
+            if self._write(topic, t_ns, data):
+                self.recorded[topic] += 1
             self._last_ns[topic] = t_ns
             self.progress.take(topic, data)
             if self._intake is None:  # one callback per message: acknowledge here (else once per take)
@@ -298,9 +315,46 @@ class Recorder(WalkerNode):
         self._writers[topic] = on_message
         return on_message
 
+    # -- the bag's I/O: a refused write stops the recording, nothing else -----------------------------
+    def _write(self, topic: str, t_ns: int, data: bytes) -> bool:
+        """Write one message; False (counted as not recorded) once the recording has stopped."""
+        if not self.stopped:
+            try:
+                self.bag.write(topic, t_ns, data)
+                return True
+            except OSError as err:
+                self._stop(err)
+        self.unrecorded += 1
+        return False
+
+    def _flush(self) -> None:
+        if not self.stopped:
+            try:
+                self.bag.flush()
+            except OSError as err:
+                self._stop(err)
+
+    def _stop(self, err: OSError) -> None:
+        """The file system refused a write (ENOSPC: the disk is full; EIO, EDQUOT, ...): stop recording,
+        say so at once, and exit with status 1 when stopped."""
+        if self.stopped:
+            return
+        self.stopped = f"{self.bag.paths[-1]}: {err.strerror or err}"
+        self.exit_status = 1
+        self.get_logger().error(
+            f"recording stopped: {self.stopped}; the bag holds what reached the disk before (it reads "
+            "without metadata.yaml: trials.bag), and the rest of the trial goes on unrecorded")
+        self.publish_diagnostics()
+
+    def diagnostic_summary(self) -> tuple[bytes, str]:
+        if self.stopped:
+            return DiagnosticStatus.ERROR, f"recording stopped: {self.stopped}"
+        return super().diagnostic_summary()
+
     def diagnostic_values(self) -> dict[str, str]:
         values = {"bag": str(self.bag.paths[-1]), "messages": str(self.bag.messages),
-                  "from the tap": ", ".join(sorted(self._tapped)) or "none"}
+                  "from the tap": ", ".join(sorted(self._tapped)) or "none",
+                  "recording stopped": self.stopped or "no", "not recorded": str(self.unrecorded)}
         values.update({f"recorded {t}": str(n) for t, n in sorted(self.recorded.items())})
         values.update({f"lost {t}": str(n) for t, n in sorted(self.lost.items())})
         return values
@@ -314,8 +368,16 @@ class Recorder(WalkerNode):
             with contextlib.suppress(Exception):  # the context may be shut down already (Ctrl-C)
                 self._take_all()
             self._intake.destroy_node()
-        self.bag.close()
-        self.get_logger().info(f"closed {', '.join(map(str, self.bag.paths))}: {self.bag.messages} messages")
+        try:
+            self.bag.close()
+        except OSError as err:  # the footer and metadata.yaml did not fit: the chunks before them still read
+            self._stop(err)
+        if self.stopped:
+            self.get_logger().error(f"recording stopped early: {self.stopped}; {self.bag.messages} messages "
+                                    f"before it, {self.unrecorded} not recorded after")
+        else:
+            self.get_logger().info(f"closed {', '.join(map(str, self.bag.paths))}: {self.bag.messages} "
+                                   "messages")
         if self.lost:
             self.get_logger().warning("lost while recording (the recorder fell behind): "
                                       + ", ".join(f"{t} {n}" for t, n in sorted(self.lost.items())))

@@ -750,9 +750,12 @@ def run_graph_trial(cfg: GraphTrialConfig, log: Callable[[str], None],
                     group.stop(graph)
         finally:
             if recorder is not None and recorder.returncode != 0:
+                said = monitor.diagnostics.get(f"/{RECORDER}", {}).get("message", "")
+                why = f" ({said})" if said.startswith("recording stopped") else ""  # e.g. the disk full
                 monitor.result.recording_lost = (
-                    f"the recorder exited with status {recorder.returncode}: the bag ends where it died (it "
-                    "reads without metadata.yaml, trials.bag) and the report counts only the steps it holds")
+                    f"the recorder exited with status {recorder.returncode}{why}: the bag ends where it "
+                    "stopped (it reads without metadata.yaml, trials.bag) and the report counts only the "
+                    "steps it holds")
                 log(monitor.result.recording_lost)
             monitor.destroy_node()
     finally:

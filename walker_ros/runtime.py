@@ -107,7 +107,8 @@ def rclpy_session(args: list[str] | None = None):
 def run_node(factory: Callable[[], Node], args: list[str] | None = None,
              spin: Callable[[Node, Executor], None] | None = None) -> int:
     """Jazzy ``main()``: init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown; returns the
-    exit status (2 for a parameter error, named). ``spin(node, executor)`` replaces ``executor.spin()``
+    exit status (2 for a parameter error, named; the node's ``exit_status`` if it has one, e.g. the
+    recorder's 1 after a full disk). ``spin(node, executor)`` replaces ``executor.spin()``
     for a node that runs its own loop (the bridges' lockstep). Ctrl-C: :func:`rclpy_session`.
 
     Executor: :func:`make_executor` (the EventsExecutor unless ``WALKER_EXECUTOR=single``), spun by
@@ -146,4 +147,4 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None,
         finally:
             if node is not None:
                 node.destroy_node()
-        return 0
+        return int(getattr(node, "exit_status", 0) or 0)  # a node that ended its work early says so

@@ -105,8 +105,9 @@ def reporting(command: Callable[[argparse.Namespace], dict], saved_as: str | Non
     """The exit status of a reporting subcommand (reproduce, trial, report, sweep), whose ``command``
     returns the JSON document: 2 after a ParamError, 1 after a RuntimeError (both named on stderr), else 0;
     ``saved_as``: also written into ``--out DIR`` when that is given; with ``--json`` the document (with
-    ``wall_s``) is all of stdout. A document with ``aborted`` set (a hardware trial's abort) or
-    ``recording_lost`` (the recorder died: the bag is short) exits 1 after it is written."""
+    ``wall_s``) is all of stdout. A document with ``aborted`` set (a hardware trial's abort),
+    ``recording_lost`` (the recorder died or stopped: the bag is short), ``report_error`` or ``save_error``
+    (the report or ``saved_as`` could not be written: a full disk) exits 1 after it is written."""
 
     def run(args: argparse.Namespace) -> int:
         t0 = time.perf_counter()
@@ -119,10 +120,14 @@ def reporting(command: Callable[[argparse.Namespace], dict], saved_as: str | Non
             print(f"walker {args.command}: {err}", file=sys.stderr)
             return 1
         if saved_as and getattr(args, "out", None):
-            args.out.mkdir(parents=True, exist_ok=True)
             path = args.out / saved_as
-            path.write_text(json.dumps(report, indent=1) + "\n")
-            log(f"wrote {path}")
+            try:
+                args.out.mkdir(parents=True, exist_ok=True)
+                path.write_text(json.dumps(report, indent=1) + "\n")
+                log(f"wrote {path}")
+            except OSError as err:  # e.g. the disk full: the document still goes to stdout, exit 1
+                report["save_error"] = f"{path}: {err.strerror or err}"
+                log(f"not written: {report['save_error']}")
         log(f"done in {time.perf_counter() - t0:.1f} s")
         if args.json:
             report["wall_s"] = round(time.perf_counter() - t0, 3)
@@ -134,6 +139,10 @@ def reporting(command: Callable[[argparse.Namespace], dict], saved_as: str | Non
         if report.get("recording_lost"):
             print(f"walker {args.command}: recording lost: {report['recording_lost']}", file=sys.stderr)
             return 1
+        for key in ("report_error", "save_error"):  # the trial ran; what it should have written did not
+            if report.get(key):
+                print(f"walker {args.command}: {key.replace('_', ' ')}: {report[key]}", file=sys.stderr)
+                return 1
         return 0
 
     return run

@@ -242,13 +242,19 @@ def _trial(args) -> dict:
         log(f"bag: {bag}")
         if args.video:
             log("rendering the video (offscreen, after the trial)")
-        summary, written = write_report(bag, args.out / "report", video=args.video)
-        report.update(bag=str(bag), report=str(args.out / "report"))
-        if args.video:
-            report["video"] = summary["video"]
-            if "error" in summary["video"]:
-                log(f"video not made: {summary['video']['error']}")
-        log(f"report: {args.out / 'report'} ({len(written)} files)")
+        report["bag"] = str(bag)
+        try:
+            summary, written = write_report(bag, args.out / "report", video=args.video)
+        except OSError as err:  # e.g. the disk full: the trial's figures still go out, and it exits 1
+            report.update(report=None, report_error=f"{args.out / 'report'}: {err.strerror or err}")
+            log(f"report not written: {report['report_error']}")
+        else:
+            report["report"] = str(args.out / "report")
+            if args.video:
+                report["video"] = summary["video"]
+                if "error" in summary["video"]:
+                    log(f"video not made: {summary['video']['error']}")
+            log(f"report: {args.out / 'report'} ({len(written)} files)")
     mean, sd = mean_sd(steady_speeds(result.steps))
     walk_s = result.walk_wall_s
     report.update(robot=args.robot, mode=mode, steady_mean_speed=mean, steady_sd_speed=sd,
