@@ -14,7 +14,7 @@ Prints what it measured (p50 / p99 / max latency, late samples = latency over on
 it is a figure, not a pass/fail test. Goals from issue 3: multi-process p99 <= one period at 500 Hz,
 composed at 1 kHz with < 0.1 % late.
 
-    python bench/bench_graph_latency.py [--duration 60] [--rates 500 1000] [--modes ...]
+    python bench/bench_graph_latency.py [--duration 60] [--rates 500 1000] [--modes ...] [--graph-wrap CMD]
                                         [--record [--pairs N] [--interleave]
                                          [--recorder-param NAME:=VALUE ...] [--recorder-wrap CMD]
                                          [--null-recorder]] [--json]
@@ -31,6 +31,8 @@ recorder's own work). ``--interleave`` makes the pairs windows of ``--duration``
 graph and one fake bridge, the recorder started and stopped between them (P R R P P R ...; the windows
 begin 3 s after the recorder has subscribed or exited): separate runs differ by more than recording costs
 (where the processes land on the CPUs, how soon they discover each other), which windows of one run share.
+``--graph-wrap CMD`` starts the graph and the floor's relays under a command: bench/two_hosts.py runs this
+bench on "the robot" with the graph on "the workstation", across a link.
 """
 
 from __future__ import annotations

@@ -115,6 +115,8 @@ class Link:
     def __exit__(self, *exc) -> None:
         for ns in self.ns.values():  # deleting a namespace deletes its end of the pair, and so the pair
             subprocess.run(["ip", "netns", "del", ns], capture_output=True)
+        # a pair made but not yet moved (a failure half way) is still here: gone too (absent: a no-op error)
+        subprocess.run(["ip", "link", "del", self.dev["robot"]], capture_output=True)
 
     def peer(self, host: str) -> str:
         return self.ip["workstation" if host == "robot" else "robot"]

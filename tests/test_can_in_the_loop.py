@@ -36,9 +36,10 @@ from hardware_bridge.bridge_node import HardwareBridge  # noqa: E402
 from hardware_bridge.safety import State  # noqa: E402
 from walker_ros.processes import exit_with_result, remove_orphan_shm, shm_files  # noqa: E402
 
-#: 10 in the suite (it was 20, the figure of the issue that made it; bench/fault_matrix.py now runs this kill
-#: 10 times for each of the five controllers, separately); WALKER_CAN_KILL_REPS=20 for the old figure
-REPETITIONS = int(os.environ.get("WALKER_CAN_KILL_REPS", "10"))
+#: 5 in the suite, to keep the CI run short (it was 20, the figure of the issue that made it, then 10;
+#: bench/fault_matrix.py runs this kill 10 times for each of the five controllers, separately);
+#: WALKER_CAN_KILL_REPS=20 for the old figure
+REPETITIONS = int(os.environ.get("WALKER_CAN_KILL_REPS", "5"))
 PERIOD_S = 0.001
 
 

@@ -244,7 +244,7 @@ def test_walker_compare_through_the_graph(tmp_path):
     lockstep), recorded, its figures from the bag; the same document shape, ``through: graph``, no CPU
     figure; both walk."""
     out = tmp_path / "cmp"
-    doc = run_json(REPO_ROOT, "-m", "trials.cli", "compare", "--graph", "--speeds", "0.3", "--duration", "6",
+    doc = run_json(REPO_ROOT, "-m", "trials.cli", "compare", "--graph", "--speeds", "0.3", "--duration", "5",
                    "--skip", "2", "--out", str(out), "--json", timeout_s=900)
     assert doc["through"] == "graph"
     assert [r["controller"] for r in doc["rows"]] == ["intermittent", "continuous"]

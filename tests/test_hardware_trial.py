@@ -237,7 +237,9 @@ def test_a_preflight_refusal_arms_nothing(repo_root, tmp_path):
     (("--floor-friction", "0.2"), "fall: t = "),  # the feet slide apart at once: a fall, no fault first
 ])
 def test_a_fault_or_a_fall_aborts_damped_and_disabled(repo_root, tmp_path, extra, cause):
-    proc = _start(repo_root, tmp_path, *extra)
+    # the controllers composed, for the CI's time: the abort is the monitor's and the hardware bridge's
+    # (a process of its own either way); the separate graph runs the whole trial above
+    proc = _start(repo_root, tmp_path, *extra, "--composed")
     lines = _Lines(proc)
     out, tail = _finish(proc, lines)
     assert proc.returncode == 1, tail  # aborted: the JSON is written, the status says so
@@ -274,7 +276,7 @@ def _estop():
 @pytest.mark.slow
 @pytest.mark.parametrize("how", ["estop", "ctrl-c"])
 def test_an_estop_or_ctrl_c_mid_walk_aborts(repo_root, tmp_path, how):
-    proc = _start(repo_root, tmp_path, duration=6.0)
+    proc = _start(repo_root, tmp_path, "--composed", duration=6.0)  # composed: as above
     lines = _Lines(proc)
     try:
         assert lines.wait_for("step   2", 300), "".join(lines.lines)[-3000:]

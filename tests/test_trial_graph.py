@@ -193,8 +193,10 @@ def test_lockstep_trials_through_the_graph_are_deterministic(repo_root):
 
 @pytest.mark.slow
 def test_the_robot_walks_over_the_emulated_can_bus(repo_root):
-    """Issue 6: the same graph walks the emulated robot through the hardware bridge's CAN code path."""
-    report = trial(repo_root, 8, "--no-record", robot="can-emulated")
+    """Issue 6: the same graph walks the emulated robot through the hardware bridge's CAN code path (the
+    controllers composed, for the CI's time: the separate processes walk it in test_hardware_trial.py and
+    test_replay.py)."""
+    report = trial(repo_root, 8, "--no-record", "--composed", robot="can-emulated")
     assert report["robot"] == "can-emulated"
     assert report["fell"] is False, (report["fall_reason"], report["diagnostics"].get("/hardware_bridge"),
                                      report["_log_tail"])
@@ -234,7 +236,9 @@ def test_start_from_standing_and_stop_through_the_graph(repo_root, tmp_path):
     """Issue 7 items 2 and 6 through the graph: ~/start from the standing pose, walking at 0.3 m/s, then
     ~/stop: the last step's stride from FPE, standing within 3 touchdowns and at rest (< 0.02 m/s); the
     report finds the same stop in the bag."""
-    report = trial(repo_root, 8.5, "--out", str(tmp_path / "t"), "--start", "standing", "--stop-at", "4.5")
+    # composed, for the CI's time (the same nodes; the separate processes walk in the tests above)
+    report = trial(repo_root, 8.5, "--out", str(tmp_path / "t"), "--start", "standing", "--stop-at", "4.5",
+                   "--composed")
     assert report["fell"] is False, report["_log_tail"]
     assert report["start"] == "standing" and report["stop_at"] == 4.5
     walking = [s["midstance_speed"] for s in report["steps"] if s["t"] < 4.5 and s["midstance_speed"]]
@@ -254,7 +258,7 @@ def test_start_from_standing_and_stop_through_the_graph(repo_root, tmp_path):
 def test_a_step_up_and_down_through_the_graph(repo_root):
     """Issue 7 item 5 through the graph: the sim's stairs and the planner's terrain hint from one
     --terrain; per step the JSON gives the ground height under the stance foot."""
-    report = trial(repo_root, 9, "--no-record", "--terrain", "stairs:0.04:1")
+    report = trial(repo_root, 9, "--no-record", "--terrain", "stairs:0.04:1", "--composed")  # the CI's time
     assert report["fell"] is False, report["_log_tail"]
     assert report["terrain"] == "stairs:0.04:1"
     heights = [s["terrain_height"] for s in report["steps"]]
