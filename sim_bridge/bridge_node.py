@@ -216,11 +216,7 @@ class SimBridge(BridgeNode):
         return gate.published_at + REPUBLISH_S - now
 
     def _on_realtime_tick(self) -> None:
-        if self.params.mode != "realtime":
-            return
-        if self.paused and self.step_budget <= 0:  # as the lockstep: the sample again now and then, so that
-            if self.gate.now() - self.gate.published_at >= REPUBLISH_S:  # late subscribers get it (walker
-                self.publish_sample()  # trial --realtime unpauses once the graph has answered it)
+        if self.params.mode != "realtime" or self.republish_paused():
             return
         self.advance(math.inf)
 

@@ -325,13 +325,21 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
             self._spun_at = now
         executor.spin_once(timeout_sec=max(0.0, min(wait, timeout_sec)))
 
+    def republish_paused(self) -> bool:
+        """Paused (no ``~/step`` periods to run): the latest sample out again every REPUBLISH_S, so late
+        subscribers still get it (``walker trial`` unpauses once the graph has answered it), in lockstep and
+        in realtime alike; whether paused."""
+        if not (self.paused and self.step_budget <= 0):
+            return False
+        if self.gate.now() - self.gate.published_at >= REPUBLISH_S:
+            self.publish_sample()
+        return True
+
     def poll_lockstep(self) -> float:
         """The lockstep: paused, republish now and then; else run one period once every source answered
         the previous sample (or the wait timed out: warned). Returns as :meth:`poll`."""
         gate = self.gate
-        if self.paused and self.step_budget <= 0:
-            if gate.now() - gate.published_at >= REPUBLISH_S:  # late subscribers still get the sample
-                self.publish_sample()
+        if self.republish_paused():
             return REPUBLISH_S
         bp = self.bridge_params
         timeout_s = bp.lockstep_timeout_s
