@@ -161,7 +161,7 @@ class Recorder(WalkerNode):
         self.create_timer(p.discovery_period_s, self._discover)
         if self._intake is not None:
             self.create_timer(p.take_period_s, self._take_all)
-        self.create_timer(p.flush_interval_s, self._flush)
+        self.create_timer(p.flush_interval_s, lambda: self._bag_io(self.bag.flush))
 
     def _schedule(self, p: RecorderParams) -> None:
         """SCHED_IDLE or the niceness, on every thread: the DDS receive threads are already running."""
@@ -198,15 +198,13 @@ class Recorder(WalkerNode):
             latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in pubs)
             try:
                 cls = _msg_class(type_name)
-                if not self.stopped:
-                    self.bag.add_topic(topic, type_name, [qos_of(not best_effort, latched,
-                                                                 pubs[0].qos_profile.depth or 1)])
+                # once the recording has stopped, still subscribed: taken and acknowledged, not recorded
+                self._bag_io(self.bag.add_topic, topic, type_name, [qos_of(not best_effort, latched,
+                                                                          pubs[0].qos_profile.depth or 1)])
             except (ImportError, AttributeError, KeyError, ValueError) as err:
                 self.get_logger().warning(f"{topic}: not recorded ({err})")
                 self._subs[topic] = None
                 continue
-            except OSError as err:  # still subscribed: taken and acknowledged, not recorded
-                self._stop(err)
             qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.config[RecorderParams].queue_depth,
                              reliability=ReliabilityPolicy.BEST_EFFORT if best_effort
                              else ReliabilityPolicy.RELIABLE,
@@ -255,12 +253,8 @@ class Recorder(WalkerNode):
                 if direct is not None:
                     (self._intake or self).destroy_subscription(direct)
                 else:  # never recorded directly
-                    self.recorded[topic] = 0
-                    if not self.stopped:
-                        try:
-                            self.bag.add_topic(topic, type_name, [qos_of(False, False, 1)])  # best effort
-                        except OSError as err:
-                            self._stop(err)
+                    self.recorded[topic] = 0  # below: best effort, depth 1
+                    self._bag_io(self.bag.add_topic, topic, type_name, [qos_of(False, False, 1)])
                 self._tapped.add(topic)
         for topic, t_ns, payload in messages:
             if topic in self._tapped and t_ns > self._last_ns.get(topic, -1):
@@ -316,23 +310,24 @@ class Recorder(WalkerNode):
         return on_message
 
     # -- the bag's I/O: a refused write stops the recording, nothing else -----------------------------
+    def _bag_io(self, call, *args) -> bool:
+        """``call(*args)`` (a method of the bag); False once the recording has stopped, this call's refused
+        write included."""
+        if self.stopped:
+            return False
+        try:
+            call(*args)
+            return True
+        except OSError as err:
+            self._stop(err)
+            return False
+
     def _write(self, topic: str, t_ns: int, data: bytes) -> bool:
         """Write one message; False (counted as not recorded) once the recording has stopped."""
-        if not self.stopped:
-            try:
-                self.bag.write(topic, t_ns, data)
-                return True
-            except OSError as err:
-                self._stop(err)
+        if self._bag_io(self.bag.write, topic, t_ns, data):
+            return True
         self.unrecorded += 1
         return False
-
-    def _flush(self) -> None:
-        if not self.stopped:
-            try:
-                self.bag.flush()
-            except OSError as err:
-                self._stop(err)
 
     def _stop(self, err: OSError) -> None:
         """The file system refused a write (ENOSPC: the disk is full; EIO, EDQUOT, ...): stop recording,
