@@ -57,7 +57,6 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -258,30 +257,25 @@ def robot_side(checks: list[str], ws_wrap: list[str], dev: str, log_dir: Path) -
     LOCKSTEP_TIMEOUT_S), the composed controllers on the workstation (``ws_wrap``); armed, walking, then
     each of ``checks``."""
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from fault_matrix import Spinner  # this folder's: a private context, and a wait turning the bridge
     from rclpy.parameter import Parameter
 
     from hardware_bridge.bridge_node import HardwareBridge
     from hardware_bridge.safety import State
     from walker_ros.processes import ProcessGroup, python_env
 
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
+    spin = Spinner(int(os.environ.get("ROS_DOMAIN_ID", "0")))
     params = {"emulate": True, "mode": "lockstep", "lockstep_timeout_s": LOCKSTEP_TIMEOUT_S,
               "control_period_s": PERIOD_S, "use_sim_time": True}  # can.yaml's arm ramp
-    bridge = HardwareBridge(context=context, parameter_overrides=[Parameter(k, value=v)
-                                                                  for k, v in params.items()])
-    executor.add_node(bridge)
+    bridge = HardwareBridge(context=spin.context, parameter_overrides=[Parameter(k, value=v)
+                                                                       for k, v in params.items()])
+    spin.executor.add_node(bridge)
     core, gate = bridge.core, bridge.gate
     sources = bridge.params.allowlist
     period_ns = gate.period_ns
 
     def until(cond, timeout_s: float) -> bool:
-        end = time.monotonic() + timeout_s
-        while not cond() and time.monotonic() < end:
-            bridge.spin_once(executor, timeout_sec=0.01)
-        return bool(cond())
+        return spin.until(cond, timeout_s, bridge)
 
     def fresh_commands(n_periods: int):
         """A condition: every source has sent commands ``n_periods`` periods newer than now's."""
@@ -328,7 +322,7 @@ def robot_side(checks: list[str], ws_wrap: list[str], dev: str, log_dir: Path) -
     finally:
         logs.close()
         bridge.destroy_node()  # every motor disabled, the buses closed, the emulator stopped
-        rclpy.try_shutdown(context=context)
+        rclpy.try_shutdown(context=spin.context)
     return out
 
 
