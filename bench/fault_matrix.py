@@ -1,6 +1,8 @@
-"""Bench (issue 20 item 2, the process faults): SIGKILL of each of the five controllers mid-walk, and
-SIGSTOP (a hang) of each for 0.2 s and for 2 s, through the graph on the emulated robot; after a kill the
-controller is started again, must rejoin without restarting the bridge, and the robot is re-armed.
+"""Bench (issue 20 item 2, the process faults): SIGKILL of each of the five controllers mid-walk, SIGSTOP
+(a hang) of each for 0.2 s and for 2 s, and a command source (the kick controller, the swing generator)
+sending NaN, inf or out-of-range values from the fault on (bench/faulty_source.py: the allowlisted node
+itself, its serialization broken), through the graph on the emulated robot; after a kill the controller is
+started again, must rejoin without restarting the bridge, and the robot is re-armed.
 
 The hardware bridge runs in the repetition's process (python-can's ``virtual`` bus, and so the emulator,
 is in-process), in lockstep with its CAN lockstep timeout (trials.trial.CAN_LOCKSTEP_TIMEOUT_S). The five
@@ -20,11 +22,15 @@ Per run it prints one JSON row:
 * ``state``, ``reasons``: the safety state at the end, and every reason the bridge gave after the fault;
 * ``named``: the fault's controller is named on the bridge's ``/diagnostics``: among its silent controllers
   (no heartbeat for 2.5 s), or, for the two command sources, as the one whose commands stopped
-  (``last command periods ago`` when the watchdog tripped);
+  (``last command periods ago`` when the watchdog tripped); a bad command source, in a safety reason (the
+  watchdog's ``last from``), its latest refusal or the sources of the clamps;
 * ``disabled_at_end``: every emulated motor disabled once the damping ended (or still walking, for a hang
   the lockstep waited out);
 * ``others_alive``: the other four controllers still running;
-* ``clamped``: commands clamped to a limit (a command outside the limits never reaches a motor);
+* ``clamped``, ``clamped_from``: commands clamped to a limit, by joint and by source (a command outside the
+  limits never reaches a motor: ``commands_beyond_limits_at_motors`` lists what the emulated motors held
+  beyond their joint's limits, checked every period after the fault); ``commands_rejected`` and
+  ``last_rejection``: commands the bridge refused after the fault, and why (its ``/diagnostics``);
 * ``rejoin_s`` (kills): wall seconds from the restart to the first command of the restarted controller that
   the bridge admitted (null: none within 60 s), and ``rearmed``: rejoined, arm accepted, and both command
   sources' commands taken after it; ``refused_after_restart``, ``command_publishers_at_rejoin`` (node name
@@ -32,8 +38,8 @@ Per run it prints one JSON row:
   held twice, by it and by its dead predecessor, until that one's DDS lease ends (the bridge refuses a
   name held twice).
 
-    python bench/fault_matrix.py [--runs 10] [--faults kill stop-0.2 stop-2] [--nodes kick_controller ...]
-                                 [--json]
+    python bench/fault_matrix.py [--runs 10] [--faults kill stop-0.2 stop-2 nan-commands inf-commands
+                                 range-commands] [--nodes kick_controller ...] [--json]
 
 A benchmark of behaviour, not of speed: the figures are periods of the robot's time, and wall time only
 for the rejoin (the DDS lease of the dead endpoint).
@@ -56,9 +62,11 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # DDS stays on this machine
 
-from msgs_py.topics import CONTROLLERS, JOINT_COMMANDS  # noqa: E402
+from msgs_py.topics import COMMAND_SOURCES, CONTROLLERS, JOINT_COMMANDS  # noqa: E402
 
-FAULTS = ("kill", "stop-0.2", "stop-2")
+FAULTS = ("kill", "stop-0.2", "stop-2", "nan-commands", "inf-commands", "range-commands")
+#: a command source that sends bad values from the fault on (bench/faulty_source.py: its KIND)
+COMMAND_FAULTS = {"nan-commands": "nan", "inf-commands": "inf", "range-commands": "range"}
 PERIOD_S = 0.001
 FAULT_AT_S = 1.0  # robot time of the first run's fault; each later run 1/10 of a step later
 PHASE_STEP_S = 0.067
@@ -85,7 +93,37 @@ class Spinner:
         return bool(cond())
 
 
-def _start(name: str, domain: int, log) -> subprocess.Popen:
+def outside_limits(emulator, joints) -> list[str]:
+    """What the emulated motors hold now beyond their joint's limits (at the joint, a float32 step of
+    slack): an MIT motor's latched position and torque, an ODrive's position and velocity inputs."""
+    from hardware_bridge.protocols.emulated import MitMotorModel
+    from hardware_bridge.protocols.odrive import CONTROL_MODE_POSITION, TURN_RAD
+
+    out = []
+    for name, d in emulator.devices.items():
+        j, m = joints[name], d.model
+        if isinstance(m, MitMotorModel):
+            if m.last_command_s is None:
+                continue
+            p_des, _, _, _, t_ff = m.command
+            values = {"position": j.to_joint(p_des), "effort": abs(t_ff / j.slope(p_des))}
+        else:
+            if not m.armed or m.control_mode != CONTROL_MODE_POSITION:  # damping: velocity 0
+                continue
+            p = m.input_pos_turns * TURN_RAD
+            values = {"position": j.to_joint(p), "velocity": abs(m.input_vel_turn_s * TURN_RAD * j.slope(p))}
+        slack = 1e-4 * max(1.0, abs(j.position_max), abs(j.position_min))
+        if not j.position_min - slack <= values["position"] <= j.position_max + slack:
+            out.append(f"{name} position {values['position']:.4f}")
+        if values.get("effort", 0.0) > j.effort_max * (1 + 1e-3):
+            out.append(f"{name} effort {values['effort']:.3f}")
+        if values.get("velocity", 0.0) > j.velocity_max * (1 + 1e-3):
+            out.append(f"{name} velocity {values['velocity']:.3f}")
+    return out
+
+
+def _start(name: str, domain: int, log, faulty: tuple[str, float] | None = None) -> subprocess.Popen:
+    """Controller ``name``; ``faulty``: (KIND, AT_S), as bench/faulty_source.py, sending bad values."""
     from trials.graph import node_command
     from walker_ros.processes import python_env
 
@@ -93,8 +131,10 @@ def _start(name: str, domain: int, log) -> subprocess.Popen:
     # as walker graph --lockstep runs them beside a lockstep bridge (the trial's graph): the control streams
     # read reliably, so a sample a hung reader missed is sent again
     args = ["-p", "use_sim_time:=true", "-p", "target_speed_mps:=0.3", "-p", "lockstep:=true"]
-    return subprocess.Popen(node_command(name, (), args), cwd=ROOT, env=env, stdout=log,
-                            stderr=subprocess.STDOUT)
+    cmd = node_command(name, (), args)
+    if faulty is not None:
+        cmd[1:4] = [str(ROOT / "bench" / "faulty_source.py"), name, faulty[0], f"{faulty[1]:.6f}"]
+    return subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT)
 
 
 def repetition(fault: str, target: str, run: int, domain: int, log_dir: Path) -> dict:
@@ -119,7 +159,8 @@ def repetition(fault: str, target: str, run: int, domain: int, log_dir: Path) ->
     files = contextlib.ExitStack()
     logs = {n: files.enter_context((log_dir / f"{fault}_{target}_{run}_{n}.log").open("w"))
             for n in CONTROLLERS}
-    procs = {n: _start(n, domain, logs[n]) for n in CONTROLLERS}
+    faulty = (COMMAND_FAULTS[fault], fault_at) if fault in COMMAND_FAULTS else None
+    procs = {n: _start(n, domain, logs[n], faulty if n == target else None) for n in CONTROLLERS}
     row: dict = {"fault": fault, "target": target, "run": run, "fault_at_s": round(fault_at, 3)}
     try:
         sources = bridge.params.allowlist
@@ -140,6 +181,8 @@ def repetition(fault: str, target: str, run: int, domain: int, log_dir: Path) ->
         if fault == "kill":
             victim.kill()
             victim.wait(timeout=20)
+        elif fault in COMMAND_FAULTS:
+            pass  # the victim itself goes bad with its command answering the sample at fault_at
         else:
             os.kill(victim.pid, signal.SIGSTOP)
             try:  # the hang itself: wall time, the bridge's loop turning meanwhile
@@ -149,10 +192,14 @@ def repetition(fault: str, target: str, run: int, domain: int, log_dir: Path) ->
         end_s = fault_at + AFTER_S
         reasons: list[str] = []  # every safety reason seen after the fault (the damping's is cleared after)
         seen: dict = {}  # at the first period not ACTIVE: each source's last command, periods ago
+        beyond: list[str] = []  # the first few commands held by a motor beyond its joint's limits
+        rejected_before = bridge.rejected[JOINT_COMMANDS]
 
         def done() -> bool:
             if core.safety.reason and core.safety.reason not in reasons:
                 reasons.append(core.safety.reason)
+            if len(beyond) < 5:
+                beyond.extend(outside_limits(emulator, core.config.joints))
             if core.state is not State.ACTIVE and not seen:
                 gate = bridge.gate
                 seen.update(ages={s: (gate.cur_ns - t) // gate.period_ns for s, t in gate.latest.items()},
@@ -164,8 +211,8 @@ def repetition(fault: str, target: str, run: int, domain: int, log_dir: Path) ->
         spin.until(done, 600.0, bridge)
         after_fault = max(emulator.damping_cycle[j] - fault_cycle for j in joints) \
             if emulator.damping_cycle else None
-        late = 0  # samples the victim still answered: its commands taken after the fault
-        if target in sources and seen:
+        late = 0  # samples a killed victim still answered: its commands taken after the fault
+        if fault == "kill" and target in sources and seen:
             late = (seen["latest"].get(target, -1) - latest_at_fault.get(target, -1)) // bridge.gate.period_ns
         damping = emulator.damping_cycle
         silent = bridge.liveness_values()["silent controllers"]
@@ -176,13 +223,15 @@ def repetition(fault: str, target: str, run: int, domain: int, log_dir: Path) ->
             "damped_after_fault_periods": after_fault, "commands_after_the_fault": late,
             "command_ages_at_trip": seen.get("ages"),
             "state": core.state.name, "reasons": reasons,
-            "named": target in silent or any(target in r for r in reasons)
-            or seen.get("ages", {}).get(target, 0) >= 2,
+            "named": _named(fault, target, reasons, bridge, silent, seen),
             "silent_controllers": silent,
             "disabled_at_end": (not any(d.enabled for d in emulator.devices.values())) if damping
             else core.state is State.ACTIVE,
             "others_alive": all(p.poll() is None for n, p in procs.items() if n != target),
-            "clamped": sum(core.safety.clamped.values()),
+            "clamped": sum(core.safety.clamped.values()), "clamped_from": dict(core.safety.clamped_from),
+            "commands_beyond_limits_at_motors": beyond,
+            "commands_rejected": bridge.rejected[JOINT_COMMANDS] - rejected_before,
+            "last_rejection": bridge.last_rejection.get(JOINT_COMMANDS, ""),
             "fell": bridge.sim.torso_height() < 0.35,
         })
         if fault == "kill":
@@ -193,6 +242,18 @@ def repetition(fault: str, target: str, run: int, domain: int, log_dir: Path) ->
         files.close()
         core.close()  # as the bridge's destroy_node does: every motor disabled, buses closed
         emulator.stop()
+
+
+def _named(fault: str, target: str, reasons: list[str], bridge, silent: str, seen: dict) -> bool:
+    """Whether the bridge's /diagnostics names ``target``: a bad command source in a reason (the watchdog's
+    "last from"), in its latest refusal or among the sources of its clamps; a dead or hung one among the
+    silent controllers, in a reason, or as the source whose commands stopped when the watchdog tripped."""
+    if any(target in r for r in reasons):
+        return True
+    if fault in COMMAND_FAULTS:
+        return (target in bridge.last_rejection.get(JOINT_COMMANDS, "")
+                or bridge.core.safety.clamped_from[target] > 0)
+    return target in silent or seen.get("ages", {}).get(target, 0) >= 2
 
 
 def _rejoin(spin, bridge, procs, target: str, domain: int, log) -> dict:
@@ -341,13 +402,21 @@ def worst(rows: list[dict]) -> dict:
                if any("rejoin_s" in r for r in ok) else {})}
 
 
+def applies(fault: str, target: str) -> bool:
+    """The recorder is only killed; only a command source can send bad commands."""
+    if fault in COMMAND_FAULTS:
+        return target in COMMAND_SOURCES
+    return target != "recorder" or fault == "kill"
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--runs", type=int, default=10, help="runs per fault and controller (default 10)")
     p.add_argument("--faults", nargs="+", choices=FAULTS, default=list(FAULTS), help="default: all")
     p.add_argument("--nodes", nargs="+", choices=(*CONTROLLERS, "recorder"),
                    default=[*CONTROLLERS, "recorder"],
-                   help="default: all five controllers and the recorder (of a sim trial; killed only)")
+                   help="default: all five controllers and the recorder (of a sim trial; killed only); the "
+                        "command faults hit the two command sources")
     p.add_argument("--out", type=Path, help="keep the logs here (default: a temporary directory)")
     p.add_argument("--first-domain", type=int, default=0, metavar="K",
                    help="start at the K-th of the bench's 30 ROS domains (10..39; default 0): benches run "
@@ -367,7 +436,7 @@ def main() -> int:
             k = args.first_domain
             for fault in args.faults:
                 for target in args.nodes:
-                    if target == "recorder" and fault != "kill":
+                    if not applies(fault, target):
                         continue
                     for run in range(args.runs):
                         row = (recorder_run(run, k, log_dir) if target == "recorder"
@@ -378,7 +447,7 @@ def main() -> int:
         finally:
             remove_orphan_shm(shm_before)
     table = {f"{f} {t}": worst([r for r in rows if r["fault"] == f and r["target"] == t])
-             for f in args.faults for t in args.nodes if t != "recorder" or f == "kill"}
+             for f in args.faults for t in args.nodes if applies(f, t)}
     doc = {"benchmark": "fault_matrix", "runs": rows, "worst": table}
     if args.json:
         print(json.dumps(doc))

@@ -1,14 +1,16 @@
-"""Bench (issue 20 item 2, the motor faults): a motor falling silent, a motor error code and a bus-off,
-each mid-walk, through the whole graph on the emulated robot (``walker trial --robot can-emulated
+"""Bench (issue 20 item 2, the motor and sensor faults): a motor falling silent, a motor error code, a
+bus-off, the sensor board falling silent, and a motor's encoder reading NaN, inf or beyond its joint's
+stop, each mid-walk, through the whole graph on the emulated robot (``walker trial --robot can-emulated
 --emulate-fault ...``), ``--runs`` times each at different phases of the gait, recorded.
 
 Per run it reads the trial's JSON (the bridge's last ``/diagnostics``) and its bag, and prints one row:
-the abort's cause, how many control periods after the fault the first motor began damping (the emulated
-drives' own record: ``emulated damping from``), whether every emulated motor was disabled at the end,
+the abort's cause, how many control periods after the fault the first motor began damping, and each
+motor (the emulated drives' own record: ``emulated damping from``), whether every emulated motor was
+disabled at the end,
 commands clamped, whether the bag reads with the steps before the fault, and whether the five controllers
 were still reporting. Then the worst case of each fault. A benchmark of behaviour, not of speed.
 
-    python bench/fault_matrix_can.py --runs 10 [--faults "motor silent" "motor error" bus-off] [--json]
+    python bench/fault_matrix_can.py --runs 10 [--faults "motor silent" "position nan" ...] [--json]
 """
 
 from __future__ import annotations
@@ -33,6 +35,10 @@ FAULTS = {  # kind -> the --emulate-fault text at time T
     "motor error": "error:right_leg=0x20@{t}",
     "bus-off": "bus-off:can1=0.5@{t}",
     "sensors stale": "sensors-silent@{t}",  # the sensor board stops answering: a stale boom/spring stream
+    # sensor faults: an ODrive's float32 estimates carry NaN and inf; an MIT reply clamps to its frame
+    "position nan": "reads:left_leg=nan@{t}",
+    "velocity inf": "reads-velocity:right_leg=inf@{t}",
+    "position out of range": "reads:right_hip=1.5@{t}",  # beyond its stop, 1.2 rad (+- limit_margin)
 }
 
 
@@ -46,7 +52,8 @@ def run(fault: str, t: float, out: Path, domain: int) -> dict:
     except json.JSONDecodeError:
         return {"fault": fault, "error": (proc.stderr or "no JSON")[-500:]}
     bridge = report["diagnostics"].get("/hardware_bridge", {})
-    damping = [float(x) for x in re.findall(r" ([0-9.]+) s", bridge.get("emulated damping from", ""))]
+    damping = {j: float(x) for j, x in
+               re.findall(r"(\w+) ([0-9.]+) s", bridge.get("emulated damping from", ""))}
     applied = re.search(r"\(at ([0-9.]+) s\)", bridge.get("emulated faults", ""))
     from trials.report import summarize
 
@@ -57,11 +64,12 @@ def run(fault: str, t: float, out: Path, domain: int) -> dict:
     except Exception as err:  # noqa: BLE001 - the figure is whether it reads at all
         bag = {"readable": False, "error": str(err)[:200]}
     controllers = {n: report["diagnostics"].get(f"/{n}", {}).get("level") for n in CONTROLLERS}
-    delay = None
-    if damping and applied:
-        delay = round((min(damping) - float(applied.group(1))) / PERIOD_S)
+    delays = ({j: round((at - float(applied.group(1))) / PERIOD_S) for j, at in damping.items()}
+              if applied else {})
     return {"fault": fault, "exit": proc.returncode, "aborted": report.get("aborted"),
-            "damped_after_periods": delay, "disabled_at_end": bridge.get("emulated motors enabled") == "none",
+            "damped_after_periods": min(delays.values()) if delays else None,
+            "damped_per_motor": delays,  # a motor on a bus that is off gets its frames once the bus is back
+            "disabled_at_end": bridge.get("emulated motors enabled") == "none",
             "clamped": bridge.get("commands clamped", ""), "state": bridge.get("state"),
             "bag": bag, "controllers_reporting": all(v is not None for v in controllers.values())}
 
@@ -88,6 +96,9 @@ def main() -> int:
         worst[kind] = {"runs": len(rs), "aborted": sorted({(r.get("aborted") or "").split(" for ")[0]
                                                            for r in rs}),
                        "damped_after_periods_max": max((d for d in delays if d is not None), default=None),
+                       "every_motor_damped_after_periods_max": max(
+                           (max(r["damped_per_motor"].values()) for r in rs if r.get("damped_per_motor")),
+                           default=None),
                        "undamped_runs": sum(d is None for d in delays),
                        "all_disabled_at_end": all(r.get("disabled_at_end") for r in rs),
                        "all_bags_readable": all(r.get("bag", {}).get("readable") for r in rs),

@@ -250,7 +250,7 @@ class HardwareBridge(BridgeNode):
             self.get_logger().error(f"E-STOP ({ESTOP}): every motor disabled, latched until ~/clear")
 
     def apply_command(self, cmd: JointCommand) -> None:
-        self.core.command(cmd.position, cmd.velocity, cmd.effort)
+        self.core.command(cmd.position, cmd.velocity, cmd.effort, cmd.source)
 
     # -- the loop --------------------------------------------------------------------------------------
     def takes_commands(self) -> bool:
@@ -335,6 +335,8 @@ class HardwareBridge(BridgeNode):
                   "refused publishers": ", ".join(f"{k} {v}" for k, v in sorted(self.refused.items())),
                   "malformed frames": str(sum(core.malformed.values())),
                   "commands clamped": ", ".join(f"{k} {v}" for k, v in sorted(safety.clamped.items())),
+                  "commands clamped from": ", ".join(f"{k} {v}"
+                                                     for k, v in sorted(safety.clamped_from.items())),
                   "feedforward clamped": self.feedforward_clamped(),
                   "last command periods ago": self.command_ages(),
                   **self.liveness_values()}

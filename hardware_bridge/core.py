@@ -44,7 +44,7 @@ from gait.boom import BoomReading
 
 from .bus import CanBuses
 from .config import CanConfig, JointConfig
-from .protocols.base import Driver, Feedback, Frame, FrameError, Setpoint
+from .protocols.base import Driver, Feedback, Frame, FrameError, Setpoint, UnreadableValue
 from .protocols.mit import MitDriver, MitLimits
 from .protocols.odrive import TURN_RAD, OdriveDriver, OdriveLimits
 from .protocols.sensors import BOOM_FRAMES, SensorBoard, SensorReading
@@ -235,6 +235,10 @@ class BridgeCore:
         self.boom_reading: BoomReading | None = None  # the encoders' angles of the last converted period
         self.board_fault = ""  # why the board's last set of frames was not taken ('' : it was)
         self.malformed: Counter[str] = Counter()  # "bus: reason" -> count
+        #: joint -> (the Feedback field, why) of a reply whose value was not a number (a non-finite
+        #: estimate: protocols.UnreadableValue), until that value reads again; a fault at once (problems),
+        #: where a malformed frame is only counted
+        self.unreadable: dict[str, tuple[str, str]] = {}
         self.late_cycles = 0
         self.cycles = 0
         self.errors: dict[str, int] = {}  # joint -> last nonzero error code
@@ -351,6 +355,9 @@ class BridgeCore:
                 fb = driver.decode(frame)
             except FrameError as err:
                 reason = err.reason
+                who = self._owner.get((bus, err.motor_id))
+                if isinstance(err, UnreadableValue) and who is not None and self.drivers[who] is driver:
+                    self.unreadable[who] = (err.reading, f"{err.field}: {err.reason}")
                 continue
             who = self._owner.get((bus, fb.motor_id))
             if who is not None and self.drivers[who] is driver:
@@ -370,6 +377,8 @@ class BridgeCore:
                             f"{'ever' if self.sensor_age >= 10**9 else f'{self.sensor_age} periods'}{why}")
         problems.extend(f"bus {n}: bus-off" for n, st in self.buses.stats.items()
                         if st.down_since is not None)
+        problems.extend(f"{n}: motor {self.config.joints[n].motor_id} on {self.config.joints[n].bus} sent "
+                        f"an unreadable value ({why})" for n, (_, why) in self.unreadable.items())
         if self.safety.state in ENERGIZED:  # an axis that dropped out of closed loop on its own (ODrive)
             settled = self.cycles - self._armed_cycle > ARM_SETTLE_S / self.period_s
             problems.extend(f"{n}: drive reports {self.motor_state[n]} while armed" for n, at in
@@ -529,6 +538,8 @@ class BridgeCore:
     def _take(self, name: str, fb: Feedback, now: float) -> None:
         j, r = self.config.joints[name], self.readings[name]
         pos, vel, eff = r.position, r.velocity, r.effort
+        if name in self.unreadable and getattr(fb, self.unreadable[name][0]) is not None:
+            del self.unreadable[name]  # that value reads again
         if fb.position_rad is not None:
             pos = j.to_joint(fb.position_rad)
             self.motor_position[name] = fb.position_rad
@@ -565,8 +576,8 @@ class BridgeCore:
     # -- commands and services -------------------------------------------------------------------------
     def command(self, position: Mapping[str, float] | None = None,
                 velocity: Mapping[str, float] | None = None,
-                effort: Mapping[str, float] | None = None) -> bool:
-        return self.safety.command(position, velocity, effort)
+                effort: Mapping[str, float] | None = None, source: str = "") -> bool:
+        return self.safety.command(position, velocity, effort, source)
 
     @property
     def state(self) -> State:

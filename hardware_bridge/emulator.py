@@ -72,6 +72,9 @@ FAULT_KINDS = {
     "error": "JOINT=CODE: the motor reports error CODE (MIT byte 7; an ODrive's axis error)",
     "hot": "JOINT=DEGC: the motor reports DEGC (an MIT 8-byte reply; an ODrive's FET temperature)",
     "offset": "JOINT=D: the motor's encoder reads D (rad or m, at the joint) off the truth",
+    "reads": "JOINT=V: the motor reports position V (rad or m, at the joint) whatever the truth; nan and inf "
+             "for an ODrive (float32 estimates), an MIT motor's inf is its frame's range end",
+    "reads-velocity": "JOINT=V: the motor reports velocity V (rad/s or m/s, at the joint), as reads",
     "bus-off": "BUS=S: the bus goes off for S s (wall)",
     "sensors-silent": "(no target): the sensor board stops answering",
 }
@@ -107,7 +110,7 @@ def parse_faults(text: str, config: CanConfig) -> tuple[Fault, ...]:
             raise ValueError(f"emulated fault {entry!r}: {target!r} is not one of {', '.join(names)}")
         if not names and target:
             raise ValueError(f"emulated fault {entry!r}: {kind} takes no target")
-        needs_value = kind in ("error", "hot", "offset", "bus-off")
+        needs_value = kind in ("error", "hot", "offset", "bus-off", "reads", "reads-velocity")
         if needs_value != bool(value):
             raise ValueError(f"emulated fault {entry!r}: {kind} " + ("needs =VALUE" if needs_value
                                                                     else "takes no value"))
@@ -116,8 +119,12 @@ def parse_faults(text: str, config: CanConfig) -> tuple[Fault, ...]:
             at_s = float(at) if at else 0.0
         except ValueError:
             raise ValueError(f"emulated fault {entry!r}: not a number") from None
-        if not (math.isfinite(number) and math.isfinite(at_s) and at_s >= 0):
+        sensor = kind in ("reads", "reads-velocity")  # a sensor fault: any float an encoder could report
+        if not ((sensor or math.isfinite(number)) and math.isfinite(at_s) and at_s >= 0):
             raise ValueError(f"emulated fault {entry!r}: the value and time must be finite, the time >= 0")
+        if sensor and math.isnan(number) and config.joints[target].protocol == "mit":
+            raise ValueError(f"emulated fault {entry!r}: an MIT reply's values are 12-16 bit codes, never "
+                             "NaN (an ODrive's float32 estimates can be)")
         faults.append(Fault(kind, target, number, at_s))
     return tuple(sorted(faults, key=lambda f: f.at_s))
 
@@ -279,6 +286,12 @@ class RobotEmulator:
                 d.offset_rad = f.value / d.cfg.slope(d.cfg.to_motor(0.0))
                 if self.sim is not None:
                     self._write_states()
+            elif f.kind in ("reads", "reads-velocity"):
+                j, reads = self.devices[f.target].cfg, self.devices[f.target].model.encoder_fault
+                if f.kind == "reads":  # what the bridge reads back as f.value at the joint
+                    reads["position"] = j.to_motor(f.value)
+                else:  # the transmission's slope at the joint's zero
+                    reads["velocity"] = f.value / j.slope(j.to_motor(0.0))
             elif f.kind == "bus-off":
                 self.bus_off(f.target, f.value)
             else:

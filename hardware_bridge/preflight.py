@@ -120,6 +120,8 @@ def preflight(core: BridgeCore, link: Callable[[str], Link | str] = link_state) 
         where = f"{name} (motor {j.motor_id} on {j.bus})"
         checked["joints"][name] = {"position": r.position, "temperature_c": r.temperature_c,
                                    "error_code": r.error_code, "age_periods": r.age_periods}
+        if name in core.unreadable:  # it answers, with a value that is not a number: said by core.problems
+            continue
         if r.age_periods >= stale:
             problems.append(f"{where}: no answer")
             continue

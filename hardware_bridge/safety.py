@@ -12,7 +12,8 @@ Modelled on ros2_control's hardware-component lifecycle::
   energized before an explicit :meth:`SafetyMachine.arm`.
 - ARMED: the motors are enabled; over ``arm_ramp_s`` each command is blended in from the position measured at
   arm (efforts from zero); before a joint's first command it holds that position (``hold_kp``).
-- ACTIVE: commands pass, clamped to the joint's limits (each clamp counted).
+- ACTIVE: commands pass, clamped to the joint's limits (each clamp counted); a position-mode joint's position
+  sent moves at most ``velocity_max`` per second (a jump is sent as a move at that speed; counted too).
 - Watchdog: once a joint has been commanded, ``watchdog_periods`` periods in a row without a new command for
   it put every joint into DAMPING (kd-only), then, after ``damping_s``, disabled (INACTIVE; re-arm to go on).
 - Faults -- a motor silent for ``stale_reply_periods``, a motor error code, a measured position beyond a limit
@@ -35,7 +36,7 @@ from dataclasses import dataclass, field
 
 from .config import JointConfig, SafetyConfig
 
-__all__ = ["Action", "CommandError", "CyclePlan", "JointReading", "SafetyMachine", "State"]
+__all__ = ["Action", "CommandError", "CyclePlan", "JointReading", "SafetyMachine", "State", "not_finite"]
 
 
 class State(enum.Enum):
@@ -68,6 +69,15 @@ class JointReading:
     temperature_c: float | None = None
 
 
+def not_finite(r: JointReading) -> str:
+    """``"velocity reads nan: not a finite number"`` for each value of ``r`` that is not a number, ``""``
+    if none: a sensor fault (an ODrive's float32 estimates can carry NaN and inf). Checked before any
+    range: a NaN compares false with every limit, and would pass them all."""
+    bad = [f"{what} reads {v}" for what, v in
+           (("position", r.position), ("velocity", r.velocity), ("effort", r.effort)) if not math.isfinite(v)]
+    return f"{', '.join(bad)}: not a finite number" if bad else ""
+
+
 @dataclass(frozen=True)
 class Action:
     """What to send one joint this period: ``poll`` (read only), ``command`` (position/velocity/effort with
@@ -98,6 +108,8 @@ class _Target:
     commanded: bool = False
     stale_periods: int = 0
     fresh: bool = False
+    source: str = ""  # the command source that last commanded it (named when the watchdog trips)
+    sent: float | None = None  # position-mode joints: the position sent last period
 
 
 class SafetyMachine:
@@ -114,6 +126,7 @@ class SafetyMachine:
         self.state = State.UNCONFIGURED
         self.reason = ""  # why the machine is in DAMPING / FAULT / ESTOP, naming the joint
         self.clamped: Counter[str] = Counter()  # joint -> commands clamped to a limit
+        self.clamped_from: Counter[str] = Counter()  # the same clamps by command source ("hold": no command)
         self.ignored = 0  # commands received while not armed
         self.watchdog_trips = 0
         self.faults = 0
@@ -155,6 +168,10 @@ class SafetyMachine:
                 continue
             if r.error_code:
                 out.append(f"{name}: motor error code {r.error_code:#x}")
+            unread = not_finite(r)
+            if unread:
+                out.append(f"{name}: {unread}")
+                continue
             if not (j.position_min - cfg.limit_margin <= r.position <= j.position_max + cfg.limit_margin):
                 out.append(f"{name}: position {r.position:.4f} outside [{j.position_min}, {j.position_max}] "
                            f"(+-{cfg.limit_margin})")
@@ -223,11 +240,12 @@ class SafetyMachine:
     # -- input -----------------------------------------------------------------------------------------
     def command(self, position: Mapping[str, float] | None = None,
                 velocity: Mapping[str, float] | None = None,
-                effort: Mapping[str, float] | None = None) -> bool:
-        """Take one joint command (the sim bridge's semantics: ``torque`` joints take efforts, ``position``
-        joints positions and/or velocities, a velocity being integrated into the target every period).
-        Raises :class:`CommandError` naming the joint for a command the joint cannot take or a non-finite
-        value. Returns False (and counts) when not armed: the command is not acted on."""
+                effort: Mapping[str, float] | None = None, source: str = "") -> bool:
+        """Take one joint command from node ``source`` (the sim bridge's semantics: ``torque`` joints take
+        efforts, ``position`` joints positions and/or velocities, a velocity being integrated into the
+        target every period). Raises :class:`CommandError` naming the joint for a command the joint cannot
+        take or a non-finite value. Returns False (and counts) when not armed: the command is not acted
+        on."""
         position, velocity, effort = position or {}, velocity or {}, effort or {}
         for kind, values in (("position", position), ("velocity", velocity), ("effort", effort)):
             for name, value in values.items():
@@ -250,6 +268,7 @@ class SafetyMachine:
             if name in effort:
                 t.effort = effort[name]
             t.commanded = t.fresh = True
+            t.source = source
         self.last_command_tick = self.ticks
         return True
 
@@ -299,7 +318,7 @@ class SafetyMachine:
                 if t.stale_periods >= self.cfg.watchdog_periods:
                     self.watchdog_trips += 1
                     self._damp(State.DAMPING, f"watchdog: no command for {name} for {t.stale_periods} "
-                               f"periods")
+                               f"periods" + (f" (last from {t.source})" if t.source else ""))
                     return
 
     def _ramp(self) -> float:
@@ -330,6 +349,11 @@ class SafetyMachine:
         target = self._clamp(name, target, j.position_min, j.position_max)
         velocity = self._clamp(name, t.velocity, -j.velocity_max, j.velocity_max)
         sent = hold + a * (target - hold)
+        # the position sent moves at most velocity_max per period: a jump (a controller gone wrong, a target
+        # clamped to a stop far from the leg) would be a step the drive follows at its own top speed
+        last = hold if t.sent is None else t.sent
+        reach = j.velocity_max * self.period_s
+        sent = t.sent = self._clamp(name, sent, last - reach, last + reach)
         if t.velocity:
             t.position = min(max(target + velocity * self.period_s, j.position_min), j.position_max)
         return Action("command", position=sent, velocity=a * velocity, kp=j.kp, kd=j.kd)
@@ -337,5 +361,6 @@ class SafetyMachine:
     def _clamp(self, name: str, value: float, lo: float, hi: float) -> float:
         if value < lo or value > hi:
             self.clamped[name] += 1
+            self.clamped_from[self._targets[name].source or "hold"] += 1
             return lo if value < lo else hi
         return value

@@ -210,7 +210,11 @@ def test_malformed_commands_are_rejected_counted_and_not_applied(harness):
     assert all(s.effort["left_hip"] != pytest.approx(5.0) for s in h.samples.values())
     assert all(math.isfinite(s.effort["left_hip"]) for s in h.samples.values())
     assert h.bridge.diagnostic_values()["commands rejected"] == "4"
-    assert h.bridge.diagnostic_status().level == DiagnosticStatus.WARN
+    status = h.bridge.diagnostic_status()
+    assert status.level == DiagnosticStatus.WARN
+    # the latest refusal, with its source, on /diagnostics: the wrong kind, rejected as it was applied
+    last = {kv.key: kv.value for kv in status.values}[f"last rejected {JOINT_COMMANDS}"]
+    assert last.startswith("from tester: ") and "left_leg" in last, last
 
 
 def test_services_pause_step_push_reset(harness):

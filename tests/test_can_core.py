@@ -255,9 +255,14 @@ def test_commands_and_readings_go_through_the_transmission(rig, request):
         assert out.mode == "position" and out.position_rad == pytest.approx(to_motor[j](hold[j]), abs=1e-5)
 
     # efforts (N*m at the joint) -> motor torque = effort * slope; positions and velocities -> motor rad
-    r.core.command(effort={"left_hip": 2.0, "right_hip": 1.5},
-                   position={"left_leg": -0.02, "right_leg": 0.01}, velocity={"right_leg": 0.05})
-    r.run(1)
+    def command(periods: int, **kw) -> None:  # a leg's position moves at most velocity_max a period
+        for _ in range(periods):
+            r.core.command(**kw)
+            r.run(1)
+
+    # the legs' targets 1 cm from their readings: reached within 2 periods at 2.5 m/s
+    command(3, effort={"left_hip": 2.0, "right_hip": 1.5}, position={"left_leg": -0.02, "right_leg": 0.01},
+            velocity={"right_leg": 0.05})
     for j, effort in (("left_hip", 2.0), ("right_hip", 1.5)):
         p, v, kp, kd, t = r.model(j).command
         assert t == pytest.approx(effort * slope[j], abs=T_STEP), j
@@ -270,11 +275,12 @@ def test_commands_and_readings_go_through_the_transmission(rig, request):
     assert right.velocity_rad_s == pytest.approx(0.05 / slope["right_leg"], abs=TURN_STEP_RAD)
 
     # beyond the joint limits: clamped (and counted) before the transmission
-    r.core.command(effort={"left_hip": 100.0, "right_hip": -100.0},
-                   position={"left_leg": 1.0, "right_leg": -1.0}, velocity={"right_leg": 0.0})
-    r.run(1)
+    command(1, effort={"left_hip": 100.0, "right_hip": -100.0}, position={"left_leg": 1.0, "right_leg": -1.0},
+            velocity={"right_leg": 0.0})
     assert r.model("left_hip").command[4] == pytest.approx(18.0 * slope["left_hip"], abs=T_STEP)
     assert r.model("right_hip").command[4] == pytest.approx(-18.0 * slope["right_hip"], abs=T_STEP)
+    command(40, effort={"left_hip": 0.0, "right_hip": 0.0}, position={"left_leg": 1.0, "right_leg": -1.0},
+            velocity={"right_leg": 0.0})
     for j, limit in (("left_leg", 0.045), ("right_leg", -0.155)):
         assert r.model(j).output().position_rad == pytest.approx(to_motor[j](limit), abs=1e-5)
     assert all(r.core.safety.clamped[j] >= 1 for j in JOINTS)
@@ -496,6 +502,29 @@ def test_a_motor_error_code_faults_naming_the_joint_and_the_code(rig, joint):
     assert r.core.errors[joint] == 0x4
     r.run(math.ceil(0.02 / PERIOD_S) + 2)  # damping, then every motor disabled
     assert r.core.state is State.FAULT and not any(r.energized(j) for j in JOINTS)
+
+
+@pytest.mark.parametrize(("fault", "words"), [
+    ({"position": math.nan}, "(pos_estimate: non-finite estimate (nan, "),
+    ({"velocity": -math.inf}, "(pos_estimate: non-finite estimate ("),
+])
+def test_an_unreadable_estimate_faults_at_once_naming_the_joint(rig, fault, words):
+    """A sensor fault: the ODrive answers, with a NaN or inf estimate (float32 carries both). No reading is
+    ever non-finite (the reply is refused), and the robot is damped in the next period, not after the
+    stale-reply periods of a silent motor."""
+    r = rig(damping_s=0.02)
+    r.run(3)
+    r.arm()
+    r.run(3)
+    r.emulator.devices["right_leg"].model.encoder_fault.update(fault)
+    r.run(2)  # the reply of the period after, then the tick that reads it
+    assert r.core.state is State.FAULT, r.core.safety.reason
+    assert f"right_leg: motor 4 on can1 sent an unreadable value {words}" in r.core.safety.reason
+    assert all(math.isfinite(v) for v in (r.core.readings["right_leg"].position,
+                                          r.core.readings["right_leg"].velocity))
+    r.emulator.devices["right_leg"].model.encoder_fault.clear()  # it reads again: no longer a problem
+    r.run(2)
+    assert "right_leg" not in r.core.unreadable
 
 
 def test_a_heartbeat_is_read_but_is_not_the_cycles_state_reply(rig):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import pytest
 
@@ -74,6 +75,15 @@ def test_watchdog_damps_every_joint_within_two_periods():
     assert plan.actions["left_leg"].kd == CONFIG.joints["left_leg"].damping_kd
 
 
+def test_the_watchdog_names_the_source_that_last_commanded_the_joint():
+    m = armed(arm_ramp_s=0.0, watchdog_periods=2)
+    m.command(effort={"left_hip": 1.0, "right_hip": 1.0}, source="swing_generator")
+    for _ in range(3):
+        m.tick(FRESH)
+    assert m.state is State.DAMPING
+    assert "left_hip" in m.reason and "last from swing_generator" in m.reason, m.reason
+
+
 def test_one_silent_controller_is_enough_for_the_watchdog():
     m = armed(arm_ramp_s=0.0, watchdog_periods=2)
     for _ in range(3):  # the swing generator (hips) goes quiet, the kick controller (legs) goes on
@@ -116,6 +126,12 @@ def test_estop_disables_at_once_and_latches_until_clear():
     (JointReading(error_code=0x4, age_periods=0), ["left_hip", "error code 0x4"]),
     (JointReading(temperature_c=95.0, age_periods=0), ["left_hip", "degC"]),
     (JointReading(age_periods=50), ["left_hip", "no reply"]),
+    # a sensor fault: an ODrive's float32 estimates can carry NaN or inf (a NaN compares false with any
+    # limit, so each is checked for being a number before its range)
+    (JointReading(position=math.nan, age_periods=0), ["left_hip", "position", "nan", "not a finite number"]),
+    (JointReading(velocity=math.nan, age_periods=0), ["left_hip", "velocity", "nan", "not a finite number"]),
+    (JointReading(velocity=-math.inf, age_periods=0), ["left_hip", "velocity", "-inf"]),
+    (JointReading(effort=math.nan, age_periods=0), ["left_hip", "effort", "nan"]),
 ])
 def test_a_fault_damps_and_names_the_joint(reading, words):
     m = armed(arm_ramp_s=0.0)
@@ -131,10 +147,32 @@ def test_commands_are_limit_checked():
     m = armed(arm_ramp_s=0.0)
     m.tick(FRESH)
     m.command(effort={"left_hip": 100.0}, position={"left_leg": 5.0})
-    plan = m.tick(FRESH)
+    for _ in range(100):  # the leg moves to its stop at velocity_max (the next test)
+        plan = m.tick(FRESH)
+        m.command(effort={"left_hip": 100.0}, position={"left_leg": 5.0})
     assert plan.actions["left_hip"].effort == CONFIG.joints["left_hip"].effort_max
     assert plan.actions["left_leg"].position == CONFIG.joints["left_leg"].position_max
     assert m.clamped["left_hip"] and m.clamped["left_leg"]
+
+
+def test_a_position_target_moves_at_most_velocity_max_per_period():
+    """A leg's position command beyond its stop is clamped to the stop; and a jump there -- a controller
+    gone wrong -- is sent as a move at velocity_max, not one period's step (which would be the drive's
+    whole speed: in fault_matrix's runs the emulated leg hit 20 m/s and faulted on its speed)."""
+    m = armed(arm_ramp_s=0.0)
+    m.tick(FRESH)  # held at 0.0 (the reading at arm)
+    leg = CONFIG.joints["left_leg"]
+    step = leg.velocity_max * PERIOD_S
+    sent = []
+    for _ in range(40):
+        m.command(position={"left_leg": 1000.0, "right_leg": 0.0}, source="kick_controller")
+        sent.append(m.tick(FRESH).actions["left_leg"].position)
+    assert sent[0] == pytest.approx(step)
+    assert all(b - a <= step + 1e-12 for a, b in zip([0.0, *sent], sent, strict=False))
+    assert sent[-1] == pytest.approx(leg.position_max)  # then it stays at the stop
+    assert m.clamped["left_leg"] >= 40 and not m.clamped["right_leg"]
+    assert m.clamped_from == {"kick_controller": m.clamped["left_leg"]}  # who sent them
+    assert m.state is State.ACTIVE
 
 
 def test_a_command_the_joint_cannot_take_is_refused_by_name():

@@ -62,6 +62,12 @@ def test_the_emulated_robot_in_its_harness_passes():
     ("hot:right_hip=71", "right_hip (motor 2 on can1): 71 degC, at or above preflight.temperature_max_c 60"),
     ("offset:left_leg=0.2", "left_leg (motor 3 on can0): position 0.19"),  # [-0.155, 0.045]
     ("offset:right_hip=0.5", "right_hip (motor 2 on can1): position 0.18"),
+    # sensor faults: an ODrive's float32 estimates carry NaN and inf; an MIT reply clamps to its frame
+    ("reads:left_leg=nan", "left_leg: motor 3 on can0 sent an unreadable value (pos_estimate: non-finite "
+                           "estimate (nan, "),
+    ("reads-velocity:right_leg=inf", "right_leg: motor 4 on can1 sent an unreadable value (pos_estimate: "
+                                     "non-finite estimate (0"),
+    ("reads:left_hip=inf", "left_hip (motor 1 on can0): position 12.5"),  # AK80-9's P_MAX
 ])
 def test_each_cause_refuses_the_trial_naming_the_joint_or_bus(fault, named):
     result = _preflight(fault)
@@ -109,10 +115,13 @@ def test_ip_link_json_is_read():
 def test_faults_parse_and_refuse_nonsense():
     assert parse_faults("error:left_hip=0x20@2.5, hot:right_hip=95,sensors-silent", CONFIG) == (
         Fault("hot", "right_hip", 95.0, 0.0), Fault("sensors-silent"), Fault("error", "left_hip", 32.0, 2.5))
+    (nan,) = parse_faults("reads-velocity:left_leg=nan@1", CONFIG)
+    assert (nan.kind, nan.target, nan.at_s) == ("reads-velocity", "left_leg", 1.0) and math.isnan(nan.value)
     for bad, why in (("melt:left_hip", "unknown kind"), ("error:knee=1", "'knee' is not one of"),
                      ("error:left_hip", "needs =VALUE"), ("silent:left_hip=3", "takes no value"),
                      ("bus-off:can9=1", "'can9' is not one of"), ("hot:left_hip=x", "not a number"),
-                     ("silent:left_hip@-1", ">= 0"), ("sensors-silent:can2", "takes no target")):
+                     ("silent:left_hip@-1", ">= 0"), ("sensors-silent:can2", "takes no target"),
+                     ("reads:left_hip=nan", "never NaN"), ("reads:left_leg=1@nan", "time must be finite")):
         with pytest.raises(ValueError, match=why):
             parse_faults(bad, CONFIG)
 
@@ -234,6 +243,8 @@ def test_a_preflight_refusal_arms_nothing(repo_root, tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize(("extra", "cause"), [
     (("--emulate-fault", "error:right_hip=0x20@1.5"), "fault: right_hip: motor error code 0x20"),
+    (("--emulate-fault", "reads:left_leg=nan@1.5"),  # a sensor fault: the ODrive's estimate NaN
+     "fault: left_leg: motor 3 on can0 sent an unreadable value (pos_estimate: non-finite estimate (nan, "),
     (("--floor-friction", "0.2"), "fall: t = "),  # the feet slide apart at once: a fall, no fault first
 ])
 def test_a_fault_or_a_fall_aborts_damped_and_disabled(repo_root, tmp_path, extra, cause):

@@ -393,7 +393,7 @@ class CanReplay(_Bridge):
         return JointSample(sec, nanosec, s.position, s.velocity, s.effort)
 
     def apply_command(self, cmd: JointCommand) -> None:
-        self.core.command(cmd.position, cmd.velocity, cmd.effort)
+        self.core.command(cmd.position, cmd.velocity, cmd.effort, cmd.source)
 
     def run_cycle(self, upto_ns: float | None) -> None:
         self.apply_held(upto_ns)

@@ -258,7 +258,7 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
         try:
             cmd = joint_command_from_cdr(data, JOINT_COMMANDS)
         except CodecError as err:
-            self.reject(JOINT_COMMANDS, err)
+            self.reject(JOINT_COMMANDS, err, source)
             return
         stamp = cmd.stamp_ns
         if not self.gate.receive(cmd.source, stamp):  # counts for the lockstep wait, also after a fall
@@ -305,7 +305,7 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
             try:
                 self.apply_command(cmd)
             except self.COMMAND_ERROR as err:
-                self.reject(JOINT_COMMANDS, err)
+                self.reject(JOINT_COMMANDS, err, cmd.source)
                 continue
             self.applied += 1
 

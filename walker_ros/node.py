@@ -84,6 +84,7 @@ class WalkerNode(Node):
         self._on_config: list[Callable[[NodeConfig], None]] = []
         self.add_on_set_parameters_callback(self._validate)
         self.rejected: Counter[str] = Counter()
+        self.last_rejection: dict[str, str] = {}  # topic -> why its latest rejected message was
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
         # once a second of wall time, also when sim time stands still or crawls: it is the node's heartbeat
         # (walker_ros.liveness)
@@ -203,10 +204,14 @@ class WalkerNode(Node):
 
         return act
 
-    def reject(self, topic: str, err: Exception) -> None:
-        """Count and log (throttled) a message that is not acted on."""
+    def reject(self, topic: str, err: Exception, source: str = "") -> None:
+        """Count and log (throttled) a message that is not acted on (from node ``source``, if known); the
+        latest reason per topic goes on ``/diagnostics``."""
         self.rejected[topic] += 1
-        self.get_logger().warning(f"rejected input on {topic}: {err}", throttle_duration_sec=1.0)
+        why = f"from {source}: {err}" if source else str(err)
+        self.last_rejection[topic] = why
+        self.get_logger().warning(f"rejected input on {topic} {why}" if source else
+                                  f"rejected input on {topic}: {why}", throttle_duration_sec=1.0)
 
     def diagnostic_values(self) -> dict[str, str]:
         """Extra key/values for this node's diagnostic status (override)."""
@@ -238,6 +243,7 @@ class WalkerNode(Node):
         status = DiagnosticStatus(name=self.get_fully_qualified_name(), hardware_id=self.HARDWARE_ID)
         status.level, status.message = self.diagnostic_summary()
         values = {f"rejected {topic}": str(n) for topic, n in sorted(self.rejected.items())}
+        values.update((f"last rejected {topic}", why) for topic, why in sorted(self.last_rejection.items()))
         values.update(self.diagnostic_values())
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         return status

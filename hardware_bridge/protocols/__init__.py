@@ -15,7 +15,7 @@ Example::
     frames = drv.enable(1, "position") + drv.command(1, sp, "position")
 """
 
-from .base import Driver, Feedback, Frame, FrameError, Setpoint
+from .base import Driver, Feedback, Frame, FrameError, Setpoint, UnreadableValue
 from .mit import MIT_MODELS, MitDriver, MitLimits
 from .odrive import OdriveDriver, OdriveLimits
 from .sensors import SensorBoard, SensorReading
@@ -32,5 +32,6 @@ __all__ = [
     "OdriveLimits",
     "SensorBoard",
     "SensorReading",
+    "UnreadableValue",
     "Setpoint",
 ]

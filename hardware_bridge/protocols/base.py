@@ -91,6 +91,17 @@ class FrameError(ValueError):
         super().__init__(f"{who}: {what} (frame {frame})")
 
 
+class UnreadableValue(FrameError):
+    """A well-formed reply whose value is not a number (an ODrive's NaN or inf estimate): the motor's sensor
+    has failed, not the bus. Refused as every FrameError is (no reading is ever non-finite), and the bridge
+    faults on it at once, naming the joint (hardware_bridge.core.BridgeCore.problems). ``reading``: the
+    Feedback field it would have filled (``position_rad``, ``torque_nm``)."""
+
+    def __init__(self, protocol: str, frame: Frame, reason: str, *, motor_id: int, field: str, reading: str):
+        super().__init__(protocol, frame, reason, motor_id=motor_id, field=field)
+        self.reading = reading
+
+
 @dataclass(frozen=True, slots=True)
 class Setpoint:
     """One joint command on the motor side of the transmission (SI units).

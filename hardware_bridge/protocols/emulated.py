@@ -67,7 +67,9 @@ class MitMotorModel:
 
     Injectable faults and readings: ``error_code`` (reported in 8-byte replies; nonzero also makes the
     motor limp), ``temperature_c``, ``bus_voltage_v`` (7-byte replies), ``drop_replies`` (probability that
-    a reply is lost; needs ``random``).
+    a reply is lost; needs ``random``), ``encoder_fault`` (what the replies report instead of the
+    measurement: ``{"position": rad, "velocity": rad/s}``, either; clamped to the frame's range, as every
+    reply value is; the motor's own loop still acts on the measurement).
     """
 
     def __init__(
@@ -103,6 +105,7 @@ class MitMotorModel:
         self.zero_offset_rad = 0.0
         self._position_rad = 0.0  # plant (encoder) position, before the zero offset
         self._velocity_rad_s = 0.0
+        self.encoder_fault: dict[str, float] = {}
 
     @property
     def position_rad(self) -> float:
@@ -155,10 +158,11 @@ class MitMotorModel:
             self.last_command_s = now_s
 
     def _reply(self, now_s: float) -> Frame:
+        reads = self.encoder_fault
         data = self.codec.pack_reply(
             self.motor_id,
-            self.position_rad,
-            self._velocity_rad_s,
+            reads.get("position", self.position_rad),
+            reads.get("velocity", self._velocity_rad_s),
             self.torque(now_s),
             length=self.reply_len,
             bus_voltage_v=self.bus_voltage_v,
@@ -252,6 +256,9 @@ class OdriveAxisModel:
         self._pos_turns = 0.0
         self._vel_turn_s = 0.0
         self._torque_nm = 0.0
+        #: what Get_Encoder_Estimates reports instead of the measurement (``{"position": rad, "velocity":
+        #: rad/s}``, either; NaN and inf go as float32 does): a sensor fault
+        self.encoder_fault: dict[str, float] = {}
         self._msgs = odrive._BY_NAME[firmware]
         self._handlers = {
             "Estop": self._estop,
@@ -336,7 +343,7 @@ class OdriveAxisModel:
             "Heartbeat": (self.axis_error, self.axis_state, self.procedure_result, self.trajectory_done & 1),
             "Get_Version": (2, 4, 4, 58, 0, 6, 10, 0),
             "Get_Error": (self.axis_error, self.axis_error),
-            "Get_Encoder_Estimates": (pos, self._vel_turn_s),
+            "Get_Encoder_Estimates": self._estimates(pos),
             "Get_Iq": (iq, iq),
             "Get_Temperature": (self.fet_temperature_c, self.motor_temperature_c),
             "Get_Bus_Voltage_Current": (self.bus_voltage_v, self.bus_current_a),
@@ -351,6 +358,12 @@ class OdriveAxisModel:
             "Get_Encoder_Error": (self.encoder_error,),
         }
         return values.get(name, (0,))  # Get_Sensorless/Controller_Error (0.5): no fault
+
+    def _estimates(self, pos_turns: float) -> tuple[float, float]:
+        """Get_Encoder_Estimates' (position, velocity) in turns: the measurement, or the encoder fault's."""
+        fault, turn = self.encoder_fault, odrive.TURN_RAD
+        return (fault["position"] / turn if "position" in fault else pos_turns,
+                fault["velocity"] / turn if "velocity" in fault else self._vel_turn_s)
 
     def _estop(self, v: Mapping) -> None:
         self._cancel(3)  # DISARMED

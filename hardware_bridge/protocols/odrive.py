@@ -36,7 +36,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from importlib import resources
 
-from .base import Feedback, Frame, FrameError, Setpoint, check_finite, check_mode, clamp
+from .base import Feedback, Frame, FrameError, Setpoint, UnreadableValue, check_finite, check_mode, clamp
 
 TURN_RAD = 2.0 * math.pi
 NODE_ID_MAX = 0x3F
@@ -434,8 +434,8 @@ class OdriveDriver:
       set on entry); ``poll`` = RTR Get_Encoder_Estimates.
     * ``decode``: Get_Encoder_Estimates, Heartbeat, Get_Error (0.6) / Get_*_Error (0.5), Get_Iq,
       Get_Temperature (0.6), Get_Bus_Voltage_Current, Get_Torques (0.6) and the other axis messages;
-      a command, an RTR, an unknown id, a wrong DLC, an unknown axis state, a non-finite estimate or (with
-      ``node_ids``) another node raise ``FrameError``.
+      a command, an RTR, an unknown id, a wrong DLC, an unknown axis state or (with ``node_ids``) another
+      node raise ``FrameError``; a non-finite estimate or torque, its ``UnreadableValue`` (a sensor fault).
     """
 
     def __init__(
@@ -595,12 +595,13 @@ class OdriveDriver:
     def _encoder_estimates(self, frame: Frame, node_id: int, v: dict) -> Feedback:
         pos, vel = v["pos_estimate"], v["vel_estimate"]
         if not (math.isfinite(pos) and math.isfinite(vel)):
-            raise FrameError(
+            raise UnreadableValue(
                 self.name,
                 frame,
                 f"non-finite estimate ({pos}, {vel})",
                 motor_id=node_id,
                 field="pos_estimate",
+                reading="position_rad",
             )
         return Feedback(motor_id=node_id, position_rad=pos * TURN_RAD, velocity_rad_s=vel * TURN_RAD)
 
@@ -626,7 +627,8 @@ class OdriveDriver:
     def _torques(self, frame: Frame, node_id: int, v: dict) -> Feedback:
         torque = v["torque_estimate"]
         if not math.isfinite(torque):
-            raise FrameError(
-                self.name, frame, f"non-finite torque {torque}", motor_id=node_id, field="torque_estimate"
+            raise UnreadableValue(
+                self.name, frame, f"non-finite torque {torque}", motor_id=node_id, field="torque_estimate",
+                reading="torque_nm",
             )
         return Feedback(motor_id=node_id, torque_nm=torque)
