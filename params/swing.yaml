@@ -9,4 +9,4 @@
     ss_assist_torque_nm: 8.0      # E18: a push backward before midstance is answered by the stance hip
     ss_floor_fraction: 0.5        # ... when the pendulum would reach midstance below half the target speed
     ss_assist_band_j: 0.1         # full torque this far below that floor
-    liftoff_blend_s: 0.0          # E19, off: with 0.01 the emulated CAN robot faults at the start (legs too fast); 0.01 gave bench/RESULTS.md's E19 figures
+    liftoff_blend_s: 0.01         # E19: the swing leg's length target blends from the measured length at lift-off

@@ -115,7 +115,6 @@ def test_metering_at_the_control_rate_misses_the_legs_fast_servo_mode():
     the hips' work within 2 %, the legs' 1-15 % low and their peak force well below (the touchdown spike
     and the carriage mode are faster than 1 ms; ~4 % and half with E19's blend, ~15 % without)."""
     robot, gait, swing, contact = _walking()
-    swing = dataclasses.replace(swing, liftoff_blend_s=0.01)  # with E19's blend (off in params/swing.yaml)
     fine, coarse = EnergyMeter(HIPS + LEGS), EnergyMeter(HIPS + LEGS)
 
     def on_tick(tick, sim):
@@ -204,7 +203,7 @@ def test_the_liftoff_blend_starts_the_swing_leg_where_it_is(tmp_path):
     from gait.phase import LIFT_OFF
 
     robot, gait, swing, contact = _walking()
-    swing = dataclasses.replace(swing, liftoff_blend_s=0.01)  # off in params/swing.yaml for now (errata E19)
+    assert swing.liftoff_blend_s > 0  # shipped on (params/swing.yaml)
 
     def run(params):
         steps, gaps, work = [], [], [0.0]

@@ -12,8 +12,8 @@ the rear leg in double support and zero input in single support, or hip torque a
 Each trial is a batch trial (trials.batch, the nodes' code without ROS). The meter reads the simulator's
 joints (the truth) at every physics step (0.5 ms), not every control period: the leg servo's carriage mode
 (~1350 rad/s) and the touchdown force spikes are faster than 1 ms, and metered at 1 kHz -- as a bag's
-``/joint_states`` are -- the legs' work comes out ~15 % low with the shipped params (~4 % with E19's
-lift-off blend, and their peak force about half; the hips' work within 1 %; tests/test_energetics.py).
+``/joint_states`` are -- the legs' work comes out ~4 % low and their peak force about half (the hips'
+work within 1 %; tests/test_energetics.py).
 The figures cover whole steps: from the touchdown of step ``skip`` to the last touchdown.
 """
 

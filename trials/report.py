@@ -279,9 +279,8 @@ def energetics(rec: dict, steps, robot: RobotParams, missing_s=(), skip: int | N
     decoded series of :func:`summarize`): over whole steps, from the touchdown of step ``skip`` (default
     STEADY_SKIP, the first in the means) to the last touchdown; ``{}`` when the bag has no efforts or too
     few steps. ``steps``: objects with ``t`` and ``index`` (gait.steps.Step). At the bag's 1 kHz the
-    legs' work reads ~15 % below a meter at the physics step with the shipped params (~4 % with E19's
-    lift-off blend, and their peak force about half: the touchdown's spike and the leg servo's carriage
-    mode are faster than 1 ms;
+    legs' work reads ~4 % below a meter at the physics step, and their peak force about half (the
+    touchdown's spike and the leg servo's carriage mode are faster than 1 ms;
     ``walker compare`` meters every physics step).
     ``samples_missing``: samples lost inside the window (the meter bridges them: the figures are then
     estimates across the gap). ``motors``: gait.energetics.Motor by joint (default params/motors.yaml's)."""
@@ -524,7 +523,7 @@ def _markdown(s: dict) -> str:
                   f"/ m g d), {num(e['cot_electrical'])} electrical (with params/motors.yaml's copper "
                   f"losses); peak hip torque {num(hip, '{:.1f}')} N*m, peak leg force "
                   f"{num(leg, '{:.0f}')} N; "
-                  "metered from the bag's /joint_states (at 1 kHz the legs' work reads 4-15 % low: "
+                  "metered from the bag's /joint_states (at 1 kHz the legs' work reads ~4 % low: "
                   "`walker compare` meters every physics step)"
                   + (f"; {e['samples_missing']} samples missing in the window"
                      if e["samples_missing"] else "")]
