@@ -122,6 +122,30 @@ def outside_limits(emulator, joints) -> list[str]:
     return out
 
 
+REARM_PERIODS = 100  # a re-arm counts once the commands have been taken this many periods after it
+
+
+def rearm(core, until, periods: int = REARM_PERIODS, timeout_s: float = 60.0) -> tuple[bool, str]:
+    """Damping over, a fault cleared, armed; then whether commands were taken ``periods`` periods after the
+    arm with the robot still armed or active (the watchdog would have damped it had a source gone quiet),
+    and the arm's answer with the state it ended in. ``until(cond, timeout_s)`` turns the bridge's loop.
+    The robot re-armed has fallen while damped: it is not in its harness, and it may fault again after."""
+    from hardware_bridge.safety import State
+
+    walking = (State.ARMED, State.ACTIVE)
+    until(lambda: not core.safety.energized, 30.0)
+    if core.state is State.FAULT:
+        core.safety.clear()
+    ok, why = core.arm()
+    if not ok:
+        return False, why
+    armed_at = core.safety.ticks
+    until(lambda: (core.safety.last_command_tick or 0) > armed_at + periods or core.state not in walking,
+          timeout_s)
+    taken = core.state in walking and (core.safety.last_command_tick or 0) > armed_at + periods
+    return taken, f"{why}; {periods} periods later {core.state.name} {core.safety.reason}".strip()
+
+
 def _start(name: str, domain: int, log, faulty: tuple[str, float] | None = None) -> subprocess.Popen:
     """Controller ``name``; ``faulty``: (KIND, AT_S), as bench/faulty_source.py, sending bad values."""
     from trials.graph import node_command
@@ -260,8 +284,6 @@ def _rejoin(spin, bridge, procs, target: str, domain: int, log) -> dict:
     """Start ``target`` again; how long until the bridge admits its commands, and whether the robot re-arms.
     Only the command publishers' admission is observable at the bridge; for the others, the bridge
     hearing their heartbeat again is the rejoin."""
-    from hardware_bridge.safety import State
-
     core = bridge.core
     if core.safety.energized:  # damping still running: let it end (robot time)
         spin.until(lambda: not core.safety.energized, 300.0, bridge)
@@ -277,16 +299,8 @@ def _rejoin(spin, bridge, procs, target: str, domain: int, log) -> dict:
     # who publishes the commands as the bridge sees it (a dead predecessor's endpoint waits for its lease)
     publishers = [f"{i.node_name} {bytes(i.endpoint_gid).hex()[:24]}"
                   for i in bridge.get_publishers_info_by_topic(JOINT_COMMANDS)]
-    if core.state is State.FAULT:
-        core.safety.clear()
-    ok, why = core.arm()
-    applied = core.safety.last_command_tick
-    latest = dict(bridge.gate.latest)
-    fresh = lambda: all(bridge.gate.latest.get(s, -1) > latest.get(s, -1) for s in bridge.gate.sources)  # noqa: E731
-    rearmed = ok and rejoined and spin.until(
-        lambda: fresh() and core.safety.last_command_tick > applied + 100, 60.0, bridge) \
-        and core.state is State.ACTIVE
-    return {"rejoin_s": rejoin_s, "rearmed": bool(rearmed), "rearm_message": why,
+    rearmed, why = rearm(core, lambda cond, timeout_s: spin.until(cond, timeout_s, bridge))
+    return {"rejoin_s": rejoin_s, "rearmed": rejoined and rearmed, "rearm_message": why,
             "refused_after_restart": dict(bridge.refused), "command_publishers_at_rejoin": publishers,
             "intruders_at_rejoin": list(bridge.intruders)}
 

@@ -72,7 +72,6 @@ PERIOD_S = 0.002  # the robot-side checks' bus cycle: the hardware bridge's defa
 LOCKSTEP_TIMEOUT_S = 0.25
 CUT_S = 1.0  # wall: the link is down this long
 WALK_BEFORE_S = 1.0  # the robot's time walked before a fault
-REARM_PERIODS = 100  # a re-arm counts once the commands have been taken this many periods after it
 #: the step figures of a trial that must be equal across the link and on loopback (lockstep)
 STEP_FIGURES = ("index", "t", "midstance_speed", "step_length", "period")
 
@@ -257,11 +256,10 @@ def robot_side(checks: list[str], ws_wrap: list[str], dev: str, log_dir: Path) -
     LOCKSTEP_TIMEOUT_S), the composed controllers on the workstation (``ws_wrap``); armed, walking, then
     each of ``checks``."""
     import rclpy
-    from fault_matrix import Spinner  # this folder's: a private context, and a wait turning the bridge
+    from fault_matrix import Spinner, rearm  # this folder's: a private context, a wait turning the bridge
     from rclpy.parameter import Parameter
 
     from hardware_bridge.bridge_node import HardwareBridge
-    from hardware_bridge.safety import State
     from walker_ros.processes import ProcessGroup, python_env
 
     spin = Spinner(int(os.environ.get("ROS_DOMAIN_ID", "0")))
@@ -286,20 +284,7 @@ def robot_side(checks: list[str], ws_wrap: list[str], dev: str, log_dir: Path) -
     logs = contextlib.ExitStack()
 
     def arm_and_walk() -> tuple[bool, str]:
-        """Damping over, a fault cleared, armed; the commands of every source taken for REARM_PERIODS
-        periods after it, armed or active (the robot it re-arms has fallen while damped: it is not in its
-        harness; the state after is in the message)."""
-        until(lambda: not core.safety.energized, 30.0)
-        if core.state is State.FAULT:
-            core.safety.clear()
-        ok, why = core.arm()
-        if not ok:
-            return False, why
-        armed_at = core.safety.ticks
-        taken = until(lambda: (core.safety.last_command_tick or 0) > armed_at + REARM_PERIODS
-                      or core.state not in (State.ARMED, State.ACTIVE), 60.0)
-        taken = taken and core.state in (State.ARMED, State.ACTIVE)
-        return taken, f"{why}; {REARM_PERIODS} periods later {core.state.name} {core.safety.reason}".strip()
+        return rearm(core, until)
 
     out: dict = {}
     try:

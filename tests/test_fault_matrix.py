@@ -24,7 +24,10 @@ def test_a_killed_command_source_is_damped_named_and_rejoins_and_the_robot_rearm
     row = _matrix(repo_root, tmp_path, "kill", "kick_controller", 28)
     assert row["damped_after_periods"] <= 2, row  # the watchdog's 2 periods (can.yaml)
     assert "watchdog" in row["reasons"][0] and row["named"], row
-    assert row["disabled_at_end"] and row["others_alive"] and row["clamped"] == 0, row
+    # clamps happen in normal walking too (a leg's position moves at most velocity_max: the handover of a
+    # leg between the two sources, docs/hardware.md); what must never happen is a motor holding a command
+    # beyond its limits
+    assert row["disabled_at_end"] and row["others_alive"] and not row["commands_beyond_limits_at_motors"], row
     # re-armed: arm accepted once the restarted controller is admitted (the fallen robot may fault again)
     why = {k: row.get(k) for k in ("rejoin_s", "rearm_message", "refused_after_restart", "silent_controllers",
                                    "command_publishers_at_rejoin", "intruders_at_rejoin")}
