@@ -239,6 +239,10 @@ class BridgeCore:
         #: estimate: protocols.UnreadableValue), until that value reads again; a fault at once (problems),
         #: where a malformed frame is only counted
         self.unreadable: dict[str, tuple[str, str]] = {}
+        #: joint -> the latest state change (SafetyMachine's once: enter_damping, disable, ...) sent while
+        #: its bus was off: an ODrive enters damping by one-off frames, and would hold its last position
+        #: through the damping without them; sent again once the bus is back (_frames)
+        self._owed_once: dict[str, str] = {}
         self.late_cycles = 0
         self.cycles = 0
         self.errors: dict[str, int] = {}  # joint -> last nonzero error code
@@ -284,15 +288,14 @@ class BridgeCore:
     # -- the period ------------------------------------------------------------------------------------
     def _frames(self, plan: CyclePlan) -> dict[str, list[Frame]]:
         out: dict[str, list[Frame]] = {b: [] for b in self.config.buses}
+        down = {b for b, st in self.buses.stats.items() if st.down_since is not None}
+        for name in [n for n in self._owed_once if self.config.joints[n].bus not in down]:
+            out[self.config.joints[name].bus].extend(self._once_frames(name, self._owed_once.pop(name)))
         for name, what in plan.once:
-            j, d = self.config.joints[name], self.drivers[name]
-            if what == "enable":
-                frames = d.enable(j.motor_id, j.mode)
-            elif what == "enter_damping":
-                frames = d.enter_damping(j.motor_id, self._motor_kd(name, j.damping_kd))
-            else:  # disable, estop, clear_errors
-                frames = getattr(d, what)(j.motor_id)
-            out[j.bus].extend(frames)
+            bus = self.config.joints[name].bus
+            out[bus].extend(self._once_frames(name, what))
+            if bus in down:  # lost: again once the bus is back (the latest of a joint's is its state)
+                self._owed_once[name] = what
         for name, action in plan.actions.items():
             j = self.config.joints[name]
             out[j.bus].extend(self._action_frames(name, j, action))
@@ -302,6 +305,16 @@ class BridgeCore:
         if self.board is not None:
             out[self.config.sensors.bus].append(self.board.sync())
         return out
+
+    def _once_frames(self, name: str, what: str) -> list[Frame]:
+        """The frames of a state change (SafetyMachine's ``once``): enable, enter_damping, disable, estop,
+        clear_errors."""
+        j, d = self.config.joints[name], self.drivers[name]
+        if what == "enable":
+            return d.enable(j.motor_id, j.mode)
+        if what == "enter_damping":
+            return d.enter_damping(j.motor_id, self._motor_kd(name, j.damping_kd))
+        return getattr(d, what)(j.motor_id)
 
     def _slope(self, name: str) -> float:
         j = self.config.joints[name]

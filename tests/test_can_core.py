@@ -373,6 +373,27 @@ def test_bus_off_faults_naming_the_bus_then_recovers(rig):
     assert r.core.state is State.ACTIVE and all(r.energized(j) for j in JOINTS)
 
 
+def test_a_damping_entry_lost_to_a_bus_off_is_sent_again_once_the_bus_is_back(rig):
+    """An ODrive enters damping by two one-off frames (its velocity gain, then velocity control); each
+    period after only asks it for velocity 0, which an axis still in position control ignores. A bus-off
+    that loses those frames left that leg holding its last position stiffly through the whole damping
+    (found by bench/fault_matrix_can.py: right_leg never damped). They go out again when the bus is back."""
+    r = rig(damping_s=2.0)
+    r.run(3)
+    r.arm()
+    r.run(3)
+    bus = r.config.joints["left_leg"].bus
+    stats = r.core.buses.stats[bus]
+    r.emulator.bus_off(bus, 0.05)
+    assert r.run_until(lambda: r.core.state is State.FAULT, 100, timeout=SHORT_S)
+    assert r.run_until(lambda: stats.down_since is None and r.fresh(), 300, timeout=SHORT_S)
+    r.run(3)
+    assert r.core.safety.energized  # still damping (2 s)
+    out = r.model("left_leg").output()
+    assert out.mode == "velocity" and out.velocity_rad_s == 0.0, out
+    assert "left_leg" in r.emulator.damping_cycle
+
+
 def test_dropped_replies_are_late_then_stale_and_named(rig):
     r = rig()
     r.run(3)
