@@ -4,7 +4,9 @@ The five controller nodes with ``params/robot.yaml``, ``gait.yaml`` and ``swing.
 starts), and a bridge: ``robot:=sim`` (default) the MuJoCo sim bridge with ``params/sim.yaml`` on sim time,
 ``robot:=can`` the CAN hardware bridge with ``can_config`` (default ``params/can.yaml``) on wall time.
 ``params_dir:=DIR`` points at other parameter files; ``target_speed:=0.35`` sets the planner's target;
-``viz:=true`` adds the ``viz`` node (``/walker/markers`` for RViz or Foxglove).
+``viz:=true`` adds the ``viz`` node (``/walker/markers`` for RViz or Foxglove); ``teleop:=true`` the
+``teleop`` node (``/joy`` -> the walk's commands behind a deadman: start the joystick driver beside it,
+``ros2 run joy game_controller_node``).
 
 Without a full install (``launch`` and ``launch_ros`` are not on PyPI) ``walker graph`` plus
 ``ros2 run intermittent_walker sim_bridge`` (or ``hardware_bridge``) start the same processes.
@@ -49,6 +51,9 @@ def _nodes(context):
     if LaunchConfiguration("viz").perform(context).lower() in ("1", "true", "yes"):
         nodes.append(Node(package=PACKAGE, executable="viz", name="viz", output="screen",
                           parameters=[os.path.join(params_dir, "robot.yaml"), {"use_sim_time": sim_time}]))
+    if LaunchConfiguration("teleop").perform(context).lower() in ("1", "true", "yes"):
+        nodes.append(Node(package=PACKAGE, executable="teleop", name="teleop", output="screen",
+                          parameters=[os.path.join(params_dir, "robot.yaml")]))  # the joystick's steady time
     return nodes
 
 
@@ -64,5 +69,8 @@ def generate_launch_description():
                               "(default: gait.yaml's)"),
         DeclareLaunchArgument("viz", default_value="false", description="true: also draw /walker/markers "
                               "(the viz node)"),
+        DeclareLaunchArgument("teleop", default_value="false", description="true: also the teleop node "
+                              "(/joy -> /cmd_vel, step length, start, stop, e-stop behind a deadman; run the "
+                              "joy package's game_controller_node beside it)"),
         OpaqueFunction(function=_nodes),
     ])

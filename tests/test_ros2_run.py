@@ -259,12 +259,12 @@ def test_the_launch_file_starts_executables_that_exist(repo_root, monkeypatch):
     spec.loader.exec_module(module)
     from msgs_py.topics import CONTROLLERS
 
-    for robot, bridge, viz in (("sim", "sim_bridge", "false"), ("can", "hardware_bridge", "false"),
-                               ("sim", "sim_bridge", "true")):
+    for robot, bridge, extra in (("sim", "sim_bridge", ()), ("can", "hardware_bridge", ()),
+                                 ("sim", "sim_bridge", ("viz",)), ("can", "hardware_bridge", ("teleop",))):
         args.update(robot=robot, params_dir=os.path.join(share, "params"), target_speed="", can_config="",
-                    viz=viz)
+                    viz=str("viz" in extra).lower(), teleop=str("teleop" in extra).lower())
         nodes = [n.kwargs for n in module._nodes(None)]
-        assert [n["executable"] for n in nodes] == [*CONTROLLERS, bridge, *(["viz"] if viz == "true" else [])]
+        assert [n["executable"] for n in nodes] == [*CONTROLLERS, bridge, *extra]
         for node in nodes:
             assert node["package"] == "intermittent_walker" and os.access(_executable(node["executable"]),
                                                                           os.X_OK), node
