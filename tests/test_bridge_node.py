@@ -191,6 +191,22 @@ def test_timeout_steps_with_the_held_commands_and_counts(harness):
     assert h.samples[max(h.samples)].effort["left_hip"] == pytest.approx(last)
 
 
+def test_a_composed_bridge_does_not_watch_the_heartbeats_of_its_own_process(harness):
+    """Controllers composed with the bridge live as long as it does; their /diagnostics are not watched
+    (they queue behind the observers' acknowledgements, and on a loaded machine read as silent)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    from walker_ros.intra import IntraProcess
+
+    h = harness(start_push_n=0.0)
+    bus = IntraProcess()
+    bus.announce("/walker/phase", "phase_detector")
+    h.bridge.intra_process = bus
+    h.bridge._on_diagnostics(DiagnosticArray(status=[DiagnosticStatus(name="/phase_detector"),
+                                                     DiagnosticStatus(name="/kick_controller")]))
+    assert set(h.bridge.liveness.last) == {"/kick_controller"}  # another process's: watched
+
+
 def test_malformed_commands_are_rejected_counted_and_not_applied(harness):
     h = harness(lockstep_timeout_s=60.0, start_push_n=0.0)
     h.start()

@@ -269,8 +269,15 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
         self.hold(cmd)
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        """The controllers' heartbeats -- but not those of the controllers composed in this process with a
+        composed bridge: they are alive while it is. Their once-a-second status is a timer event on the
+        executor that the running bridge turns one event at a time every SPIN_EVERY_S, behind everything
+        else that came; on a loaded machine (`make trial` beside a bench, load ~6) they came 2.6-3.5 s apart:
+        false "silent" alarms."""
+        local = self.intra_process.nodes() if self.intra_process is not None else frozenset()
         for status in msg.status:
-            self.liveness.heard(status.name)
+            if status.name.rsplit("/", 1)[-1] not in local:
+                self.liveness.heard(status.name)
 
     def _check_liveness(self) -> None:
         new, back = self.liveness.check()

@@ -69,6 +69,10 @@ class IntraProcess:
         take it from here (:meth:`publishes`), not over DDS."""
         self._publishers.setdefault(topic, set()).add(node)
 
+    def nodes(self) -> frozenset[str]:
+        """The nodes of this process that publish on the bus (their names, as announced)."""
+        return frozenset().union(*self._publishers.values())
+
     def publishes(self, topic: str) -> bool:
         """Whether a node of this process publishes ``topic`` on the bus."""
         return topic in self._publishers
