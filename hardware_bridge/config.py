@@ -317,6 +317,10 @@ class SafetyConfig:
                                "speed above 1.5 x velocity_max, is a fault", lo=0.0)
     temperature_max_c: float = spec(80.0, "degC", "a motor hotter than this is a fault", lo=0.0, hi=200.0)
     require_sensors: bool = spec(True, "", "a sensor board that stops answering is a fault")
+    command_margin: float = spec(0.25, "", "a command beyond a joint's limit by more than this fraction "
+                                 "of the limit's range (position: max - min; velocity, effort: 2 x the max) "
+                                 "is refused as a controller gone wrong, and the watchdog then damps; within "
+                                 "it, it is clamped", lo=0.0)
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,9 @@ Modelled on ros2_control's hardware-component lifecycle::
 - ARMED: the motors are enabled; over ``arm_ramp_s`` each command is blended in from the position measured at
   arm (efforts from zero); before a joint's first command it holds that position (``hold_kp``).
 - ACTIVE: commands pass, clamped to the joint's limits (each clamp counted); a position-mode joint's position
-  sent moves at most ``velocity_max`` per second (a jump is sent as a move at that speed; counted too).
+  sent moves at most ``velocity_max`` per second (a jump is sent as a move at that speed; counted too). A
+  command beyond a limit by more than ``command_margin`` of its range is refused (CommandError): a controller
+  gone wrong, whose commands then stop, so the watchdog damps.
 - Watchdog: once a joint has been commanded, ``watchdog_periods`` periods in a row without a new command for
   it put every joint into DAMPING (kd-only), then, after ``damping_s``, disabled (INACTIVE; re-arm to go on).
 - Faults -- a motor silent for ``stale_reply_periods``, a motor error code, a measured position beyond a limit
@@ -67,6 +69,14 @@ class JointReading:
     age_periods: int = 10**9
     error_code: int = 0
     temperature_c: float | None = None
+
+
+def _limits(j: JointConfig, kind: str) -> tuple[float, float]:
+    """A joint's limits of a command ``kind``: position, velocity or effort."""
+    if kind == "position":
+        return j.position_min, j.position_max
+    top = j.velocity_max if kind == "velocity" else j.effort_max
+    return -top, top
 
 
 def not_finite(r: JointReading) -> str:
@@ -256,6 +266,12 @@ class SafetyMachine:
                     raise CommandError(f"{name}: {j.mode} joint, cannot take a {kind} command")
                 if not math.isfinite(value):
                     raise CommandError(f"{name}: {kind} command is {value}")
+                lo, hi = _limits(j, kind)
+                slack = self.cfg.command_margin * (hi - lo)
+                if not lo - slack <= value <= hi + slack:
+                    raise CommandError(f"{name}: {kind} command {value:g} is beyond its limits [{lo:g}, "
+                                       f"{hi:g}] by more than command_margin {self.cfg.command_margin:g} of "
+                                       "the range")
         if self.state not in ENERGIZED:
             self.ignored += 1
             return False

@@ -116,6 +116,7 @@ safety:
   limit_margin: 0.05          # rad or m beyond a position limit -> fault
   temperature_max_c: 80.0
   require_sensors: true
+  command_margin: 0.25        # a command beyond a limit by more than 25 % of its range is refused (else clamped)
 
 # What `walker trial --robot can` checks before it arms (hardware_bridge/preflight.py), besides the buses being
 # up at their bit rate, every motor and the sensor board answering and no motor reporting an error.

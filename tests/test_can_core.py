@@ -275,11 +275,11 @@ def test_commands_and_readings_go_through_the_transmission(rig, request):
     assert right.velocity_rad_s == pytest.approx(0.05 / slope["right_leg"], abs=TURN_STEP_RAD)
 
     # beyond the joint limits: clamped (and counted) before the transmission
-    command(1, effort={"left_hip": 100.0, "right_hip": -100.0}, position={"left_leg": 1.0, "right_leg": -1.0},
-            velocity={"right_leg": 0.0})
+    command(1, effort={"left_hip": 25.0, "right_hip": -25.0}, position={"left_leg": 0.09, "right_leg": -0.2},
+            velocity={"right_leg": 0.0})  # beyond, within safety.command_margin
     assert r.model("left_hip").command[4] == pytest.approx(18.0 * slope["left_hip"], abs=T_STEP)
     assert r.model("right_hip").command[4] == pytest.approx(-18.0 * slope["right_hip"], abs=T_STEP)
-    command(40, effort={"left_hip": 0.0, "right_hip": 0.0}, position={"left_leg": 1.0, "right_leg": -1.0},
+    command(40, effort={"left_hip": 0.0, "right_hip": 0.0}, position={"left_leg": 0.09, "right_leg": -0.2},
             velocity={"right_leg": 0.0})
     for j, limit in (("left_leg", 0.045), ("right_leg", -0.155)):
         assert r.model(j).output().position_rad == pytest.approx(to_motor[j](limit), abs=1e-5)

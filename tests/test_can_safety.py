@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 
 import pytest
 
@@ -146,26 +147,26 @@ def test_a_fault_damps_and_names_the_joint(reading, words):
 def test_commands_are_limit_checked():
     m = armed(arm_ramp_s=0.0)
     m.tick(FRESH)
-    m.command(effort={"left_hip": 100.0}, position={"left_leg": 5.0})
+    m.command(effort={"left_hip": 25.0}, position={"left_leg": 0.09})  # beyond, within command_margin
     for _ in range(100):  # the leg moves to its stop at velocity_max (the next test)
         plan = m.tick(FRESH)
-        m.command(effort={"left_hip": 100.0}, position={"left_leg": 5.0})
+        m.command(effort={"left_hip": 25.0}, position={"left_leg": 0.09})
     assert plan.actions["left_hip"].effort == CONFIG.joints["left_hip"].effort_max
     assert plan.actions["left_leg"].position == CONFIG.joints["left_leg"].position_max
     assert m.clamped["left_hip"] and m.clamped["left_leg"]
 
 
 def test_a_position_target_moves_at_most_velocity_max_per_period():
-    """A leg's position command beyond its stop is clamped to the stop; and a jump there -- a controller
-    gone wrong -- is sent as a move at velocity_max, not one period's step (which would be the drive's
-    whole speed: in fault_matrix's runs the emulated leg hit 20 m/s and faulted on its speed)."""
+    """A leg's position command beyond its stop (within command_margin) is clamped to the stop; and a jump
+    there is sent as a move at velocity_max, not one period's step (which would be the drive's whole speed:
+    in fault_matrix's runs the emulated leg hit 20 m/s and faulted on its speed)."""
     m = armed(arm_ramp_s=0.0)
     m.tick(FRESH)  # held at 0.0 (the reading at arm)
     leg = CONFIG.joints["left_leg"]
     step = leg.velocity_max * PERIOD_S
     sent = []
     for _ in range(40):
-        m.command(position={"left_leg": 1000.0, "right_leg": 0.0}, source="kick_controller")
+        m.command(position={"left_leg": 0.09, "right_leg": 0.0}, source="kick_controller")
         sent.append(m.tick(FRESH).actions["left_leg"].position)
     assert sent[0] == pytest.approx(step)
     assert all(b - a <= step + 1e-12 for a, b in zip([0.0, *sent], sent, strict=False))
@@ -173,6 +174,23 @@ def test_a_position_target_moves_at_most_velocity_max_per_period():
     assert m.clamped["left_leg"] >= 40 and not m.clamped["right_leg"]
     assert m.clamped_from == {"kick_controller": m.clamped["left_leg"]}  # who sent them
     assert m.state is State.ACTIVE
+
+
+def test_a_command_far_beyond_a_limit_is_refused_naming_the_joint_and_the_limit():
+    """Beyond a limit by more than command_margin (25 %) of its range: a controller gone wrong (in
+    fault_matrix's runs a source sending 1000 was clamped, and the robot flailed into a stop 0.2-2.7 s
+    later); refused, so its commands stop and the watchdog damps. Within the margin: clamped."""
+    m = armed(arm_ramp_s=0.0)
+    m.tick(FRESH)
+    for kw, words in (({"effort": {"left_hip": 1000.0}}, "left_hip: effort command 1000 is beyond its limits "
+                                                          "[-18, 18]"),
+                      ({"position": {"left_leg": -0.21}}, "left_leg: position command -0.21"),
+                      ({"velocity": {"right_leg": 3.8}}, "right_leg: velocity command 3.8")):
+        with pytest.raises(CommandError, match=re.escape(words)):
+            m.command(**kw)
+    assert m.command(effort={"left_hip": 26.0}, position={"left_leg": -0.2})  # 1.44 x, 45 mm beyond: clamped
+    plan = m.tick(FRESH)
+    assert plan.actions["left_hip"].effort == CONFIG.joints["left_hip"].effort_max and m.clamped["left_hip"]
 
 
 def test_a_command_the_joint_cannot_take_is_refused_by_name():
