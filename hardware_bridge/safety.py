@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 
 from .config import JointConfig, SafetyConfig
 
-__all__ = ["Action", "CommandError", "CyclePlan", "JointReading", "SafetyMachine", "State", "not_finite"]
+__all__ = ["Action", "CommandError", "CyclePlan", "JointReading", "SafetyMachine", "State"]
 
 
 class State(enum.Enum):
@@ -79,7 +79,7 @@ def _limits(j: JointConfig, kind: str) -> tuple[float, float]:
     return -top, top
 
 
-def not_finite(r: JointReading) -> str:
+def _not_finite(r: JointReading) -> str:
     """``"velocity reads nan: not a finite number"`` for each value of ``r`` that is not a number, ``""``
     if none: a sensor fault (an ODrive's float32 estimates can carry NaN and inf). Checked before any
     range: a NaN compares false with every limit, and would pass them all."""
@@ -178,7 +178,7 @@ class SafetyMachine:
                 continue
             if r.error_code:
                 out.append(f"{name}: motor error code {r.error_code:#x}")
-            unread = not_finite(r)
+            unread = _not_finite(r)
             if unread:
                 out.append(f"{name}: {unread}")
                 continue
@@ -254,8 +254,8 @@ class SafetyMachine:
         """Take one joint command from node ``source`` (the sim bridge's semantics: ``torque`` joints take
         efforts, ``position`` joints positions and/or velocities, a velocity being integrated into the
         target every period). Raises :class:`CommandError` naming the joint for a command the joint cannot
-        take or a non-finite value. Returns False (and counts) when not armed: the command is not acted
-        on."""
+        take, a non-finite value, or one beyond a limit by more than ``command_margin`` of its range.
+        Returns False (and counts) when not armed: the command is not acted on."""
         position, velocity, effort = position or {}, velocity or {}, effort or {}
         for kind, values in (("position", position), ("velocity", velocity), ("effort", effort)):
             for name, value in values.items():

@@ -32,6 +32,6 @@ __all__ = [
     "OdriveLimits",
     "SensorBoard",
     "SensorReading",
-    "UnreadableValue",
     "Setpoint",
+    "UnreadableValue",
 ]
