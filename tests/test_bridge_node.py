@@ -193,7 +193,8 @@ def test_timeout_steps_with_the_held_commands_and_counts(harness):
 
 def test_a_composed_bridge_does_not_watch_the_heartbeats_of_its_own_process(harness):
     """Controllers composed with the bridge live as long as it does; their /diagnostics are not watched
-    (they queue behind the observers' acknowledgements, and on a loaded machine read as silent)."""
+    (their status waits on the executor that the running bridge turns one event per 5 ms: on a loaded
+    machine they read as silent)."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
     from walker_ros.intra import IntraProcess

@@ -244,6 +244,10 @@ def test_start_from_standing_and_stop_through_the_graph(repo_root, tmp_path):
     walking = [s["midstance_speed"] for s in report["steps"] if s["t"] < 4.5 and s["midstance_speed"]]
     assert walking and all(abs(v - 0.3) <= 0.03 for v in walking[1:]), report["steps"]
     stop = report["stop"]
+    # asked at 4.5 s and served within the bridge's observer lead (64 periods): the monitor holds its
+    # acknowledgements while it waits for the answer (it landed 1.1-1.7 s late before, on a loaded machine
+    # too late for the robot to be at rest by the end)
+    assert 4.5 <= stop["requested_at"] <= 4.5 + 0.1, stop
     assert report["stopped"] is True and stop["touchdowns"] <= 3, stop
     assert stop["stride_m"] and abs(report["steps"][-1]["step_length"] - stop["stride_m"]) < 0.02
     assert abs(report["final_speed"]) < 0.02, report["final_speed"]

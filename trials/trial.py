@@ -425,9 +425,17 @@ class TrialMonitor(Node):
 
     # -- the services
     def _call(self, client, request, timeout_s: float):
-        """The answer of ``client`` to ``request`` within ``timeout_s`` (None: none came)."""
-        fut = client.call_async(request)
-        self.spinner.spin_until_future_complete(fut, timeout_sec=timeout_s)
+        """The answer of ``client`` to ``request`` within ``timeout_s`` (None: none came). Meanwhile the
+        monitor's acknowledgements are held: a lockstep bridge runs at most its observer lead further and
+        waits, and the request is served there. Without that, a composed graph running ahead served it
+        behind every event queued on its executor (one a turn): ``--stop-at 4.5`` landed at 5.6-6.2 s."""
+        self.acks.held = True
+        try:
+            fut = client.call_async(request)
+            self.spinner.spin_until_future_complete(fut, timeout_sec=timeout_s)
+        finally:
+            self.acks.held = False
+            self.acks.update()
         return fut.result() if fut.done() else None
 
     def gait_request(self, kind: str) -> None:

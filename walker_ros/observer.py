@@ -37,6 +37,10 @@ class ObserverAcks:
         self.name = node.get_name()
         self.sent_ns: int | None = None
         self.sent = 0
+        #: True: no acknowledgement goes out (the observer waits for an answer from the graph that must
+        #: land where it asked: a lockstep bridge then runs at most its lead further, and while it waits
+        #: its executor gets through what has queued, the request among it)
+        self.held = False
         self._pub = node.create_publisher(Header, OBSERVED, OBSERVED_QOS)
         node.create_timer(republish_s, self.republish, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -53,10 +57,11 @@ class ObserverAcks:
             self._send(acked)
 
     def ready(self) -> bool:
-        """Whether acknowledgements may go out: ``ready()`` has held once (or there is none)."""
+        """Whether acknowledgements may go out: not :attr:`held`, and ``ready()`` has held once (or there
+        is none)."""
         if self._ready is not None and self._ready():
             self._ready = None
-        return self._ready is None
+        return self._ready is None and not self.held
 
     def _send(self, acked: int) -> None:
         msg = Header(frame_id=self.name)
