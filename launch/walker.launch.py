@@ -53,7 +53,7 @@ def _nodes(context):
                           parameters=[os.path.join(params_dir, "robot.yaml"), {"use_sim_time": sim_time}]))
     if LaunchConfiguration("teleop").perform(context).lower() in ("1", "true", "yes"):
         nodes.append(Node(package=PACKAGE, executable="teleop", name="teleop", output="screen",
-                          parameters=[os.path.join(params_dir, "robot.yaml")]))  # the joystick's steady time
+                          parameters=[os.path.join(params_dir, "robot.yaml")]))  # wall time, as the joystick
     return nodes
 
 
