@@ -98,6 +98,7 @@ def outside_limits(emulator, joints) -> list[str]:
     slack): an MIT motor's latched position and torque, an ODrive's position and velocity inputs."""
     from hardware_bridge.protocols.emulated import MitMotorModel
     from hardware_bridge.protocols.odrive import CONTROL_MODE_POSITION, TURN_RAD
+    from hardware_bridge.safety import command_limits
 
     out = []
     for name, d in emulator.devices.items():
@@ -113,12 +114,11 @@ def outside_limits(emulator, joints) -> list[str]:
             p = m.input_pos_turns * TURN_RAD
             values = {"position": j.to_joint(p), "velocity": abs(m.input_vel_turn_s * TURN_RAD * j.slope(p))}
         slack = 1e-4 * max(1.0, abs(j.position_max), abs(j.position_min))
-        if not j.position_min - slack <= values["position"] <= j.position_max + slack:
-            out.append(f"{name} position {values['position']:.4f}")
-        if values.get("effort", 0.0) > j.effort_max * (1 + 1e-3):
-            out.append(f"{name} effort {values['effort']:.3f}")
-        if values.get("velocity", 0.0) > j.velocity_max * (1 + 1e-3):
-            out.append(f"{name} velocity {values['velocity']:.3f}")
+        for kind, value in values.items():
+            lo, hi = command_limits(j, kind)  # the safety machine's own limits
+            tol = slack if kind == "position" else 1e-3 * hi
+            if not lo - tol <= value <= hi + tol:
+                out.append(f"{name} {kind} {value:.4f}")
     return out
 
 

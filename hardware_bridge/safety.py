@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 
 from .config import JointConfig, SafetyConfig
 
-__all__ = ["Action", "CommandError", "CyclePlan", "JointReading", "SafetyMachine", "State"]
+__all__ = ["Action", "CommandError", "CyclePlan", "JointReading", "SafetyMachine", "State", "command_limits"]
 
 
 class State(enum.Enum):
@@ -71,7 +71,7 @@ class JointReading:
     temperature_c: float | None = None
 
 
-def _limits(j: JointConfig, kind: str) -> tuple[float, float]:
+def command_limits(j: JointConfig, kind: str) -> tuple[float, float]:
     """A joint's limits of a command ``kind``: position, velocity or effort."""
     if kind == "position":
         return j.position_min, j.position_max
@@ -266,7 +266,7 @@ class SafetyMachine:
                     raise CommandError(f"{name}: {j.mode} joint, cannot take a {kind} command")
                 if not math.isfinite(value):
                     raise CommandError(f"{name}: {kind} command is {value}")
-                lo, hi = _limits(j, kind)
+                lo, hi = command_limits(j, kind)
                 slack = self.cfg.command_margin * (hi - lo)
                 if not lo - slack <= value <= hi + slack:
                     raise CommandError(f"{name}: {kind} command {value:g} is beyond its limits [{lo:g}, "

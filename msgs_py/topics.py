@@ -21,7 +21,8 @@ __all__ = [
     "DIAGNOSTICS_QOS", "ENERGY", "ENERGY_PLANNER", "ESTOP", "JOINT_COMMANDS", "JOINT_STATES", "JOY",
     "JOY_QOS", "KICK_CONTROLLER", "LOCKSTEP_COMMAND_QOS", "LOCKSTEP_SAMPLE_QOS", "MARKERS",
     "MARKERS_QOS", "OBSERVED", "OBSERVED_QOS", "OBSERVER_LEAD_MAX", "OBSERVER_QOS", "ODOM", "PHASE",
-    "PHASE_DETECTOR", "PLAN", "PLAN_QOS", "RECORDED", "ROBOT_DESCRIPTION", "SAMPLE_QOS", "STATE",
+    "PHASE_DETECTOR", "PLAN", "PLAN_QOS", "PUBLISHERS", "RECORDED", "ROBOT_DESCRIPTION", "SAMPLE_QOS",
+    "STATE",
     "STATE_ESTIMATOR", "STEPS", "STEPS_QOS", "STEP_LENGTH", "STREAMS", "STREAM_DEPTH", "SWING_GENERATOR",
     "TAP", "TAP_QOS", "TELEOP", "TOPIC_QOS", "TRIAL_INFO", "TRIAL_INFO_QOS", "TRIAL_OBSERVED",
     "USER_QOS", "VIZ", "command_qos", "sample_qos",
@@ -63,6 +64,10 @@ CONTROLLERS = (STATE_ESTIMATOR, PHASE_DETECTOR, ENERGY_PLANNER, KICK_CONTROLLER,
 #: the nodes whose /joint_commands the bridges act on (header.frame_id): the sim's lockstep sources and
 #: the hardware bridge's allowlist
 COMMAND_SOURCES = (KICK_CONTROLLER, SWING_GENERATOR)
+#: how many publishers a topic has once its graph is up, where more than one: a reader that must not miss
+#: a topic's first messages (the recorder before its first acknowledgement) waits for all of them, since
+#: discovery may show the second late
+PUBLISHERS = {JOINT_COMMANDS: len(COMMAND_SOURCES)}
 
 #: what the sim's lockstep lets an observer fall behind at most (periods, the bridges'
 #: ``observer_lead``), and what each control stream's publisher keeps for it -- with room for the

@@ -58,7 +58,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from msgs_py.stamps import StreamProgress
 from msgs_py.tap import TAP_TOPICS, TapError, unpack
-from msgs_py.topics import COMMAND_SOURCES, JOINT_COMMANDS, RECORDED, TAP
+from msgs_py.topics import PUBLISHERS, RECORDED, TAP
 from trials.bag import TRIAL_INFO_KEY, TRIAL_INFO_TOPIC, BagWriter, qos_of, trial_info_json
 from walker_config import ParamError, spec
 from walker_ros.node import WalkerNode
@@ -217,15 +217,16 @@ class Recorder(WalkerNode):
 
     def matched(self) -> bool:
         """Whether every topic of ``ack_after`` is subscribed (directly or through the tap) and matched to
-        every publisher of it that the graph shows -- at least one, and for ``/joint_commands`` both command
-        sources: the graph may not show the second yet (discovery), and its first commands were then lost
-        (a fresh-clone CI run: the swing generator's first 12). Until then the recorder does not
+        every publisher of it that the graph shows -- at least one, and as many as the topic contract's
+        ``PUBLISHERS`` gives (``/joint_commands``: both command sources): the graph may not show the second
+        yet (discovery), and its first commands were then lost (a fresh-clone CI run: the swing
+        generator's first 12). Until then the recorder does not
         acknowledge, so a lockstep bridge holds the plant: a transient-local topic matched late gives only
         its latest message (the start's plan, not the standing one before it)."""
         for topic in self._ack_after:
             via = TAP if topic in self._tapped or (TAP in self._subs and topic in TAP_TOPICS) else topic
             sub = self._subs.get(via)
-            least = len(COMMAND_SOURCES) if via == JOINT_COMMANDS else 1
+            least = PUBLISHERS.get(via, 1)
             if sub is None or sub.get_publisher_count() < max(least, self.count_publishers(via)):
                 return False
         return True
