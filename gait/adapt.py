@@ -15,14 +15,16 @@ to one (measured: +0.05 J raises the midstance energy by 0.045-0.050 J at 0.1-0.
 0.65 takes about two thirds of the error out every step (0.8 oscillated at 0.1 m/s, 1.0 fell once at
 0.15). Single support keeps its zero input for this: only the next double support's target moves.
 
-Learned only from a walking step on flat ground (a start, a stop's last step and the stairs' transitions
-have their own energy terms), not from the first ``settle_steps`` midstances after the gait starts walking
-or the target changes (the start push's speed and the kick catching up with a new target are transients,
-not bias: learned from, they overcorrect), and only from an error within ``window_mps``: a larger one is
-a disturbance (a push), which the next kick answers by itself. Within the window an error counts at most
-``clip_mps``, so a push inside it moves the offset no more than a small bias would (unclipped, a +10 N push
-late in a step set the next steps 0.036 m/s slow), and a large bias is learned over a few steps. The
-offset is clamped to ``limit_j``.
+Learned only from a walking step whose stance leg keeps its length: on the flat, and on stairs from the
+steps onto the next tread up or along a tread (their single support conserves (12) + (A5) as on the flat;
+climbing, that is every other step, so the offset is learned on the way up as well -- errata E21). A
+start, a stop's last step and the stairs' transitions have their own energy terms. Not from the first
+``settle_steps`` midstances after the gait starts walking or the target changes (the start push's speed
+and the kick catching up with a new target are transients, not bias: learned from, they overcorrect), and
+only from an error within ``window_mps``: a larger one is a disturbance (a push), which the next kick
+answers by itself. Within the window an error counts at most ``clip_mps``, so a push inside it moves the
+offset no more than a small bias would (unclipped, a +10 N push late in a step set the next steps 0.036
+m/s slow), and a large bias is learned over a few steps. The offset is clamped to ``limit_j``.
 """
 
 from __future__ import annotations
@@ -79,7 +81,7 @@ class EnergyAdapter:
         if plan.target_speed_mps != self._target:
             self._target, self._since = plan.target_speed_mps, 0
         self._since += 1
-        if self.gain <= 0.0 or plan.rise_m or plan.stance_lf_start_m or plan.stance_lf_end_m:
+        if self.gain <= 0.0 or plan.stairs:
             return False
         speed = hip_speed(planner, s)
         error = speed - plan.target_speed_mps

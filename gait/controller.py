@@ -117,8 +117,6 @@ class KickCore:
         self.catch_up = gait.liftoff_catch_up
         self.kick_from_step = gait.kick_from_step
         self.start_rate = gait.start_lean_rate_radps
-        self.stance_omega = gait.stance_leg_omega_radps
-        self.ss_time_s = 0.0  # time since lift-off (the stance leg's transition on stairs)
 
     def configure(self, gait: GaitParams) -> None:
         """Live gains; the law keeps its state."""
@@ -126,22 +124,22 @@ class KickCore:
         self.catch_up = gait.liftoff_catch_up
         self.kick_from_step = gait.kick_from_step
         self.start_rate = gait.start_lean_rate_radps
-        self.stance_omega = gait.stance_leg_omega_radps
 
     def reset(self) -> None:
         """At touchdown and lift-off: a new double support starts from ``l_f = 0``."""
         self.law.reset()
 
-    def stance_leg(self, plan: StepPlan) -> tuple[float, float]:
-        """The stance leg's ``(l_f, dl_f/dt)`` now: on stairs (seed 2 §4) a critically damped filter of the
-        step from the plan's start to its end value at lift-off (``stance_leg_omega_radps``); held at the
-        start value in double support. Both are 0 on the flat."""
-        a, b = plan.stance_lf_start_m, plan.stance_lf_end_m
-        if a == b:
-            return b, 0.0
-        w, t = self.stance_omega, self.ss_time_s
-        decay = math.exp(-w * t)
-        return b + (a - b) * (1.0 + w * t) * decay, -(a - b) * w * w * t * decay
+    @staticmethod
+    def stance_leg(plan: StepPlan, s: ModelState) -> tuple[float, float]:
+        """The stance leg's ``(l_f, dl_f/dt)`` now: on stairs (seed 2 §4) the plan's transition at the
+        present lean (StepPlan.stance_transition: from lift-off to midstance; errata E21), its rate from
+        the lean's; the start value in double support, where the lean is behind the lift-off lean. Both
+        are 0 on the flat."""
+        if not plan.stairs:
+            return plan.stance_lf_end_m, 0.0
+        (px, pz), (dx, dz) = s.p_p.tolist(), s.dp_p.tolist()
+        lf, slope = plan.stance_transition(math.atan2(px, pz))[:2]
+        return lf, slope * (pz * dx - px * dz) / (px * px + pz * pz)  # d lean / dt of p = r (sin, cos)
 
     def _start(self, s: ModelState, energy: float, e_err: float, in_ds: bool) -> KickOutput:
         """The first push from standing (a START plan's double support): the rear leg lengthens so that the
@@ -195,8 +193,7 @@ class KickCore:
         rate = self.law.step_scalar(e_err, dt_s, in_ds) if dt_s > 0 else 0.0
         # The stance (in DS: the front) leg's spring base sits at l_f = 0, the natural length l0 of the
         # model's spring (on stairs: the plan's transition); in DS the rear leg's base moves at the kick rate.
-        self.ss_time_s = 0.0 if phase == DS else self.ss_time_s + max(dt_s, 0.0)
-        lf, d_lf = self.stance_leg(plan)
+        lf, d_lf = self.stance_leg(plan, s)
         names = _JOINTS[s.stance_left]
         velocity = {names.stance_leg: d_lf, names.other_leg: rate} if in_ds else {names.stance_leg: d_lf}
         cmd = Commands({names.stance_leg: lf}, velocity)
@@ -211,6 +208,7 @@ class SwingOutput:
     clamped: bool
     assist_nm: float = 0.0  # the stance hip's single-support assist (E18), N*m; 0: zero input
     regulator_nm: float = 0.0  # the continuous baseline's stance hip torque, N*m; 0: intermittent
+    trim_nm: float = 0.0  # the stance hip's trim of a stairs transition (E21), N*m; 0: off the stairs
 
 
 class SwingCore:
@@ -251,10 +249,9 @@ class SwingCore:
 
     @staticmethod
     def _conservative(plan: StepPlan) -> bool:
-        """Single support of ``plan`` conserves (12) + (A5): walking on the flat (not standing or starting;
-        on stairs the stance leg changes length)."""
-        return (plan.mode in (GaitMode.WALK, GaitMode.LAST_STEP) and not plan.rise_m
-                and not plan.stance_lf_start_m and not plan.stance_lf_end_m)
+        """Single support of ``plan`` conserves (12) + (A5): walking (not standing or starting) with the
+        stance leg at one length (on stairs it changes length in some steps: StepPlan.stairs)."""
+        return plan.mode in (GaitMode.WALK, GaitMode.LAST_STEP) and not plan.stairs
 
     def _assist(self, s: ModelState, plan: StepPlan) -> float:
         """The stance hip's assist (N*m, <= 0: turning the leg back) in swing phase I of ``plan``."""
@@ -275,6 +272,24 @@ class SwingCore:
         error = plan.target_energy_j - support_energy(self.robot, s, plan)
         limit = p.stance_regulator_max_nm
         return clip_scalar(-p.stance_energy_gain_nm_per_j * error, -limit, limit)
+
+    def _stairs_trim(self, s: ModelState, plan: StepPlan) -> float:
+        """The stance hip's trim (N*m) in swing phase I of a stairs step (errata E21): the energy (12) +
+        (A5) should go from the kick's target at lift-off to the plan's midstance energy at midstance in
+        step with the stance leg's transition (``done`` of StepPlan.stance_transition); the trim is
+        proportional to what it is short of that (negative, turning the leg back, when short), and limited
+        to ``stairs_trim_max_nm`` times ``done``: at lift-off the stance foot has just taken the whole load,
+        and a full-torque answer to the kick's shortfall then slid it (a fall at 0.4 m/s on 5 cm stairs)."""
+        p = self.p
+        if not p.stairs_energy_gain_nm_per_j or not plan.stairs or plan.mode not in (GaitMode.WALK,
+                                                                                     GaitMode.LAST_STEP):
+            return 0.0
+        x, z = s.p_p.tolist()
+        done = plan.stance_transition(math.atan2(x, z))[2]
+        due = plan.target_energy_j + done * (plan.midstance_energy_j(self.robot) - plan.target_energy_j)
+        error = due - support_energy(self.robot, s, plan)
+        limit = p.stairs_trim_max_nm * done  # none at lift-off: the foot just took the load
+        return clip_scalar(-p.stairs_energy_gain_nm_per_j * error, -limit, limit)
 
     def _blend(self, lifting: bool, phase: Phase, t_s: float, length: float, rate: float,
                length_now: float) -> tuple[float, float]:
@@ -330,10 +345,11 @@ class SwingCore:
         assist = self._assist(s, plan) if phase == SS_I else 0.0
         self.assists += assist != 0.0
         regulator = self._regulate(s, plan)
-        stance = clip_scalar(-p.stance_hip_compensation * torque + assist + regulator, -limit, limit)
+        trim = self._stairs_trim(s, plan) if phase == SS_I else 0.0
+        stance = clip_scalar(-p.stance_hip_compensation * torque + assist + regulator + trim, -limit, limit)
         cmd = Commands({names.other_leg: length - r.l0_m}, {names.other_leg: length_rate},
                        {names.other_hip: torque, names.stance_hip: stance})
-        return SwingOutput(cmd, hypot_scalar(p_a[0] - x_t, p_a[1] - z_t), clamped, assist, regulator)
+        return SwingOutput(cmd, hypot_scalar(p_a[0] - x_t, p_a[1] - z_t), clamped, assist, regulator, trim)
 
 
 # --------------------------------------------------------------------------------------------- plan

@@ -126,9 +126,6 @@ class GaitParams:
                                     "this far from a step edge", lo=0.0, hi=0.2)
     riser_margin_m: float = spec(0.15, "m", "on stairs a foot lands at least this far before a riser: it "
                                  "swings up over it next", lo=0.0, hi=0.3)
-    stance_leg_omega_radps: float = spec(25.0, "rad/s", "stairs: the stance leg's transition to its new "
-                                         "length follows a critically damped filter of this bandwidth "
-                                         "(seed 2 §4's PD filter on a step reference)", lo=1.0, hi=200.0)
     stop_energy_margin_j: float = spec(0.3, "J", "the stop step (seed 2 B.10, gait.fpe) is planned to leave "
                                        "the robot this much short of the energy to rise upright over the "
                                        "new foot, so it settles back into double support", lo=0.0, hi=5.0)
@@ -193,6 +190,16 @@ class SwingParams:
                                               "controller: zero input in single support)", lo=0.0)
     stance_regulator_max_nm: float = spec(10.0, "N*m", "limit on the baseline's stance hip torque",
                                           lo=0.0, lo_open=True)
+    stairs_energy_gain_nm_per_j: float = spec(0.0, "N*m/J", "beyond seed 2 (docs/errata.md E21): on stairs, "
+                                              "while the stance leg changes length before midstance, the "
+                                              "stance hip adds -this * (the energy (12) + (A5) due by the "
+                                              "transition's progress - the energy now): from the kick's "
+                                              "target at lift-off to the plan's midstance energy at "
+                                              "midstance. 0: seed 2's open transition (the kick's target "
+                                              "alone)", lo=0.0)
+    stairs_trim_max_nm: float = spec(8.0, "N*m", "limit on that stairs trim at midstance; it grows with the "
+                                     "transition's progress from 0 at lift-off (10 N*m slid the stance foot "
+                                     "at 0.4 m/s on 5 cm stairs)", lo=0.0, lo_open=True)
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,7 @@ from .terrain import Terrain
 from .trajectory import SwingEvents, seed1_events, solve_constraint
 
 __all__ = ["LAST_STEP", "STAND", "START", "WALK", "GaitMode", "StepPlan", "StepPlanner", "liftoff_pose",
-           "midstance_target_energy", "robot_events", "swing_mass_from_foot"]
+           "midstance_target_energy", "robot_events", "stance_leg_work_j", "swing_mass_from_foot"]
 
 
 def swing_mass_from_foot(robot: RobotParams, hip: np.ndarray, foot: np.ndarray) -> np.ndarray:
@@ -124,6 +124,14 @@ def liftoff_pose(rel: np.ndarray, theta_iii: np.ndarray, fraction: float = 1.0) 
     return radius[..., None] * np.stack([np.sin(lean), np.cos(lean)], axis=-1)
 
 
+def stance_leg_work_j(robot: RobotParams, lf_start_m: float, lf_end_m: float) -> float:
+    """The work the stance leg's transition on stairs does on the walker, as the plan counts it: ``M g
+    (l_f end - l_f start)`` (seed 2 §4, Fig 4: single support is not conservative while the leg moves).
+    The kick aims this much below the midstance energy; the stance hip's trim in single support
+    (gait.controller.SwingCore, errata E21) makes up what the robot's transition does otherwise."""
+    return (robot.m_p_kg + robot.m_a_kg) * robot.g_mps2 * (lf_end_m - lf_start_m)
+
+
 def midstance_target_energy(C: np.ndarray, B: np.ndarray, support_length: np.ndarray, speed: np.ndarray,
                             robot: RobotParams, offset_j: float = 0.0, stance_lf_m: float = 0.0
                             ) -> np.ndarray:
@@ -182,6 +190,35 @@ class StepPlan:
     rise_m: float = 0.0  # the landing point's height over the stance foot
     stance_lf_start_m: float = 0.0  # the stance leg's l_f at the plan ...
     stance_lf_end_m: float = 0.0  # ... and from midstance on (stairs: the transition of seed 2 §4)
+
+    @property
+    def stairs(self) -> bool:
+        """The stance leg changes length in this step's single support (seed 2 §4)."""
+        return self.stance_lf_start_m != self.stance_lf_end_m
+
+    def midstance_energy_j(self, robot: RobotParams) -> float:
+        """The energy (12) + (A5) this plan wants at midstance: the kick's target plus the work of the
+        stance leg's transition (:func:`stance_leg_work_j`); the target itself off the stairs."""
+        return self.target_energy_j + stance_leg_work_j(robot, self.stance_lf_start_m, self.stance_lf_end_m)
+
+    def stance_transition(self, lean_rad: float) -> tuple[float, float, float]:
+        """The stance leg's transition on stairs as a function of the lean over the stance foot (errata E21):
+        ``(l_f, dl_f / dlean, done)``. A quintic (zero slope and curvature at both ends) in the lean, from
+        ``stance_lf_start_m`` at the planned lift-off (lean ``-liftoff_lean_rad``) to ``stance_lf_end_m`` at
+        midstance (lean 0), where the swing constraint's event ii expects it; ``done`` in [0, 1] is the
+        quintic's progress. Before the lift-off lean: the start value; past midstance: the end value."""
+        a, b = self.stance_lf_start_m, self.stance_lf_end_m
+        start = -self.liftoff_lean_rad
+        if a == b or not start < 0.0:
+            return b, 0.0, 1.0
+        u = 1.0 - lean_rad / start  # 0 at the lift-off lean, 1 at midstance
+        if u <= 0.0:
+            return a, 0.0, 0.0
+        if u >= 1.0:
+            return b, 0.0, 1.0
+        done = min(u * u * u * (10.0 + u * (-15.0 + 6.0 * u)), 1.0)  # (rounding can pass 1 by an ulp)
+        d_done = 30.0 * u * u * (1.0 - u) * (1.0 - u) / -start  # d done / d lean
+        return a + (b - a) * done, (b - a) * d_done, done
 
     @cached_property
     def constraints(self) -> tuple[tuple[Mat2, Vec2], ...]:
@@ -331,7 +368,6 @@ class StepPlanner:
         C[2], B[2] = solve_constraint(ev.pp_iii, ev.pp_iv, ev.pa_iii, ev.pa_iv, cond, bz)
         e_target = float(midstance_target_energy(C[0], B[0], l_s, speed, self.robot,
                                                  g.energy_offset_j + learned_offset_j, step.stance_lf_end_m))
-        r = self.robot
-        e_target -= (r.m_p_kg + r.m_a_kg) * r.g_mps2 * (step.stance_lf_end_m - step.stance_lf_start_m)
+        e_target -= stance_leg_work_j(self.robot, step.stance_lf_start_m, step.stance_lf_end_m)
         return StepPlan(float(speed), e_target, l_s, float(ev.theta_iii), C, B, GaitMode(mode), lean,
                         sg.la_iv_m, step.rise_m, step.stance_lf_start_m, step.stance_lf_end_m)

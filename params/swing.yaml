@@ -10,3 +10,5 @@
     ss_floor_fraction: 0.5        # ... when the pendulum would reach midstance below half the target speed
     ss_assist_band_j: 0.1         # full torque this far below that floor
     liftoff_blend_s: 0.01         # E19: the swing leg's length target blends from the measured length at lift-off
+    stairs_energy_gain_nm_per_j: 30.0  # E21: on stairs the stance hip trims the energy in step with the leg's transition
+    stairs_trim_max_nm: 8.0       # ... by at most this at midstance, from 0 at lift-off (10 slid the foot)

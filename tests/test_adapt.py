@@ -2,7 +2,8 @@
 
 The claim: the kick's double support leaves single support with an energy that misses the target (14) by
 a shortfall the model does not know; measured at each walking midstance and fed back, the offset removes
-the speed bias within a few steps -- and learns nothing from starts, stops, stairs or pushes."""
+the speed bias within a few steps -- and learns nothing from starts, stops, pushes or the steps on stairs
+whose stance leg changes length (it does learn from a step onto a higher tread: errata E21)."""
 
 import dataclasses
 import math
@@ -86,17 +87,27 @@ def test_an_unknown_shortfall_is_learned_within_ten_steps(planner, speed, shortf
     assert errors[:4] == [errors[0]] * 4  # nothing learned while the start settles
 
 
-def test_no_learning_from_a_start_a_stop_stairs_or_a_push(planner):
+def test_no_learning_from_a_start_a_stop_a_stairs_transition_or_a_push(planner):
     adapter = EnergyAdapter(gain=0.8, window_mps=0.08, settle_steps=0)
     plan = walking_plan(planner, 0.3)
     slow = midstance(planner, 0.27)
     for mode in (GaitMode.START, GaitMode.LAST_STEP, GaitMode.STAND):
         assert not adapter.midstance(planner, dataclasses.replace(plan, mode=mode), slow)
-    assert not adapter.midstance(planner, dataclasses.replace(plan, rise_m=0.03), slow)
+    for lf in ((-0.03, 0.0), (0.0, -0.03)):  # the stance leg extends after a rise, shortens before a drop
+        transition = dataclasses.replace(plan, stance_lf_start_m=lf[0], stance_lf_end_m=lf[1])
+        assert not adapter.midstance(planner, transition, slow)
     assert not adapter.midstance(planner, plan, midstance(planner, 0.18))  # a push: 0.12 m/s off
     assert adapter.offset_j == 0.0 and adapter.skipped == 1
     assert adapter.midstance(planner, plan, slow) and adapter.offset_j > 0  # too slow: a larger target
     assert not EnergyAdapter(gain=0.0).midstance(planner, plan, slow)  # off
+
+
+def test_a_step_onto_a_higher_tread_is_learned_from(planner):
+    """Its stance leg keeps its length (only the landing leg is short), so its single support conserves
+    (12) + (A5) as on the flat: climbing, every other step teaches the offset (errata E21)."""
+    adapter = EnergyAdapter(gain=0.8, window_mps=0.08, settle_steps=0)
+    rise = dataclasses.replace(walking_plan(planner, 0.3), rise_m=0.03)
+    assert adapter.midstance(planner, rise, midstance(planner, 0.27)) and adapter.offset_j > 0
 
 
 def test_a_new_target_settles_before_it_is_learned_from(planner):

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gait.params import GaitParams, RobotParams
+from gait.params import GaitParams, RobotParams, SwingParams
 from gait.planner import StepPlanner, TerrainStep, robot_events, stair_events
 from gait.terrain import Terrain
 from walker_config import ParamError, load_yaml
@@ -16,6 +16,7 @@ from walker_config import ParamError, load_yaml
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 ROBOT = load_yaml(RobotParams, ROOT / "params" / "robot.yaml")
 GAIT = load_yaml(GaitParams, ROOT / "params" / "gait.yaml")
+SWING = load_yaml(SwingParams, ROOT / "params" / "swing.yaml")  # the shipped trim (E21) and assist (E18)
 
 
 def test_stairs_go_up_then_down():
@@ -80,6 +81,33 @@ def test_the_kick_target_leaves_out_the_stance_legs_work():
     m_g = (ROBOT.m_p_kg + ROBOT.m_a_kg) * ROBOT.g_mps2
     assert up.target_energy_j == pytest.approx(flat.target_energy_j - m_g * 0.03, abs=0.05)
     assert (up.stance_lf_start_m, up.stance_lf_end_m) == (-0.03, 0.0)
+    assert up.midstance_energy_j(ROBOT) == pytest.approx(up.target_energy_j + m_g * 0.03)
+    assert up.stairs and not flat.stairs and flat.midstance_energy_j(ROBOT) == flat.target_energy_j
+
+
+@settings(max_examples=60, deadline=None)
+@given(lf=st.sampled_from([(-0.05, 0.0), (0.0, -0.05), (-0.02, 0.0), (0.0, -0.03)]),
+       u=st.floats(0.0, 1.0))
+def test_the_stance_leg_moves_with_the_lean_from_lift_off_to_midstance(lf, u):
+    """Errata E21: the transition is a quintic in the lean -- the start value at the planned lift-off, the
+    end value at midstance (event ii, where the constraint puts the pendulum), at rest at both ends, in
+    between monotone, and its slope the derivative of its value."""
+    plan = StepPlanner(ROBOT, GAIT).plan(np.array([-0.14, 0.455]), np.array([-0.3, -0.03]), 0.3,
+                                         terrain=TerrainStep(None, 0.0, *lf))
+    start = -plan.liftoff_lean_rad
+    a, b = lf
+    assert plan.stance_transition(start) == (a, 0.0, 0.0)
+    assert plan.stance_transition(start - 0.1) == (a, 0.0, 0.0)  # double support, behind the lift-off lean
+    assert plan.stance_transition(0.0) == (b, 0.0, 1.0)
+    assert plan.stance_transition(0.1) == (b, 0.0, 1.0)  # past midstance
+    lean = start * (1.0 - u)
+    value, slope, done = plan.stance_transition(lean)
+    assert 0.0 <= done <= 1.0 and value == pytest.approx(a + (b - a) * done)
+    h = 1e-6
+    numeric = (plan.stance_transition(lean + h)[0] - plan.stance_transition(lean - h)[0]) / (2 * h)
+    if 1e-4 < u < 1 - 1e-4:
+        assert slope == pytest.approx(numeric, rel=1e-4, abs=1e-7)
+        assert (slope > 0) == (b > a)  # monotone towards the end value
 
 
 def test_the_stride_moves_a_foothold_off_an_edge():
@@ -92,17 +120,28 @@ def test_the_stride_moves_a_foothold_off_an_edge():
 
 
 @pytest.mark.parametrize("height", [0.03, 0.05])
-def test_the_robot_walks_up_and_down_five_steps(height):
-    """Issue 7 item 5 (ROS-free, the nodes' code): 5 steps up, the landing, 5 down, no fall."""
+def test_the_robot_walks_up_and_down_five_steps_at_the_target_speed(height):
+    """Issue 7 item 5 and issue 22 item 3 (ROS-free, the nodes' code): 5 steps up, the landing, 5 down, no
+    fall, and every step from the first on the stairs within 0.03 m/s of the target (errata E21). The stance
+    hip's trim acts in the steps whose stance leg changes length, and only there."""
     from trials.batch import run_trial
 
     gait = GAIT.__class__(**{**GAIT.__dict__, "terrain": f"stairs:{height}:5"})
-    result = run_trial(ROBOT, gait, duration_s=17.0)
+    trimmed: dict[bool, list[bool]] = {True: [], False: []}  # by plan.stairs: samples with a trim
+
+    def on_tick(tick, sim):
+        if tick.swing is not None and tick.plan is not None:
+            trimmed[tick.plan.stairs].append(tick.swing.trim_nm != 0.0)
+
+    result = run_trial(ROBOT, gait, SWING, duration_s=17.0, on_tick=on_tick)
     assert not result.fell, result.fall_reason
     heights = [s.terrain_height for s in result.steps]
     assert max(heights) == pytest.approx(5 * height) and heights[-1] == 0.0, heights
-    speeds = [s.midstance_speed for s in result.steps[2:] if math.isfinite(s.midstance_speed)]
-    assert all(0.2 < v < 0.45 for v in speeds), speeds
+    first = next(i for i, h in enumerate(heights) if h > 0)
+    errors = [s.midstance_speed - s.target_speed for s in result.steps[first:]
+              if math.isfinite(s.midstance_speed)]
+    assert len(errors) >= 15 and max(map(abs, errors)) <= 0.03, errors
+    assert any(trimmed[True]) and not any(trimmed[False])
 
 
 def test_the_flat_floor_has_no_treads():
