@@ -101,12 +101,19 @@ class HardwareBridgeParams:
                                "comma-separated, T in the robot's time (s, default 0: before the first "
                                "frame); kinds: silent:JOINT, error:JOINT=CODE, hot:JOINT=DEGC, "
                                "offset:JOINT=D, bus-off:BUS=S, sensors-silent (hardware_bridge.emulator)")
+    emulate_boom: str = spec("slides", "", "emulate: the emulated robot's boom -- slides (the planar model's "
+                             "two massless slides) or radial (a lab boom's arm with its mass, pivot friction "
+                             "and bending, sim_bridge.boom.RadialBoom, of can.yaml's sensors.boom radius and "
+                             "pivot height)", choices=("slides", "radial"))
 
     def __post_init__(self) -> None:
         if self.mode == "lockstep" and not self.emulate:
             raise ParamError("mode: lockstep needs emulate: true (a real robot does not wait)")
         if self.emulate_faults and not self.emulate:
             raise ParamError("emulate_faults: only for the emulated robot (emulate: true)")
+        if self.emulate_boom != "slides" and not self.emulate:
+            raise ParamError("emulate_boom: only for the emulated robot (emulate: true); the robot's boom is "
+                             "the one it is on")
         if self.publish_clock and self.emulate:
             raise ParamError("publish_clock: the emulated robot publishes its plant's /clock already")
 
@@ -139,15 +146,13 @@ class HardwareBridge(BridgeNode):
                                                                             arm_ramp_s=p.arm_ramp_s))
         sim = self.emulator = None
         if p.emulate:
-            from sim_bridge.sim import WalkerSim
-
-            from .emulator import RobotEmulator, parse_faults
+            from .emulator import RobotEmulator, emulated_plant, parse_faults
             config = config.with_interface("virtual")
             try:
                 faults = parse_faults(p.emulate_faults, config)
             except ValueError as err:
                 raise ParamError(f"emulate_faults: {err}") from None
-            sim = WalkerSim(keyframe=bp.keyframe, floor_friction=bp.floor_friction or None)
+            sim = emulated_plant(config, bp.keyframe, bp.floor_friction or None, p.emulate_boom)
             self.emulator = RobotEmulator(config, p.control_period_s, sim,
                                           start_push=(bp.start_push_n, bp.start_push_s), faults=faults)
             self.emulator.start()
@@ -160,7 +165,8 @@ class HardwareBridge(BridgeNode):
             raise
         self.get_logger().info(f"CAN configuration {config.source}; buses "
                                + ", ".join(f"{n}: {b.interface} {b.channel}" for n, b in config.buses.items())
-                               + ("; emulated robot (MuJoCo)" if self.emulator else ""))
+                               + (f"; emulated robot (MuJoCo, {p.emulate_boom} boom)" if self.emulator
+                                  else ""))
         for note in feedforward_notes(config):
             self.get_logger().warning(note)
         if sim is not None:
@@ -347,6 +353,7 @@ class HardwareBridge(BridgeNode):
                                                   for t, f in self.emulator.faults_applied)
             values["emulated damping from"] = ", ".join(f"{j} {t:.3f} s"
                                                         for j, t in sorted(self.emulator.damping_at.items()))
+            values["emulated boom"] = self.params.emulate_boom
         # lockstep: over the robot's time (the bus as it would be at the control rate); else the wall's
         elapsed = (core.cycles * self.params.control_period_s if self.params.mode == "lockstep"
                    else time.monotonic() - (core.opened_at or time.monotonic()))

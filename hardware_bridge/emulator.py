@@ -31,7 +31,9 @@ planar ``boom_x``, ``boom_z``, ``boom_pitch`` and their rates, with the geometry
 configuration (``sensors.boom``), so a bridge with the same geometry decodes the plant's planar values back
 within the LSB (1 urad: ``radius_m`` um of x and z). :meth:`RobotEmulator.set_boom` puts the boom at a
 planar pose (the plant's state; on the bench, which has no plant, the boom stands there): ``walker can
-calibrate boom --emulate`` puts the emulated robot at its poses so.
+calibrate boom --emulate`` puts the emulated robot at its poses so. The plant is on the planar model's
+slides, or on a lab boom's radial arm (:func:`emulated_plant`, ``walker trial --robot can-emulated --boom
+radial``) of the configuration's radius and pivot height: the angles so made are then its joints' own.
 """
 
 from __future__ import annotations
@@ -55,7 +57,10 @@ from .protocols.emulated import MitMotorModel, OdriveAxisModel, SensorBoardModel
 from .protocols.mit import MitLimits
 from .protocols.sensors import PLANAR, SPRINGS
 
-__all__ = ["FAULT_KINDS", "Fault", "RobotEmulator", "parse_faults"]
+__all__ = ["BOOMS", "FAULT_KINDS", "Fault", "RobotEmulator", "emulated_plant", "parse_faults"]
+
+#: the emulated robot's booms (sim_bridge.sim.WalkerSim's)
+BOOMS = ("slides", "radial")
 
 log = logging.getLogger(__name__)
 
@@ -92,6 +97,25 @@ class Fault:
     def __str__(self) -> str:
         value = "" if self.kind in ("silent", "sensors-silent") else f"={self.value:g}"
         return f"{self.kind}{':' + self.target if self.target else ''}{value}@{self.at_s:g}"
+
+
+def emulated_plant(config: CanConfig, keyframe: str = "ready", floor_friction: float | None = None,
+                   boom: str = "slides"):
+    """The emulated robot's MuJoCo plant (sim_bridge.sim.WalkerSim): on the slides, or on a radial lab boom
+    (sim_bridge.boom.RadialBoom) of ``config``'s geometry (``sensors: boom:`` radius and pivot height), so the
+    board's encoder angles, made from the plant's planar pose with that geometry, are the plant's own
+    joints' angles. One construction for the hardware bridge and ``walker replay``. ValueError for another
+    boom."""
+    from sim_bridge.boom import RadialBoom
+    from sim_bridge.sim import WalkerSim
+
+    if boom not in BOOMS:
+        raise ValueError(f"boom {boom!r}: one of {', '.join(BOOMS)}")
+    model = None
+    if boom == "radial":
+        g = config.sensors.boom
+        model = RadialBoom(radius_m=g.radius_m, pivot_height_m=g.pivot_height_m)
+    return WalkerSim(keyframe=keyframe, floor_friction=floor_friction, boom=boom, boom_model=model)
 
 
 def parse_faults(text: str, config: CanConfig) -> tuple[Fault, ...]:

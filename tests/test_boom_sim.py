@@ -257,7 +257,7 @@ def test_the_controller_walks_the_radial_boom_in_a_batch_trial():
     assert result.as_dict()["boom"] == "radial"
 
 
-def test_walker_trial_passes_the_boom_to_the_sim_bridge_and_refuses_it_elsewhere(tmp_path, capsys):
+def test_walker_trial_passes_the_boom_to_the_simulated_plant_and_refuses_it_on_the_robot(tmp_path, capsys):
     from pathlib import Path
 
     from trials.cli import main
@@ -269,10 +269,13 @@ def test_walker_trial_passes_the_boom_to_the_sim_bridge_and_refuses_it_elsewhere
     assert bridge_command(cfg(boom="radial"))[-2:] == ["-p", "boom:=radial"]
     assert "boom:=radial" not in bridge_command(cfg()) and "boom:=slides" not in bridge_command(cfg())
     assert graph_command(cfg(boom="radial", composed=True))[-2:] == ["-p", "boom:=radial"]  # composed bridge
-    with pytest.raises(ValueError, match="can-emulated robot's boom"):
-        cfg(boom="radial", robot="can-emulated")
-    for extra, said in ((["--robot", "can-emulated"], "the emulated robot's boom is the hardware bridge's"),
-                        (["--robot", "can"], "the robot's is the real one"),
+    # the emulated robot's plant (hardware_bridge.emulator.emulated_plant), not the sim bridge's parameter
+    emulated = bridge_command(cfg(boom="radial", robot="can-emulated"))
+    assert "emulate_boom:=radial" in emulated and "boom:=radial" not in emulated
+    assert "emulate_boom:=slides" not in bridge_command(cfg(robot="can-emulated"))
+    with pytest.raises(ValueError, match="the robot's boom is the one it is on"):
+        cfg(boom="radial", robot="can")
+    for extra, said in ((["--robot", "can"], "the robot's is the one it is on"),
                         (["--terrain", "stairs:0.03:2"], "radial robot walks on a circle")):
         argv = ["trial", "--boom", "radial", "--duration", "1", "--out", str(tmp_path / "t"), *extra]
         assert main(argv) == 2

@@ -30,11 +30,11 @@ from hardware_bridge import cli
 from hardware_bridge.bridge_node import BoomOdometry
 from hardware_bridge.config import BoomConfig, from_dict, load_can_config
 from hardware_bridge.core import SENSOR, BridgeCore
-from hardware_bridge.emulator import Fault, RobotEmulator
+from hardware_bridge.emulator import Fault, RobotEmulator, emulated_plant
 from hardware_bridge.protocols.sensors import SensorBoard
 from hardware_bridge.safety import State
 from sim_bridge.sim import WalkerSim
-from walker_config import ParamError, param_specs
+from walker_config import ParamError, from_mapping, param_specs
 from walker_config import can_config as shipped_can_yaml
 
 rig = test_can_core.rig  # the emulator and an opened core, closed after each test
@@ -128,6 +128,43 @@ def test_the_emulator_sends_the_plants_boom_and_the_bridge_decodes_it_back(rig, 
         assert (sent["boom_yaw"], sent["boom_elevation"], sent["torso_pitch"]) == (
             expected.yaw, expected.elevation, expected.torso)
     assert r.core.sensor_age == 0 and not r.core.malformed
+
+
+def test_on_the_radial_plant_the_board_sends_the_arms_own_joint_angles(rig, request):
+    """``--robot can-emulated --boom radial`` (emulated_plant): a lab boom's arm of can.yaml's radius and
+    pivot height behind the emulator. The board's angles, made from the plant's planar pose with can.yaml's
+    geometry, are the arm's own joint angles (its encoders), and the bridge's sample is the plant's pose."""
+    cfg = can_config(request.node.name)
+    g = cfg.sensors.boom
+    sim = emulated_plant(cfg, boom="radial")
+    assert sim.boom == "radial" and (sim.boom_model.radius_m, sim.boom_model.pivot_height_m) == (
+        g.radius_m, g.pivot_height_m)
+    r = rig(config=cfg, sim=sim)
+    for pose, rate in (((0.0, 0.47, 0.0), (0.0, 0.0, 0.0)), ((1.25, 0.43, 0.02), (0.4, -0.2, 0.3)),
+                       ((-0.8, 0.50, -0.02), (-0.3, 0.5, -1.0))):
+        r.emulator.set_boom(pose, rate)
+        truth, joints = sim.sensors(), sim.boom_reading()
+        r.run(2)
+        sent = r.emulator.board.positions
+        for name, angle in (("boom_yaw", joints.yaw), ("boom_elevation", joints.elevation),
+                            ("torso_pitch", joints.torso)):
+            assert sent[name] == pytest.approx(angle, abs=1e-9), (name, pose)
+        sample = r.core.sample()
+        tol = half_lsb(g, truth.position["boom_z"])
+        for name, t in zip(("boom_x", "boom_z", "boom_pitch"), tol, strict=True):
+            assert abs(sample.position[name] - truth.position[name]) <= t, (name, pose)
+    with pytest.raises(ValueError, match="boom 'hoop'"):
+        emulated_plant(cfg, boom="hoop")
+
+
+def test_the_emulated_boom_is_for_the_emulated_robot_only():
+    from hardware_bridge.bridge_node import HardwareBridgeParams
+
+    assert HardwareBridgeParams(emulate=True, emulate_boom="radial").emulate_boom == "radial"
+    with pytest.raises(ParamError, match="emulate_boom"):
+        HardwareBridgeParams(emulate_boom="radial")
+    with pytest.raises(ParamError, match="emulate_boom.*one of slides, radial"):
+        from_mapping(HardwareBridgeParams, {"emulate": True, "emulate_boom": "hoop"})
 
 
 def test_a_boom_the_bridge_reads_with_another_geometry_reads_elsewhere(rig, request):

@@ -231,6 +231,23 @@ def test_the_hardware_trial_rehearsed_end_to_end(repo_root, tmp_path):
 
 
 @pytest.mark.slow
+def test_the_hardware_trial_rehearsed_on_the_radial_boom(repo_root, tmp_path):
+    """``--boom radial``: the emulated robot on a lab boom's arm (hardware_bridge.emulator.emulated_plant),
+    its encoders' angles through the sensor board and the bridge's conversion: it walks, stops, disarms."""
+    proc = _start(repo_root, tmp_path, "--boom", "radial")
+    lines = _Lines(proc)
+    out, tail = _finish(proc, lines)
+    assert proc.returncode == 0, tail
+    report = json.loads(out)
+    assert report["boom"] == "radial" and report["aborted"] is None and report["fell"] is False
+    assert report["stopped"] is True, report["stop"]
+    walking = [s for s in report["steps"] if s["midstance_speed"] is not None and s["t"] < 3.0]
+    assert len(walking) >= 3 and all(0.2 < s["midstance_speed"] < 0.5 for s in walking[1:]), walking
+    assert report["diagnostics"]["/hardware_bridge"]["emulated boom"] == "radial"
+    _check_ended_safely(tmp_path, report, tail)
+
+
+@pytest.mark.slow
 def test_a_preflight_refusal_arms_nothing(repo_root, tmp_path):
     proc = _start(repo_root, tmp_path, "--emulate-fault", "hot:left_hip=75")
     lines = _Lines(proc)

@@ -523,14 +523,15 @@ def _bridge(rec: Recording, can_config: Path | None, notes: list[str]) -> _Bridg
     if rec.path == "sim":
         return SimReplay(sim_setup(trial), pushes, lockstep)
     from hardware_bridge.config import load_can_config
-    from hardware_bridge.emulator import parse_faults
+    from hardware_bridge.emulator import emulated_plant, parse_faults
     from sim_bridge.sim import WalkerSim
 
     config = load_can_config(can_config).with_interface("virtual")
     if rec.path == "can-emulated":
         faults = parse_faults(_faults_listed(rec.bridge_status), config)
         friction = trial.get("floor_friction")
-        sim = WalkerSim(keyframe=EMULATED_PLANT["keyframe"], floor_friction=friction or None)
+        sim = emulated_plant(config, EMULATED_PLANT["keyframe"], friction or None,
+                             trial.get("boom", "slides"))
         events = _events(rec.bridge_status, 1)
         stamps, period_ns = set(rec.samples), ns(EMULATED_PERIOD_S)
         # the monitor arms while the bridge is paused at sample 0, after its first cycle (trials.trial)

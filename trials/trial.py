@@ -141,7 +141,7 @@ class GraphTrialConfig:
     stop_at_s: float | None = None  # sim time of the /energy_planner/stop call
     start_at_s: float = START_STANDING_AT_S
     terrain: str = "flat"  # gait.terrain: the sim's scene and the energy planner's hint
-    boom: str = "slides"  # the sim bridge's boom (sim_bridge.sim.BOOMS): slides, or the radial arm
+    boom: str = "slides"  # the simulated boom (sim_bridge.sim.BOOMS): the sim bridge's, or the emulated plant
     wall_limit_s: float | None = None  # the walk also ends after this much wall time (bench/soak.py)
     #: ``every(monitor, procs)`` once per ``every_s`` of wall time while walking (bench/soak.py's log)
     every: Callable | None = None
@@ -156,9 +156,9 @@ class GraphTrialConfig:
     bridge_wrap: Sequence[str] = ()
 
     def __post_init__(self) -> None:
-        if self.boom != "slides" and self.robot != "sim":
-            raise ValueError(f"boom {self.boom!r}: the sim bridge's; the {self.robot} robot's boom is its "
-                             "own (the emulated plant is the hardware bridge's WalkerSim, on the slides)")
+        if self.boom != "slides" and self.robot == "can":
+            raise ValueError(f"boom {self.boom!r}: the simulated boom (the sim bridge's, or the emulated "
+                             "robot's plant); the robot's boom is the one it is on")
 
     @property
     def hardware(self) -> bool:
@@ -217,6 +217,8 @@ def bridge_ros_args(cfg: GraphTrialConfig) -> list[str]:
             cmd += ["-p", f"can_config:={cfg.can_config}"]
         if cfg.emulate_faults:
             cmd += ["-p", f"emulate_faults:={cfg.emulate_faults}"]
+        if cfg.boom != "slides":  # the emulated plant's (hardware_bridge.emulator.emulated_plant)
+            cmd += ["-p", f"emulate_boom:={cfg.boom}"]
     elif cfg.control_period_s is not None:
         cmd += ["-p", f"control_period_s:={cfg.control_period_s}"]
     cmd += ["-p", f"mode:={'realtime' if cfg.realtime else 'lockstep'}", "-p", "start_paused:=true",
@@ -230,7 +232,7 @@ def bridge_ros_args(cfg: GraphTrialConfig) -> list[str]:
         cmd += ["-p", "keyframe:=standing", "-p", "start_push_n:=0.0"]
     if cfg.terrain != "flat":
         cmd += ["-p", f"terrain:={cfg.terrain}"]
-    if cfg.boom != "slides":  # the sim bridge's only (the CLI refuses it for the CAN robots)
+    if cfg.boom != "slides" and cfg.robot == "sim":  # can-emulated: emulate_boom above
         cmd += ["-p", f"boom:={cfg.boom}"]
     return cmd
 

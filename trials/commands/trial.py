@@ -104,8 +104,8 @@ def add_parser(sub) -> None:
                      help="the simulated boom: slides (two massless slides, the planar model's) or radial (a "
                           "1.8 m lab boom's arm: yaw and elevation hinges, the arm's mass and counterweight, "
                           "bending, pivot friction, a parallelogram -- the robot walks on a circle; the "
-                          "sensors stay planar, x the arc length); --robot sim only, flat floor "
-                          "(default: slides)")
+                          "sensors stay planar, x the arc length); --robot sim, or can-emulated's plant "
+                          "(its geometry can.yaml's sensors.boom); a flat floor (default: slides)")
     tri.add_argument("--composed", action="store_true", help="the five nodes in one process")
     tri.add_argument("--realtime", action="store_true", help="wall-paced sim instead of lockstep")
     tri.add_argument("--control-period", type=POSITIVE, metavar="S",
@@ -142,11 +142,10 @@ def _check(args) -> None:
         if args.terrain != "flat":
             raise ParamError(f"--terrain {args.terrain}: not on the robot (--robot can): the ground is "
                              "what it walks on; the terrain hint is for the simulated stairs")
-    if args.boom != "slides" and args.robot != "sim":
-        raise ParamError(f"--boom {args.boom}: the sim bridge's boom; the {args.robot} robot's is not chosen "
-                         "here: the emulated robot's boom is the hardware bridge's CAN emulator (its "
-                         "WalkerSim on the slides, the boom encoders emulated from their planar values), the "
-                         "robot's is the real one")
+    if args.boom != "slides" and args.robot == "can":
+        raise ParamError(f"--boom {args.boom}: the simulated boom (--robot sim, or the emulated robot's "
+                         "plant: --robot can-emulated); the robot's is the one it is on, its geometry in "
+                         "can.yaml's sensors.boom")
     if args.boom == "radial" and args.terrain != "flat":
         raise ParamError(f"--terrain {args.terrain}: not on the radial boom: the stairs' treads are straight "
                          "boxes and the radial robot walks on a circle (use --boom slides)")
