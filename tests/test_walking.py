@@ -128,7 +128,7 @@ def test_a_faster_target_walks_faster():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("target", [0.1, 0.5])
+@pytest.mark.parametrize("target", [0.1, 0.3, 0.5])
 def test_the_adapted_kick_tracks_the_target_without_bias(target):
     """Issue 22 item 1 (errata E15-E17): once the step-to-step offset has learned the kick's shortfall
     (its first ten steps), the midstance speed is the target within 0.005 m/s, SD <= 0.002; without the
@@ -143,6 +143,28 @@ def test_the_adapted_kick_tracks_the_target_without_bias(target):
     fixed = run_trial(ROBOT, dataclasses.replace(GAIT, target_speed_mps=target, adapt_gain=0.0),
                       duration_s=12.0)
     assert abs(np.mean([s.midstance_speed for s in fixed.complete()[5:]]) - target) > 0.02
+
+
+@pytest.mark.slow
+def test_a_controller_model_off_from_the_plant_walks_without_bias():
+    """Issue 22 item 4, one case (bench/bench_model_error.py has them all): the controller's swing-leg mass
+    20 % low -- the case with the largest bias unadapted -- with 0.2 mm / 2 mm/s of sensor noise and one
+    sample of delay: no fall, and once the offset has learned (from step 10) the bias is within the issue's
+    0.02 m/s; without the adaptation the same trial is beyond it."""
+    import dataclasses
+
+    from gait.steps import mean_sd, steady_speeds
+    from sim_bridge.sim import SensorModel, WalkerSim
+
+    wrong = dataclasses.replace(ROBOT, m_a_kg=0.8 * ROBOT.m_a_kg)
+    bias = {}
+    for gain in (GAIT.adapt_gain, 0.0):
+        sim = WalkerSim(keyframe="ready", sensor_model=SensorModel(2e-4, 2e-3, delay_samples=1, seed=1))
+        r = run_trial(wrong, dataclasses.replace(GAIT, adapt_gain=gain), SWING, duration_s=22.0, sim=sim)
+        assert not r.fell, r.fall_reason
+        mean, _ = mean_sd(steady_speeds(r.steps, skip=10))
+        bias[gain] = mean - GAIT.target_speed_mps
+    assert abs(bias[GAIT.adapt_gain]) <= 0.02 < abs(bias[0.0]), bias
 
 
 def _pushed_early(swing, force_n: float = -10.0, fraction: float = 0.1):
