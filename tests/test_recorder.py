@@ -353,3 +353,43 @@ def test_the_first_acknowledgement_waits_until_every_publisher_of_ack_after_is_m
     assert ros.spin_until(rec.matched, timeout=30.0)
     assert ros.spin_until(lambda: taken() and rec.acks.sent > 0, timeout=30.0)
     assert ros.spin_until(lambda: rec.recorded.get(PLAN) == 1, timeout=30.0)  # the transient-local plan
+
+
+def test_the_first_acknowledgement_waits_for_a_command_from_every_source(tmp_path, ros):
+    """A lockstep bridge's first period applies the answers to sample 0 it holds; the recorder does not
+    acknowledge (so the bridge does not step) until it has taken one from each command source too, or the
+    bag would lack what the first period applied (the replay's start-up difference)."""
+    from rclpy.parameter import Parameter
+
+    from msgs_py.joints import JointCommand, encode_joint_command
+    from msgs_py.topics import COMMAND_SOURCES, JOINT_COMMANDS
+    from trials.recorder import Recorder
+
+    samples = ros.node.create_publisher(JointState, "/joint_states", CONTROL_QOS)
+    commands = {source: ros.node.create_publisher(JointState, JOINT_COMMANDS, CONTROL_QOS)
+                for source in COMMAND_SOURCES}
+    topics = f"/joint_states,{JOINT_COMMANDS}"
+    rec = ros.add(Recorder(context=ros.context, parameter_overrides=[
+        Parameter("out", value=str(tmp_path / "bag")), Parameter("sched_idle", value=False),
+        Parameter("nice", value=0), Parameter("topics", value=topics), Parameter("ack_after", value=topics),
+        Parameter("discovery_period_s", value=0.05)]))
+    sample0 = JointSample(0, 0, {"left_hip": 0.0}, {"left_hip": 0.0})
+
+    def answered(source: str) -> JointState:
+        return encode_joint_command(JointCommand(0, 0, effort={"left_hip": 0.0}, source=source))
+
+    def republish_until(done, *answers) -> bool:  # sample 0 again (a paused bridge does), and the answers
+        def once() -> bool:
+            samples.publish(encode_joint_state(sample0))
+            for source in answers:
+                commands[source].publish(answered(source))
+            return done()
+        return ros.spin_until(once, timeout=30.0)
+
+    first, second = COMMAND_SOURCES
+    assert republish_until(lambda: "/joint_states" in rec.progress.latest
+                           and f"{JOINT_COMMANDS} {first}" in rec.progress.latest, first)
+    assert rec._subs[JOINT_COMMANDS].get_publisher_count() == 2  # matched to both sources ...
+    assert not rec.matched() and rec.acks.sent == 0  # ... but has heard only one
+    assert republish_until(lambda: rec.acks.sent > 0, first, second)
+    assert rec.matched() and f"{JOINT_COMMANDS} {second}" in rec.progress.latest

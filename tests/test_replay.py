@@ -266,9 +266,10 @@ def test_a_recorded_lockstep_trial_replays_bitwise(repo_root, tmp_path, robot):
     assert doc["robot"] == robot and doc["path"] == robot
     if not doc["identical"]:
         # the start-up gap seen in fresh-clone CI runs on a loaded machine, once for each path: answers to
-        # sample 0 the paused bridge took (or lost) around the recorder's start are not what the bag holds,
-        # so the replay differs from the first periods on (an open issue, in the issue note). Later than
-        # that, any difference is a determinism failure
+        # sample 0 the paused bridge took around the recorder's start were not in the bag, so the replay
+        # differed from the first periods on. The recorder's first acknowledgement now waits for a command
+        # from every source (test_recorder.py), which closes the one way found; kept until CI shows none
+        # (the issue note). Later than that, any difference is a determinism failure
         assert doc["first_difference"]["t"] < 0.5, (doc["first_difference"], doc["notes"])
         return
     assert doc["identical"] is True, (doc["first_difference"], doc["notes"])

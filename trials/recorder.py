@@ -220,7 +220,10 @@ class Recorder(WalkerNode):
         every publisher of it that the graph shows -- at least one, and as many as the topic contract's
         ``PUBLISHERS`` gives (``/joint_commands``: both command sources): the graph may not show the second
         yet (discovery), and its first commands were then lost (a fresh-clone CI run: the swing
-        generator's first 12). Until then the recorder does not
+        generator's first 12). And that it has taken a message from each of those publishers where a
+        topic has several (a stream of ``/joint_commands`` per source): a lockstep bridge's first period
+        applies the answers to sample 0 it holds, which were otherwise missing from the bag when they came
+        before the recorder listened (the replay's start-up difference). Until then the recorder does not
         acknowledge, so a lockstep bridge holds the plant: a transient-local topic matched late gives only
         its latest message (the start's plan, not the standing one before it)."""
         for topic in self._ack_after:
@@ -229,7 +232,9 @@ class Recorder(WalkerNode):
             least = PUBLISHERS.get(via, 1)
             if sub is None or sub.get_publisher_count() < max(least, self.count_publishers(via)):
                 return False
-        return True
+        heard = [stream.split(" ", 1)[0] for stream in self.progress.latest]  # "topic" or "topic source"
+        return all(heard.count(topic) >= least for topic, least in PUBLISHERS.items()
+                   if topic in self._wanted and (topic in self._ack_after or TAP in self._ack_after))
 
     def _take_from_tap(self) -> None:
         """Subscribe the composed graph's tap. A topic it carries is no longer subscribed directly from
