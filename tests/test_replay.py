@@ -264,23 +264,17 @@ def test_a_recorded_lockstep_trial_replays_bitwise(repo_root, tmp_path, robot):
     assert not report["fell"]
     doc = _walker_replay(repo_root, tmp_path / "t" / "bag", tmp_path / "r")
     assert doc["robot"] == robot and doc["path"] == robot
-    if not doc["identical"]:
-        # the start-up gap seen in fresh-clone CI runs on a loaded machine, once for each path: answers to
-        # sample 0 the paused bridge took around the recorder's start were not in the bag, so the replay
-        # differed from the first periods on. The recorder's first acknowledgement now waits for a command
-        # from every source (test_recorder.py), which closes the one way found; kept until CI shows none
-        # (the issue note). Later than that, any difference is a determinism failure
-        assert doc["first_difference"]["t"] < 0.5, (doc["first_difference"], doc["notes"])
-        return
     assert doc["identical"] is True, (doc["first_difference"], doc["notes"])
     assert doc["samples"] == doc["recorded_samples"] >= 2000 and doc["unmatched_samples"] == 0
     assert doc["max_abs"] == {"position": 0.0, "velocity": 0.0, "effort": 0.0}
     # a period whose lockstep wait timed out (a controller's first answers sent before the bridge heard it:
-    # the recorder has them, the bridge never got them) is replayed so; the bag may lack the answers to
-    # sample 0 (sent before the recorder listened: ``missing``), which the first period applies
+    # the recorder has them, the bridge never got them) is replayed so. The bag holds an answer of every
+    # source to sample 0, which the first period applies: the recorder's first acknowledgement, which the
+    # bridge waits for, waits for them (it once could come before them: the replay then differed from the
+    # first periods on, seen twice in fresh-clone CI runs)
     commands = doc["commands"]
     assert len(commands["timeouts"]) == int(doc["recorded_bridge"]["lockstep timeouts"])
-    assert all(n <= 1 + len(commands["timeouts"]) for n in commands["missing"].values()), commands
+    assert all(n <= len(commands["timeouts"]) for n in commands["missing"].values()), commands
     assert commands["overlapping"] == 0
     steps = [s for s in doc["steps"] if s["recorded_midstance_speed"] is not None]
     assert len(steps) >= 2 and all(set(s) >= STEPS_KEYS for s in doc["steps"])
