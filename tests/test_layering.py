@@ -9,7 +9,7 @@ Bottom to top:
 3. ``nodes/`` (the controllers), ``viz/`` (the markers), ``sim_bridge/`` and
    ``hardware_bridge/``: none of them imports another,
    except that the hardware bridge's emulated mode runs the plant through the simulator's ROS-free API
-   (``sim_bridge.sim``);
+   (``sim_bridge.sim``, and ``sim_bridge.boom`` for the radial boom's parameters);
 4. ``trials/``, which runs all of them.
 
 Every ``import`` counts, also those inside functions: a lazy import is an edge too.
@@ -25,8 +25,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 LAYERS = {"gait": 1, "walker_config": 1, "msgs_py": 1, "walker_ros": 2,
           "nodes": 3, "viz": 3, "sim_bridge": 3, "hardware_bridge": 3, "trials": 4}
-#: the one edge allowed inside a layer between packages: (importer package, imported module)
-SIDEWAYS = {("hardware_bridge", "sim_bridge.sim")}
+#: the edges allowed inside a layer between packages: (importer package, imported module) -- the emulated
+#: robot's plant (hardware_bridge.emulator.emulated_plant), both ROS-free
+SIDEWAYS = {("hardware_bridge", "sim_bridge.sim"), ("hardware_bridge", "sim_bridge.boom")}
 #: what gait/ stays free of (DESIGN §3)
 GAIT_FREE_OF = {"rclpy", "mujoco", "can", "cantools", "rosidl_runtime_py", "walker_ros", "msgs_py"}
 
