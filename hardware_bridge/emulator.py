@@ -57,10 +57,7 @@ from .protocols.emulated import MitMotorModel, OdriveAxisModel, SensorBoardModel
 from .protocols.mit import MitLimits
 from .protocols.sensors import PLANAR, SPRINGS
 
-__all__ = ["BOOMS", "FAULT_KINDS", "Fault", "RobotEmulator", "emulated_plant", "parse_faults"]
-
-#: the emulated robot's booms (sim_bridge.sim.WalkerSim's)
-BOOMS = ("slides", "radial")
+__all__ = ["FAULT_KINDS", "Fault", "RobotEmulator", "emulated_plant", "parse_faults"]
 
 log = logging.getLogger(__name__)
 
@@ -104,13 +101,11 @@ def emulated_plant(config: CanConfig, keyframe: str = "ready", floor_friction: f
     """The emulated robot's MuJoCo plant (sim_bridge.sim.WalkerSim): on the slides, or on a radial lab boom
     (sim_bridge.boom.RadialBoom) of ``config``'s geometry (``sensors: boom:`` radius and pivot height), so the
     board's encoder angles, made from the plant's planar pose with that geometry, are the plant's own
-    joints' angles. One construction for the hardware bridge and ``walker replay``. ValueError for another
-    boom."""
+    joints' angles. One construction for the hardware bridge and ``walker replay``. ValueError (WalkerSim's)
+    for another boom."""
     from sim_bridge.boom import RadialBoom
     from sim_bridge.sim import WalkerSim
 
-    if boom not in BOOMS:
-        raise ValueError(f"boom {boom!r}: one of {', '.join(BOOMS)}")
     model = None
     if boom == "radial":
         g = config.sensors.boom

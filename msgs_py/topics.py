@@ -65,8 +65,8 @@ CONTROLLERS = (STATE_ESTIMATOR, PHASE_DETECTOR, ENERGY_PLANNER, KICK_CONTROLLER,
 #: the hardware bridge's allowlist
 COMMAND_SOURCES = (KICK_CONTROLLER, SWING_GENERATOR)
 #: how many publishers a topic has once its graph is up, where more than one: a reader that must not miss
-#: a topic's first messages (the recorder before its first acknowledgement) waits for all of them, since
-#: discovery may show the second late
+#: a topic's first messages (the recorder before its first acknowledgement) waits to be matched to all of
+#: them (discovery may show the second late) and to have taken a message from each
 PUBLISHERS = {JOINT_COMMANDS: len(COMMAND_SOURCES)}
 
 #: what the sim's lockstep lets an observer fall behind at most (periods, the bridges'
