@@ -233,8 +233,9 @@ def test_the_hardware_trial_rehearsed_end_to_end(repo_root, tmp_path):
 @pytest.mark.slow
 def test_the_hardware_trial_rehearsed_on_the_radial_boom(repo_root, tmp_path):
     """``--boom radial``: the emulated robot on a lab boom's arm (hardware_bridge.emulator.emulated_plant),
-    its encoders' angles through the sensor board and the bridge's conversion: it walks, stops, disarms."""
-    proc = _start(repo_root, tmp_path, "--boom", "radial")
+    its encoders' angles through the sensor board and the bridge's conversion: it walks, stops, disarms.
+    Composed (the radial plant is the slower one: 104 s of CI separate)."""
+    proc = _start(repo_root, tmp_path, "--boom", "radial", "--composed")
     lines = _Lines(proc)
     out, tail = _finish(proc, lines)
     assert proc.returncode == 0, tail
