@@ -280,3 +280,39 @@ def test_the_report_meters_what_the_steady_steps_cost(tmp_path):
 
     write_bag(tmp_path / "no_joints", samples, info={"robot": "synthetic", "target_speed": 0.3, "pushes": []})
     assert report(tmp_path / "no_joints", tmp_path / "out2")[0]["energetics"] == {}
+
+
+@pytest.mark.parametrize("style", ["line", "markers"])
+def test_a_thinned_stream_draws_the_same_pixels(style):
+    """trials.report._thin keeps the points a 20 k-sample stream needs at the figure's resolution: the
+    PNG drawn from what it keeps is the PNG drawn from all of it, but for antialiasing at a few edges."""
+    import io
+
+    import numpy as np
+    from matplotlib.figure import Figure
+    from PIL import Image
+
+    from trials.report import DPI, _cells, _thin
+
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 20.0, 20000)
+    y = np.sin(2 * np.pi * t / 5.0) + rng.normal(0, 1e-4, t.size)  # slow, as the energy between kicks
+    y[(t > 5) & (t < 5.01)] += 3.0  # a spike of a few samples (a kick)
+    y[7000] = np.nan
+
+    def png(keep):
+        fig = Figure(figsize=(8, 3))
+        ax = fig.subplots()
+        ax.plot(t[keep], y[keep], *(["."] if style == "markers" else []), lw=0.8, ms=1.5)
+        ax.set_xlim(t[0], t[-1])
+        ax.set_ylim(np.nanmin(y), np.nanmax(y))
+        buf = io.BytesIO()
+        fig.savefig(buf, dpi=DPI)
+        return np.asarray(Image.open(buf).convert("L"), dtype=int), fig
+
+    whole, fig = png(np.arange(t.size))
+    keep = _thin(t, y, _cells(fig))
+    thinned, _ = png(keep)
+    assert len(keep) < t.size / 2  # it thins
+    assert keep[0] == 0 and keep[-1] == t.size - 1 and 7000 in keep
+    assert np.mean(np.abs(whole - thinned) > 64) < 0.002

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections import defaultdict
 from collections.abc import Collection, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,7 +36,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from msgs_py.topics import TRIAL_INFO
 
 __all__ = ["TRIAL_INFO_KEY", "TRIAL_INFO_TOPIC", "BagMessage", "BagWriter", "message_definition", "qos_of",
-           "read_bag", "trial_info", "trial_info_json"]
+           "read_bag", "read_topics", "trial_info", "trial_info_json"]
 
 TRIAL_INFO_KEY = "intermittent_walker.trial"  # custom_data key of the trial metadata (JSON)
 #: walker_interfaces/TrialInfo (its details_json the whole metadata), transient local: survives a SIGKILL.
@@ -176,7 +177,9 @@ def read_bag(path: str | Path, topics: Sequence[str] | None = None,
              raw_types: Collection[str] = ()) -> tuple[list[BagMessage], dict]:
     """All messages (optionally of ``topics``) in time order, and ``info``: the trial metadata (from the
     bag's custom data or its ``/walker/trial_info`` topic), whether it was recovered from a truncated
-    file, and the topics found. Raises FileNotFoundError for a path without a bag.
+    file, the topics found (of the messages returned) and ``message_counts``: the number of messages of
+    every topic in the bag, read or not (a topic of a type that cannot be decoded is left out of both).
+    Raises FileNotFoundError for a path without a bag.
 
     A message of one of ``raw_types`` is left as its CDR bytes, for the caller's own codec (the report
     reads the control-rate streams with msgs_py's, about ten times faster than rosbags' deserializer):
@@ -190,7 +193,7 @@ def read_bag(path: str | Path, topics: Sequence[str] | None = None,
             raise FileNotFoundError(f"{path}: no bag here")
         dirs, files = _bag_dirs(path), []
     out: list[BagMessage] = []
-    info: dict = {"recovered": False, "trial": None}
+    info: dict = {"recovered": False, "trial": None, "message_counts": defaultdict(int)}
     store = get_typestore(Stores.ROS2_JAZZY)  # this bag's: its own types are registered from its schemas
     wanted = set(topics) if topics else None
     raw = _RawTypes(store, raw_types)
@@ -210,7 +213,19 @@ def read_bag(path: str | Path, topics: Sequence[str] | None = None,
                 info["trial"] = json.loads(trial_info_json(m.msg))
                 break
     info["topics"] = sorted({m.topic for m in out})
+    info["message_counts"] = dict(sorted(info["message_counts"].items()))
     return out, info
+
+
+def read_topics(path: str | Path, topics: Sequence[str] | None = None,
+                raw_types: Collection[str] = ()) -> tuple[dict[str, list[tuple[int, object]]], dict]:
+    """:func:`read_bag` by topic, for a reader that takes each topic on its own (the report):
+    ``{topic: [(timestamp_ns, msg), ...]}``, each in time order, and the same ``info``."""
+    messages, info = read_bag(path, topics, raw_types)
+    by_topic: dict[str, list[tuple[int, object]]] = defaultdict(list)
+    for m in messages:
+        by_topic[m.topic].append((m.timestamp_ns, m.msg))
+    return dict(by_topic), info
 
 
 class _RawTypes:
@@ -264,11 +279,15 @@ def _read_complete(path: Path, wanted, info: dict, store, raw: _RawTypes) -> lis
     with Reader(path) as reader:
         if TRIAL_INFO_KEY in custom and info["trial"] is None:
             info["trial"] = json.loads(custom[TRIAL_INFO_KEY])
-        conns = {c.id: (c, _deserializer(store, c.msgtype, c.msgdef.data, raw)) for c in reader.connections
-                 if wanted is None or c.topic in wanted or c.topic == TRIAL_INFO_TOPIC}
-        readable = [c for c, read in conns.values() if read is not None]
-        for conn, t, raw in reader.messages(connections=readable):
-            out.append(BagMessage(conn.topic, conn.msgtype, t, conns[conn.id][1](raw)))
+        reads = {c.id: _deserializer(store, c.msgtype, c.msgdef.data, raw) for c in reader.connections}
+        readable = []
+        for c in reader.connections:
+            if reads[c.id] is not None:
+                info["message_counts"][c.topic] += c.msgcount
+                if wanted is None or c.topic in wanted or c.topic == TRIAL_INFO_TOPIC:
+                    readable.append(c)
+        for conn, t, data in reader.messages(connections=readable):
+            out.append(BagMessage(conn.topic, conn.msgtype, t, reads[conn.id](data)))
     return out
 
 
@@ -290,6 +309,8 @@ def _read_stream(path: Path, wanted, info: dict, store, raw: _RawTypes) -> list[
             channels[rec.id] = (rec.topic, msgtype, _deserializer(store, msgtype, definition, raw))
         elif isinstance(rec, Message) and rec.channel_id in channels:
             topic, msgtype, read = channels[rec.channel_id]
+            if read is not None:
+                info["message_counts"][topic] += 1
             if read is not None and (wanted is None or topic in wanted or topic == TRIAL_INFO_TOPIC):
                 out.append(BagMessage(topic, msgtype, rec.log_time, read(rec.data)))
 

@@ -73,12 +73,12 @@ class StepMatcher:
         ``MATCH_WINDOW_NS`` of newer odometry (or at all, with ``final``) is counted and skipped -- with
         ``final``, samples newer than the last one that has both were in flight at the stop and are not
         counted; a missing energy (the kick publishes none before its first plan) is NaN."""
-        odom, states = self._recent["odom"], self._recent["state"]
+        odom, states, energy = self._recent["odom"], self._recent["state"], self._recent["energy"]
         newest = next(reversed(odom)) if odom else 0
         complete = min(newest, next(reversed(states)) if states else 0)  # newest sample with both
         while self._waiting:
             ns, ph = self._waiting[0]
-            s, vx, e = (self._recent[k].get(ns) for k in ("state", "odom", "energy"))
+            s, vx, e = states.get(ns), odom.get(ns), energy.get(ns)
             if s is None or vx is None or (e is None and self.energy_seen):
                 if not final and newest - ns < MATCH_WINDOW_NS:
                     return

@@ -34,6 +34,8 @@ from __future__ import annotations
 import bisect
 import contextlib
 import dataclasses
+import functools
+import gc
 import json
 import math
 import struct
@@ -49,7 +51,7 @@ from gait.planner import GaitMode
 from gait.steps import StopWatch, mean_sd, steady_speeds
 from gait.terrain import Terrain
 from msgs_py import labelled
-from msgs_py.joints import decode_joint_state, joint_state_from_cdr, stamp_from_cdr
+from msgs_py.joints import JointSample, decode_joint_state, joint_state_from_cdr, stamp_from_cdr
 from msgs_py.odom import OdomSample, odom_from_cdr
 from msgs_py.records import CodecError, stamp_ns
 from msgs_py.topics import (
@@ -66,7 +68,7 @@ from msgs_py.topics import (
     TRIAL_INFO,
 )
 from msgs_py.typed import TOPICS, from_cdr, from_msg, message_class, type_name
-from trials.bag import read_bag
+from trials.bag import read_topics
 from trials.matcher import StepMatcher
 from walker_config import from_mapping, params_file
 
@@ -85,15 +87,16 @@ GAP_MARGIN_PERIODS = 5
 _SERIES = {PHASE: "phase", STATE: "state", ENERGY: "energy", PLAN: "plan"}
 
 
-def _record(m):
+def _record(topic: str, msg):
     """The record of a bag message on a record topic: a typed message (msgs_py.typed; its CDR bytes, read
-    raw), or the labelled array of a bag recorded before them (msgs_py.labelled, any of its versions)."""
-    cls = TOPICS[m.topic]
-    if isinstance(m.msg, bytes):
-        return from_cdr(cls, m.msg, m.topic)
-    if m.msgtype == labelled.TYPE:
-        return labelled.decode(cls, m.msg, m.topic, older=True)
-    return from_msg(cls, m.msg, m.topic)
+    raw), or the labelled array of a bag recorded before them (msgs_py.labelled, any of its versions; a
+    message rosbags deserialized names its type in ``__msgtype__``)."""
+    cls = TOPICS[topic]
+    if isinstance(msg, bytes):
+        return from_cdr(cls, msg, topic)
+    if getattr(msg, "__msgtype__", None) == labelled.TYPE:
+        return labelled.decode(cls, msg, topic, older=True)
+    return from_msg(cls, msg, topic)
 
 
 def _stamp(m) -> int:
@@ -116,43 +119,99 @@ def _odom(m) -> OdomSample:
 
 def _raw_types() -> set[str]:
     """The types the report reads from their CDR bytes (trials.bag.read_bag's ``raw_types``): the joint
-    streams and odometry, and the walker records when walker_interfaces is here for their codec; and
-    /clock's, which it does not read at all (one per sample, as many as the joint states)."""
-    types = {"sensor_msgs/msg/JointState", "nav_msgs/msg/Odometry", "rosgraph_msgs/msg/Clock"}
+    streams and odometry, and the walker records when walker_interfaces is here for their codec."""
+    types = {"sensor_msgs/msg/JointState", "nav_msgs/msg/Odometry"}
     with contextlib.suppress(ImportError):
         types.update(type_name(cls) for cls in set(TOPICS.values()) if message_class(cls))
     return types
 
 
-def _decode_all(messages):
-    """Records per topic -- ``/joint_states`` and ``/joint_commands`` as their stamps (ns), ``/odom`` as
-    msgs_py.odom.OdomSample --; malformed ones counted."""
-    out = defaultdict(list)
-    bad = defaultdict(int)
+#: the topics the report reads; of the others (/clock: one per sample, as many as the joint states;
+#: /walker/steps) it only says that they are there
+READ = (*_SERIES, JOINT_STATES, JOINT_COMMANDS, ODOM, DIAGNOSTICS, CMD_VEL, TRIAL_INFO)
+
+
+def _joint_state(msg) -> tuple[JointSample, int]:
+    """A ``/joint_states`` message (read raw or deserialized) as its sample and its stamp (ns)."""
+    sample = joint_state_from_cdr(msg) if isinstance(msg, bytes) else decode_joint_state(msg)
+    return sample, stamp_ns(sample.stamp_sec, sample.stamp_nanosec)
+
+
+def _decoder(topic: str):
+    """``decode(msg)`` for a message of ``topic`` (CodecError if malformed); None for a topic the report
+    does not decode."""
+    if topic in _SERIES:
+        return functools.partial(_record, topic)
+    return {JOINT_STATES: _joint_state, JOINT_COMMANDS: _stamp, ODOM: _odom}.get(topic)
+
+
+def _decode(topic: str, messages: list) -> list | None:
+    """Each of ``messages`` of ``topic`` decoded or, in its place, its CodecError; None for a topic the
+    report does not decode."""
+    decode = _decoder(topic)
+    if decode is None:
+        return None
+    out = []
     for m in messages:
         try:
-            if m.topic in _SERIES:
-                out[_SERIES[m.topic]].append((m.timestamp_ns, _record(m)))
-            elif m.topic == JOINT_STATES:
-                sample = (joint_state_from_cdr(m.msg) if isinstance(m.msg, bytes)
-                          else decode_joint_state(m.msg))
-                out[m.topic].append((m.timestamp_ns, stamp_ns(sample.stamp_sec, sample.stamp_nanosec)))
-                out["joint_samples"].append(sample)
-            elif m.topic == JOINT_COMMANDS:
-                out[m.topic].append((m.timestamp_ns, _stamp(m.msg)))
-            elif m.topic == ODOM:
-                out[m.topic].append((m.timestamp_ns, _odom(m.msg)))
-            elif m.topic in (DIAGNOSTICS, CMD_VEL):
-                out[m.topic].append((m.timestamp_ns, m.msg))
-        except CodecError:
-            bad[m.topic] += 1
-    return out, dict(bad)
+            out.append(decode(m))
+        except CodecError as err:
+            out.append(err)
+    return out
 
 
+def _decode_all(streams: dict[str, list[tuple[int, object]]]):
+    """Records per topic from trials.bag.read_topics' streams -- ``/joint_states`` and ``/joint_commands``
+    as their stamps (ns), and the samples (``joint_samples``), ``/odom`` as msgs_py.odom.OdomSample --;
+    malformed ones counted, by topic in the order of the first one's receive time (as a walk through the
+    bag meets them)."""
+    out = defaultdict(list)
+    bad, first_bad = {}, {}
+    for topic, messages in streams.items():
+        if topic in (DIAGNOSTICS, CMD_VEL):
+            out[topic] = messages  # as rosbags deserialized them
+            continue
+        decoded = _decode(topic, [msg for _, msg in messages])
+        if decoded is None:
+            continue
+        series = out[_SERIES.get(topic, topic)]
+        for (t, _), value in zip(messages, decoded, strict=True):
+            if isinstance(value, CodecError):
+                bad[topic] = bad.get(topic, 0) + 1
+                first_bad.setdefault(topic, t)
+            else:
+                series.append((t, value))
+    if out.get(JOINT_STATES):
+        samples = out.pop(JOINT_STATES)
+        out["joint_samples"] = [sample for _, (sample, _) in samples]
+        out[JOINT_STATES] = [(t, stamp) for t, (_, stamp) in samples]
+    return out, dict(sorted(bad.items(), key=lambda kv: first_bad[kv[0]]))
+
+
+def _cyclic_gc_paused(func):
+    """``func`` with Python's cyclic garbage collector paused (and as it was after). Reading and decoding
+    a bag makes some 10^5 objects that live on (records, samples, their tuples) and no reference cycles:
+    each time they pass its threshold, the collector walks the whole heap again to find nothing -- six
+    full collections in the report of a 20 s trial, 0.2 s, and more in the trial's own process, whose
+    heap is bigger."""
+    @functools.wraps(func)
+    def paused(*args, **kwargs):
+        enabled = gc.isenabled()
+        gc.disable()
+        try:
+            return func(*args, **kwargs)
+        finally:
+            if enabled:
+                gc.enable()
+
+    return paused
+
+
+@_cyclic_gc_paused
 def summarize(bag: str | Path) -> tuple[dict, dict]:
     """The summary dict and the decoded series (for the plots)."""
-    messages, info = read_bag(bag, raw_types=_raw_types())
-    rec, bad = _decode_all(messages)
+    streams, info = read_topics(bag, READ, raw_types=_raw_types())
+    rec, bad = _decode_all(streams)
     trial = info.get("trial") or {}
     target = trial.get("target_speed", math.nan)
     terrain = Terrain.parse(trial.get("terrain") or "flat")
@@ -229,7 +288,7 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
     # it answers), and the sim bridge's own figure (it measures every tick)
     age_ms = _command_ages_ms(rec)
     latency = {}
-    if age_ms:
+    if len(age_ms):
         latency = {"recorder_p50_ms": float(np.percentile(age_ms, 50)),
                    "recorder_p99_ms": float(np.percentile(age_ms, 99)), "commands": len(age_ms)}
     falls, bridge, abort, planner = [], {}, None, {}
@@ -248,7 +307,7 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
         latency["bridge_latency_p50_periods"] = bridge.get("latency p50 periods")
         latency["bridge_latency_p99_periods"] = bridge.get("latency p99 periods")
         latency["bridge_lockstep_timeouts"] = bridge.get("lockstep timeouts")
-    present = set(info["topics"])
+    present = set(info["message_counts"])  # read or not
     robot = from_mapping(RobotParams, (trial.get("params") or {}).get("robot"), "the bag's trial info")
     summary = {
         "bag": str(bag), "recovered_from_truncated_bag": info["recovered"], "trial": trial,
@@ -447,18 +506,18 @@ def _touchdown_losses(rec: dict, robot: RobotParams, window_s: float = 0.01) -> 
     return out
 
 
-def _command_ages_ms(rec: dict) -> list[float]:
-    """Receive time of each command minus the receive time of the ``/joint_states`` sample it answers
-    (same stamp), in ms: the sensor -> command latency at the recorder's clock."""
-    sample_t = {}
-    for t, stamp in rec[JOINT_STATES]:
-        sample_t.setdefault(stamp, t)
-    ages = []
-    for t, stamp in rec[JOINT_COMMANDS]:
-        t0 = sample_t.get(stamp)
-        if t0 is not None:
-            ages.append((t - t0) * 1e-6)
-    return ages
+def _command_ages_ms(rec: dict) -> np.ndarray:
+    """Receive time of each command minus the receive time of the first ``/joint_states`` sample it
+    answers (same stamp), in ms, in the commands' order: the sensor -> command latency at the recorder's
+    clock."""
+    if not rec[JOINT_STATES] or not rec[JOINT_COMMANDS]:
+        return np.zeros(0)
+    sample_t, sample_stamp = np.array(rec[JOINT_STATES], dtype=np.int64).T
+    stamps, first = np.unique(sample_stamp, return_index=True)
+    t, stamp = np.array(rec[JOINT_COMMANDS], dtype=np.int64).T
+    at = np.minimum(np.searchsorted(stamps, stamp), len(stamps) - 1)
+    answered = stamps[at] == stamp
+    return (t[answered] - sample_t[first[at[answered]]]) * 1e-6
 
 
 def _markdown(s: dict) -> str:
@@ -549,24 +608,70 @@ def _markdown(s: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _plots(summary: dict, rec: dict, out: Path) -> list[Path]:
-    import matplotlib
+#: the plots' resolution (dots per inch of the PNGs)
+DPI = 110
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+
+def _cells(fig) -> tuple[int, int]:
+    """Twice the figure's size in pixels at :data:`DPI` (across, up): more than twice what any of its axes
+    spans (:func:`_thin`)."""
+    w, h = fig.get_size_inches() * DPI
+    return 2 * int(w), 2 * int(h)
+
+
+def _thin(x: np.ndarray, y: np.ndarray, cells: tuple[int, int]) -> np.ndarray:
+    """The indices of the points of a line or marker plot to draw, in order: of each run of consecutive
+    points within one of ``cells`` (across, up) equal cells over the points' extent, the first and the
+    last (and every point that is not finite). With twice the figure's pixels a cell is at most half a
+    pixel: the line through the points kept crosses the same pixels as the line through all, their
+    markers cover the same pixels but for antialiasing -- and the points matplotlib counts to put a legend
+    at its "best" place (where it covers the fewest) stay as many where the line moves (each sample of a
+    kick's spike), fewer only where it dwells."""
+    finite = np.isfinite(x) & np.isfinite(y)
+    if len(x) < 3 or not finite.any():
+        return np.arange(len(x))
+    cell = np.zeros(len(x), dtype=np.int64)
+    for v, n in zip((x, y), cells, strict=True):
+        lo, hi = v[finite].min(), v[finite].max()
+        scaled = np.where(finite, (v - lo) * (n / ((hi - lo) or 1.0)), 0.0)
+        cell = cell * (n + 1) + np.clip(scaled, 0, n).astype(np.int64)
+    change = cell[1:] != cell[:-1]
+    return np.flatnonzero(np.r_[True, change] | np.r_[change, True] | ~finite)
+
+
+def _thin_steps(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A ``steps-post`` line as the same steps: only its changes of value, and its last point."""
+    keep = np.flatnonzero(np.r_[True, y[1:] != y[:-1]])
+    if len(x) and keep[-1] != len(x) - 1:
+        keep = np.r_[keep, len(x) - 1]
+    return x[keep], y[keep]
+
+
+def _plots(summary: dict, rec: dict, out: Path) -> list[Path]:
+    """The PNGs. The streams of one point per sample (20 k in a 20 s trial) are drawn thinned to the
+    pixels they span (:func:`_thin`, :func:`_thin_steps`): the same figure, without matplotlib's work
+    per point (drawing it, transforming it, counting it to place a legend) on some 30 points a pixel."""
+    from matplotlib.figure import Figure  # pyplot's figure registry not needed: Agg for the PNGs
 
     written = []
+
+    def subplots(*grid, figsize, **kwargs):
+        fig = Figure(figsize=figsize)
+        return fig, fig.subplots(*grid, **kwargs)
 
     def save(fig, name):
         path = out / name
         fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        # tight_layout leaves a placeholder layout engine behind, for which savefig first draws the whole
+        # figure once more (without rendering it) before drawing it for the PNG: the same pixels, twice
+        # the work (each legend's "best" place searched again over all its points)
+        fig.set_layout_engine(None)
+        fig.savefig(path, dpi=DPI)
         written.append(path)
 
     steps = [s for s in summary["steps"] if s["midstance_speed"] is not None]
     if steps:
-        fig, ax = plt.subplots(figsize=(7, 3.5))
+        fig, ax = subplots(figsize=(7, 3.5))
         ax.plot([s["index"] for s in steps], [s["midstance_speed"] for s in steps], "o-", label="midstance")
         ax.step([s["index"] for s in steps], [s["target_speed"] for s in steps], "k--", where="mid",
                 label="target")
@@ -579,7 +684,7 @@ def _plots(summary: dict, rec: dict, out: Path) -> list[Path]:
         save(fig, "speed_per_step.png")
     lengths = [s for s in summary["steps"] if s["step_length"] is not None]
     if lengths:
-        fig, ax = plt.subplots(figsize=(7, 3.0))
+        fig, ax = subplots(figsize=(7, 3.0))
         ax.plot([s["index"] for s in lengths], [s["step_length"] for s in lengths], "o-", label="step length")
         nominal = ((summary["trial"].get("params") or {}).get("gait") or {}).get("la_iv_m")
         if nominal is not None:
@@ -592,41 +697,50 @@ def _plots(summary: dict, rec: dict, out: Path) -> list[Path]:
     phase_at = {(ph.stamp_sec, ph.stamp_nanosec): ph.phase for _, ph in rec["phase"]}
     if rec["energy"]:
         t = np.array([e.stamp_sec + e.stamp_nanosec * 1e-9 for _, e in rec["energy"]])
-        e = np.array([x.energy_j for _, x in rec["energy"]])
+        e, target, kick_rate, kick_l = np.array([(x.energy_j, x.target_energy_j, x.kick_rate_mps,
+                                                  x.kick_displacement_m) for _, x in rec["energy"]]).T
         ph = np.array([phase_at.get((x.stamp_sec, x.stamp_nanosec), -1) for _, x in rec["energy"]])
-        fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+        fig, (a1, a2) = subplots(2, 1, figsize=(8, 5), sharex=True)
+        cells = _cells(fig)
         for p, c in zip(range(4), ("tab:gray", "tab:blue", "tab:orange", "tab:green"), strict=True):
-            m = ph == p
-            a1.plot(t[m], e[m], ".", ms=1.5, color=c, label=Phase(p).name)
-        a1.plot(t, [x.target_energy_j for _, x in rec["energy"]], "k--", lw=0.8, label="target")
+            tp, ep = t[ph == p], e[ph == p]
+            k = _thin(tp, ep, cells)
+            a1.plot(tp[k], ep[k], ".", ms=1.5, color=c, label=Phase(p).name)
+        k = _thin(t, target, cells)
+        a1.plot(t[k], target[k], "k--", lw=0.8, label="target")
         a1.set(ylabel="E (12) [J]", title="Controlled energy by phase (seed 1 Fig 5)")
         a1.legend(markerscale=6, fontsize=7)
-        a2.plot(t, [x.kick_rate_mps for _, x in rec["energy"]], lw=0.8, label="kick rate [m/s]")
-        a2.plot(t, [10 * x.kick_displacement_m for _, x in rec["energy"]], lw=0.8, label="10 x l_f [m]")
+        for y, label in ((kick_rate, "kick rate [m/s]"), (10 * kick_l, "10 x l_f [m]")):
+            k = _thin(t, y, cells)
+            a2.plot(t[k], y[k], lw=0.8, label=label)
         a2.set(xlabel="t [s]", title="Kick command")
         a2.legend(fontsize=7)
         save(fig, "energy.png")
     if rec["state"]:
-        fig, ax = plt.subplots(figsize=(5, 4))
-        ss = [(s, phase_at.get((s.stamp_sec, s.stamp_nanosec), 0)) for _, s in rec["state"]]
-        pp = np.array([[s.x_p_m, s.z_p_m] for s, p in ss if p])
-        pa = np.array([[s.x_a_m, s.z_a_m] for s, p in ss if p])
-        if len(pp):
-            ax.plot(pp[:, 0], pp[:, 1], ".", ms=1, label="pendulum p_p")
-            ax.plot(pa[:, 0], pa[:, 1], ".", ms=1, label="swing mass p_a")
+        fig, ax = subplots(figsize=(5, 4))
+        states = [s for _, s in rec["state"]]
+        in_ss = np.array([phase_at.get((s.stamp_sec, s.stamp_nanosec), 0) for s in states]) != 0
+        if in_ss.any():
+            xp, zp, xa, za = np.array([(s.x_p_m, s.z_p_m, s.x_a_m, s.z_a_m) for s in states])[in_ss].T
+            kp, ka = _thin(xp, zp, _cells(fig)), _thin(xa, za, _cells(fig))
+            ax.plot(xp[kp], zp[kp], ".", ms=1, label="pendulum p_p")
+            ax.plot(xa[ka], za[ka], ".", ms=1, label="swing mass p_a")
         ax.set(xlabel="x over the stance foot [m]", ylabel="z [m]", title="SS trajectories (seed 1 Fig 8d)",
                aspect="equal")
         ax.legend(markerscale=8, fontsize=7)
         save(fig, "trajectories.png")
     if rec["phase"]:
-        fig, ax = plt.subplots(figsize=(8, 2.2))
-        ax.plot([p.stamp_sec + p.stamp_nanosec * 1e-9 for _, p in rec["phase"]],
-                [p.phase for _, p in rec["phase"]], drawstyle="steps-post", lw=0.8)
+        fig, ax = subplots(figsize=(8, 2.2))
+        # not snapped to the pixel grid, as the unthinned line was not (matplotlib snaps a path of
+        # horizontal and vertical segments only when it has fewer than 1024 points)
+        ax.plot(*_thin_steps(np.array([p.stamp_sec + p.stamp_nanosec * 1e-9 for _, p in rec["phase"]]),
+                             np.array([p.phase for _, p in rec["phase"]])), drawstyle="steps-post", lw=0.8,
+                snap=False)
         ax.set(xlabel="t [s]", yticks=range(4), yticklabels=[p.name for p in Phase], title="Phases")
         save(fig, "phases.png")
     if summary["touchdown_losses"]:
         losses = summary["touchdown_losses"]
-        fig, ax = plt.subplots(figsize=(7, 3.0))
+        fig, ax = subplots(figsize=(7, 3.0))
         ax.plot([x["step"] for x in losses], [x["lost_j"] for x in losses], "o-")
         ax.set(xlabel="step", ylabel="kinetic energy lost [J]",
                title="Touchdown: kinetic energy lost in the 10 ms after (seed 2 A.20)")
@@ -634,7 +748,7 @@ def _plots(summary: dict, rec: dict, out: Path) -> list[Path]:
     if summary["terrain"] != "flat" and summary["steps"]:
         terrain = Terrain.parse(summary["terrain"])
         xs = np.linspace(0.0, max(s["stance_foot_x"] for s in summary["steps"]) + 0.5, 800)
-        fig, ax = plt.subplots(figsize=(8, 2.6))
+        fig, ax = subplots(figsize=(8, 2.6))
         ax.plot(xs, [terrain.height(x) for x in xs], "k-", drawstyle="steps-post", label="ground")
         ax.plot([s["stance_foot_x"] for s in summary["steps"]],
                 [s["terrain_height"] for s in summary["steps"]], "o", label="footholds")
@@ -646,8 +760,10 @@ def _plots(summary: dict, rec: dict, out: Path) -> list[Path]:
         v = np.array([o.velocity[0] for _, o in rec[ODOM]])
         at = summary["stop"]["requested_at"]
         keep = t >= at - 2.0
-        fig, ax = plt.subplots(figsize=(7, 3.0))
-        ax.plot(t[keep], v[keep], lw=0.8)
+        fig, ax = subplots(figsize=(7, 3.0))
+        t, v = t[keep], v[keep]
+        k = _thin(t, v, _cells(fig))
+        ax.plot(t[k], v[k], lw=0.8)
         ax.axvline(at, color="k", ls="--", label="stop requested")
         for x in summary["gait_modes"]:
             if x["mode"] in ("last_step", "stand") and x["t"] >= at:
@@ -658,8 +774,8 @@ def _plots(summary: dict, rec: dict, out: Path) -> list[Path]:
         ax.legend(fontsize=7)
         save(fig, "stop.png")
     age = _command_ages_ms(rec)
-    if age:
-        fig, ax = plt.subplots(figsize=(5, 3))
+    if len(age):
+        fig, ax = subplots(figsize=(5, 3))
         ax.hist(age, bins=50)
         ax.set(xlabel="command receive time - its sample's [ms]", ylabel="commands",
                title="Sensor -> command latency (at the recorder)")
@@ -667,6 +783,7 @@ def _plots(summary: dict, rec: dict, out: Path) -> list[Path]:
     return written
 
 
+@_cyclic_gc_paused  # through the plots too: the records would be walked again in their collections
 def report(bag: str | Path, out: str | Path | None = None, video: bool = False) -> tuple[dict, list[Path]]:
     """Write the plots and summaries (and with ``video`` the trial's ``video.mp4`` and ``poster.png``,
     trials.video, linked from ``summary.md``; a video that cannot be made is ``summary["video"]["error"]``,
