@@ -16,12 +16,13 @@ reproduce: setup
 	. scripts/env.sh && mkdir -p out/reproduce && walker reproduce energy --plots out/reproduce && walker reproduce tracking --plots out/reproduce
 	@echo "Plots written to $(CURDIR)/out/reproduce/"
 
+# two workers, each taking a whole test file (its module fixtures and its fixed ROS domains stay on one)
 test: setup
-	. scripts/env.sh && python -m pytest -q
+	. scripts/env.sh && python -m pytest -q -n 2 --dist loadfile
 
 # the tests that start no process (no node, graph, trial or recorder process; see the `slow` marker)
 test-fast: setup
-	. scripts/env.sh && python -m pytest -q -m "not slow"
+	. scripts/env.sh && python -m pytest -q -m "not slow" -n 2 --dist loadfile
 
 lint: setup
 	. scripts/env.sh && ruff check .

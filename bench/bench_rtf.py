@@ -7,7 +7,11 @@ its comparison figure of the same run.
 * ``separate`` / ``composed``: ``walker trial`` through the node graph in lockstep at 1 kHz control, not
   recorded, ``--graph-duration`` of sim time each: ``walk_rtf`` is sim time over the walk's wall time
   (from the unpause to the end: the graph's own speed; issue 21 goals >= 0.8 separate, >= 2.0 composed),
-  ``rtf`` over the whole trial's (start-up and wind-down included; the figure the first versions quoted).
+  ``rtf`` over the whole trial's (start-up and wind-down included; the figure the first versions quoted);
+* ``trial``: ``make trial``'s command (``walker trial --robot sim --speed 0.3 --duration 20 --composed``:
+  recorded, the report written), ``--trial-duration`` of sim time, timed from outside from the command's
+  start to its exit: ``wall_s`` (issue 21 goal < 20 s), and ``report_s``, the report stage alone (the
+  report of the trial's bag written again in the worker, by the same tree's code).
 
 ``--baseline DIR`` (a checkout of an older commit, e.g. ``git worktree add /tmp/base <rev>``) measures
 every mode but ``raw`` again on that tree's code in the same run, in turn with this one (``--repeat``
@@ -17,8 +21,9 @@ time the walk with the same wrapper around trials.trial.TrialMonitor.walk for bo
 
 A figure, not a pass/fail test: this machine is shared and noisy (each figure is the median of its rounds).
 
-    python bench/bench_rtf.py [--duration 10] [--graph-duration 10] [--modes raw batch separate composed]
-                              [--baseline DIR] [--repeat 1] [--json]
+    python bench/bench_rtf.py [--duration 10] [--graph-duration 10] [--trial-duration 20]
+                              [--modes raw batch separate composed trial] [--baseline DIR] [--repeat 1]
+                              [--json]
 """
 
 from __future__ import annotations
@@ -34,8 +39,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-MODES = ("raw", "batch", "separate", "composed")
+MODES = ("raw", "batch", "separate", "composed", "trial")
 GOALS = {"batch": ("x_raw", 0.4), "separate": ("walk_rtf", 0.8), "composed": ("walk_rtf", 2.0)}
+TRIAL_GOAL_S = 20.0  # make trial's wall time, s (less is better)
 
 #: run in a tree's own interpreter context (cwd and PYTHONPATH the tree): its ``walker trial`` with the
 #: walk timed from outside, so that a tree older than walk_wall_s is measured as this one is
@@ -103,12 +109,39 @@ def graph(tree: Path, duration_s: float, composed: bool) -> dict:
             "midstance_speeds": [s["midstance_speed"] for s in r["steps"]]}
 
 
-def worker(mode: str, duration_s: float, graph_duration_s: float) -> dict:
+def make_trial(tree: Path, duration_s: float) -> dict:
+    """``make trial``'s walker command on ``tree``'s code, recorded and reported, timed from outside; then
+    its report written again alone (``report_s``)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="bench_rtf_trial_") as out:
+        cmd = [sys.executable, "-m", "trials.cli", "trial", "--robot", "sim", "--speed", "0.3", "--duration",
+               str(duration_s), "--composed", "--json", "--out", str(Path(out) / "t")]
+        env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONPATH=str(tree))
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, cwd=tree, env=env, text=True, capture_output=True, timeout=1800)
+        wall = time.perf_counter() - t0
+        if proc.returncode != 0:
+            return {"error": proc.stderr.strip().splitlines()[-1:]}
+        r = json.loads(proc.stdout)
+        from trials.report import report
+
+        t0 = time.perf_counter()
+        report(Path(out) / "t" / "bag", Path(out) / "again")
+        report_s = time.perf_counter() - t0
+    return {"sim_s": r["sim_s"], "wall_s": wall, "rtf": r["sim_s"] / wall, "report_s": report_s,
+            "walk_wall_s": r.get("walk_wall_s"), "fell": r["fell"],
+            "midstance_speeds": [s["midstance_speed"] for s in r["steps"]]}
+
+
+def worker(mode: str, duration_s: float, graph_duration_s: float, trial_duration_s: float) -> dict:
     """One mode on the code of the tree this process imports from (its cwd)."""
     if mode == "raw":
         return raw(duration_s)
     if mode == "batch":
         return batch(duration_s)
+    if mode == "trial":
+        return make_trial(Path.cwd(), trial_duration_s)
     return graph(Path.cwd(), graph_duration_s, mode == "composed")
 
 
@@ -116,7 +149,7 @@ def measure(tree: Path, mode: str, args) -> dict:
     """:func:`worker` in a subprocess on ``tree``'s code."""
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONPATH=str(tree))
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", mode, "--duration", str(args.duration),
-           "--graph-duration", str(args.graph_duration)]
+           "--graph-duration", str(args.graph_duration), "--trial-duration", str(args.trial_duration)]
     out = subprocess.run(cmd, cwd=tree, env=env, text=True, capture_output=True, timeout=3600)
     if out.returncode != 0:
         return {"error": out.stderr.strip().splitlines()[-3:]}
@@ -129,12 +162,19 @@ def _median(runs: list[dict]) -> dict:
     if not ok:
         return runs[-1]
     out = dict(ok[len(ok) // 2])
-    for key in ("rtf", "walk_rtf", "us_per_tick", "wall_s", "walk_wall_s"):
+    for key in ("rtf", "walk_rtf", "us_per_tick", "wall_s", "walk_wall_s", "report_s"):
         if key in ok[0]:
             out[key] = statistics.median(r[key] for r in ok)
-    key = "walk_rtf" if "walk_rtf" in out else "rtf"
+    key = _key(out)
     out["rounds"] = [round(r[key], 3) for r in ok]
     return out
+
+
+def _key(r: dict) -> str:
+    """A mode's main figure: make trial's wall time, the walk's RTF through the graph, else the RTF."""
+    if "report_s" in r:
+        return "wall_s"
+    return "walk_rtf" if r.get("walk_rtf") is not None else "rtf"
 
 
 def _same_steps(r: dict, b: dict) -> str:
@@ -155,6 +195,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=10.0, help="sim seconds for raw and batch")
     ap.add_argument("--graph-duration", type=float, default=10.0, help="sim seconds through the graph")
+    ap.add_argument("--trial-duration", type=float, default=20.0, help="sim seconds of the trial mode "
+                    "(make trial's 20)")
     ap.add_argument("--modes", nargs="+", choices=MODES, default=list(MODES))
     ap.add_argument("--baseline", type=Path, metavar="DIR",
                     help="an older checkout to measure in the same run")
@@ -164,7 +206,7 @@ def main() -> None:
     args = ap.parse_args()
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if args.worker:
-        print(json.dumps(worker(args.worker, args.duration, args.graph_duration)))
+        print(json.dumps(worker(args.worker, args.duration, args.graph_duration, args.trial_duration)))
         return
     if args.baseline is not None and not (args.baseline / "trials" / "trial.py").is_file():
         ap.error(f"--baseline {args.baseline}: not a checkout of this project (no trials/trial.py)")
@@ -183,7 +225,7 @@ def main() -> None:
     raw_rtf = results["this"]["raw"].get("rtf")
     for per in results.values():
         for mode, r in per.items():
-            if mode != "raw" and raw_rtf and "rtf" in r:
+            if mode not in ("raw", "trial") and raw_rtf and "rtf" in r:
                 r["x_raw"] = r.get("walk_rtf", r["rtf"]) / raw_rtf
     report = {"benchmark": "rtf", "machine": platform.machine(), "cpus": os.cpu_count(),
               "load_avg_1min": os.getloadavg()[0], "results": results["this"],
@@ -201,19 +243,24 @@ def main() -> None:
             print(f"{mode:9s} error: {r['error']}")
             continue
         line = f"{mode:9s} RTF {r['rtf']:7.2f}"
-        if "walk_rtf" in r:
+        if mode == "trial":
+            line += f"  wall {r['wall_s']:6.1f} s  report {r['report_s']:5.2f} s"
+            line += f"  (goal wall < {TRIAL_GOAL_S} s)"
+        elif "walk_rtf" in r:
             line += f"  walking {r['walk_rtf']:6.2f}"
         if "us_per_tick" in r:
             line += f"  {r['us_per_tick']:6.1f} us/tick"
-        if mode != "raw":
+        if "x_raw" in r:
             line += f"  {r['x_raw']:.3f} x raw"
             if mode in GOALS:
                 key, goal = GOALS[mode]
                 line += f"  (goal {key} >= {goal})"
         b = base.get(mode)
         if b and "error" not in b:
-            key = "walk_rtf" if "walk_rtf" in r else "rtf"
+            key = _key(r)
             line += f"  | baseline {b[key]:6.2f}: x{r[key] / b[key]:.2f}"
+            if mode == "trial":
+                line += f" (report {b['report_s']:.2f} s: x{r['report_s'] / b['report_s']:.2f})"
             line += f", steps {_same_steps(r, b)}"
         elif b:
             line += f"  | baseline error: {b['error']}"

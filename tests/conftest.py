@@ -19,8 +19,11 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 
 # Forced, not setdefault: a developer shell with SUBNET/SYSTEM_DEFAULT discovery must not leak into tests.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-# Per-run domain (100..199) unless the caller pins one with WALKER_TEST_DOMAIN_ID.
-os.environ["ROS_DOMAIN_ID"] = os.environ.get("WALKER_TEST_DOMAIN_ID") or str(100 + os.getpid() % 100)
+# Per-run domain (100..199) unless the caller pins one with WALKER_TEST_DOMAIN_ID; the workers of one
+# pytest-xdist run (`make test`: gw0, gw1) take consecutive ones, counted from their parent's pid.
+_WORKER = os.environ.get("PYTEST_XDIST_WORKER", "")
+_RUN = os.getppid() + int(_WORKER[2:]) if _WORKER.startswith("gw") else os.getpid()
+os.environ["ROS_DOMAIN_ID"] = os.environ.get("WALKER_TEST_DOMAIN_ID") or str(100 + _RUN % 100)
 os.environ["MPLBACKEND"] = "Agg"
 
 # The editable install normally makes the project importable; fall back to the repo root (e.g. plain `pytest`

@@ -260,7 +260,10 @@ def _walker_replay(repo_root, bag, out):
 def test_a_recorded_lockstep_trial_replays_bitwise(repo_root, tmp_path, robot):
     """The determinism check: a trial through the graph, recorded, replayed through its own path (the CAN
     code and the emulator; the sim bridge's plant) is the recording, sample for sample, bit for bit."""
-    report = trial(repo_root, 2.0, "--out", str(tmp_path / "t"), robot=robot)
+    # the CAN path's controllers composed, for the CI's time (the replay is of the bridge's plant and
+    # codec; the separate processes' determinism is test_trial_graph's, and the sim case's here)
+    extra = ("--composed",) if robot == "can-emulated" else ()
+    report = trial(repo_root, 2.0, "--out", str(tmp_path / "t"), *extra, robot=robot)
     assert not report["fell"]
     doc = _walker_replay(repo_root, tmp_path / "t" / "bag", tmp_path / "r")
     assert doc["robot"] == robot and doc["path"] == robot
