@@ -316,3 +316,23 @@ def test_a_thinned_stream_draws_the_same_pixels(style):
     assert len(keep) < t.size / 2  # it thins
     assert keep[0] == 0 and keep[-1] == t.size - 1 and 7000 in keep
     assert np.mean(np.abs(whole - thinned) > 64) < 0.002
+
+
+def test_a_topic_without_messages_is_missing_and_one_left_unread_is_present(tmp_path):
+    """The report reads only the topics it uses (``/clock``, one per sample, it does not): the bag's topics
+    are still listed from their message counts, and one recorded without a message is missing."""
+    from rosgraph_msgs.msg import Clock
+
+    bag = BagWriter(tmp_path / "bag")
+    for topic, msgtype in (("/walker/phase", type_name(WalkerPhase)), ("/odom", "nav_msgs/msg/Odometry"),
+                           ("/clock", "rosgraph_msgs/msg/Clock")):
+        bag.add_topic(topic, msgtype, [qos_of(False, False)])
+    for k in range(50):
+        clock = Clock()
+        clock.clock.nanosec = k * 1_000_000
+        bag.write("/clock", k * 1_000_000, serialize_message(clock))
+        bag.write("/walker/phase", k * 1_000_000, serialize_message(to_msg(WalkerPhase(stamp_nanosec=k))))
+    bag.close()
+    summary, _ = report(tmp_path / "bag", tmp_path / "out")
+    assert summary["topics"] == ["/clock", "/walker/phase"]
+    assert "/odom" in summary["missing_topics"]

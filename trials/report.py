@@ -307,7 +307,7 @@ def summarize(bag: str | Path) -> tuple[dict, dict]:
         latency["bridge_latency_p50_periods"] = bridge.get("latency p50 periods")
         latency["bridge_latency_p99_periods"] = bridge.get("latency p99 periods")
         latency["bridge_lockstep_timeouts"] = bridge.get("lockstep timeouts")
-    present = set(info["message_counts"])  # read or not
+    present = {t for t, n in info["message_counts"].items() if n}  # with messages, read or not
     robot = from_mapping(RobotParams, (trial.get("params") or {}).get("robot"), "the bag's trial info")
     summary = {
         "bag": str(bag), "recovered_from_truncated_bag": info["recovered"], "trial": trial,

@@ -412,11 +412,13 @@ class TrialMonitor(Node):
         self._seen(CLOCK, stamp_ns(sec, nanosec))
 
     def _on_tap(self, data: bytes) -> None:
-        """A batch of the composed graph's tap: each message it carries of a stream read here, in order."""
-        for topic, _, payload in unpack(data)[1]:
-            reader = self._readers.get(topic)
-            if reader is not None and topic in self.tapped:
-                reader(payload)
+        """A batch of the composed graph's tap: each message it carries of a stream read here, in order;
+        acknowledged once, at its end."""
+        with self.acks.batch():
+            for topic, _, payload in unpack(data)[1]:
+                reader = self._readers.get(topic)
+                if reader is not None and topic in self.tapped:
+                    reader(payload)
 
     def _on_diagnostics(self, msg) -> None:
         for st in msg.status:

@@ -12,7 +12,8 @@ until it is matched to the publishers it must record from the start). A bridge t
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextlib
+from collections.abc import Callable, Iterator
 
 from rclpy.clock import Clock, ClockType
 from std_msgs.msg import Header
@@ -41,15 +42,33 @@ class ObserverAcks:
         #: land where it asked: a lockstep bridge then runs at most its lead further, and while it waits
         #: its executor gets through what has queued, the request among it)
         self.held = False
+        self._batched = False  # inside batch(): update() waits for the batch's end
         self._pub = node.create_publisher(Header, OBSERVED, OBSERVED_QOS)
         node.create_timer(republish_s, self.republish, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def update(self) -> None:
-        """Acknowledge if the progress moved ACK_EVERY_NS since the last acknowledgement."""
+        """Acknowledge if the progress moved ACK_EVERY_NS since the last acknowledgement (inside
+        :meth:`batch`: at its end)."""
+        if self._batched:
+            return
         acked = self.progress.acked_ns()
         if (acked is not None and (self.sent_ns is None or acked - self.sent_ns >= ACK_EVERY_NS)
                 and self.ready()):
             self._send(acked)
+
+    @contextlib.contextmanager
+    def batch(self) -> Iterator[None]:
+        """The messages of one batch (a composed graph's tap, 10 ms of them), taken one by one with
+        :meth:`update` after each as ever: acknowledged once, at the batch's end, up to its newest sample.
+        The acknowledgements an update per message would send in between are overtaken before the
+        bridge could use them, and each is a publish (the trial monitor's: 0.39 ms) and a take in the
+        graph's process."""
+        self._batched = True
+        try:
+            yield
+        finally:
+            self._batched = False
+        self.update()
 
     def republish(self) -> None:
         acked = self.progress.acked_ns()
