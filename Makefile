@@ -16,9 +16,12 @@ reproduce: setup
 	. scripts/env.sh && mkdir -p out/reproduce && walker reproduce energy --plots out/reproduce && walker reproduce tracking --plots out/reproduce
 	@echo "Plots written to $(CURDIR)/out/reproduce/"
 
-# two workers, each taking a whole test file (its module fixtures and its fixed ROS domains stay on one)
+# the tests that start no process on two workers (a test file each), then the slow ones (graphs, trials,
+# recorders) one at a time: they keep both cores busy themselves, and two at once starve each other's
+# niced observers
 test: setup
-	. scripts/env.sh && python -m pytest -q -n 2 --dist loadfile
+	. scripts/env.sh && rc=0 && { python -m pytest -q -m "not slow" -n 2 --dist loadfile || rc=$$?; } \
+		&& { python -m pytest -q -m slow || rc=$$?; } && exit $$rc
 
 # the tests that start no process (no node, graph, trial or recorder process; see the `slow` marker)
 test-fast: setup
