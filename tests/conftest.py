@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -25,6 +26,11 @@ _WORKER = os.environ.get("PYTEST_XDIST_WORKER", "")
 _RUN = os.getppid() + int(_WORKER[2:]) if _WORKER.startswith("gw") else os.getpid()
 os.environ["ROS_DOMAIN_ID"] = os.environ.get("WALKER_TEST_DOMAIN_ID") or str(100 + _RUN % 100)
 os.environ["MPLBACKEND"] = "Agg"
+
+# Property tests check behaviour, not this shared machine's speed: no per-example deadline and no "too
+# slow" health check (the quick tests run on two workers beside each other, `make test`).
+settings.register_profile("walker", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("walker")
 
 # The editable install normally makes the project importable; fall back to the repo root (e.g. plain `pytest`
 # from a checkout whose new top-level package is not yet known to the editable finder).
