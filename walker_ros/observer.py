@@ -59,7 +59,8 @@ class ObserverAcks:
     @contextlib.contextmanager
     def batch(self) -> Iterator[None]:
         """The messages of one batch (a composed graph's tap, 10 ms of them), taken one by one with
-        :meth:`update` after each as ever: acknowledged once, at the batch's end, up to its newest sample.
+        :meth:`update` after each as ever: acknowledged at most once, at the batch's end, as :meth:`update`
+        would there (up to its newest sample, if that moved ACK_EVERY_NS).
         The acknowledgements an update per message would send in between are overtaken before the
         bridge could use them, and each is a publish (the trial monitor's: 0.39 ms) and a take in the
         graph's process."""
