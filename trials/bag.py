@@ -279,13 +279,15 @@ def _read_complete(path: Path, wanted, info: dict, store, raw: _RawTypes) -> lis
     with Reader(path) as reader:
         if TRIAL_INFO_KEY in custom and info["trial"] is None:
             info["trial"] = json.loads(custom[TRIAL_INFO_KEY])
-        reads = {c.id: _deserializer(store, c.msgtype, c.msgdef.data, raw) for c in reader.connections}
-        readable = []
+        reads, readable = {}, []
         for c in reader.connections:
-            if reads[c.id] is not None:
-                info["message_counts"][c.topic] += c.msgcount
-                if wanted is None or c.topic in wanted or c.topic == TRIAL_INFO_TOPIC:
-                    readable.append(c)
+            read = _deserializer(store, c.msgtype, c.msgdef.data, raw)
+            if read is None:  # a type that cannot be decoded: left out, and not counted
+                continue
+            reads[c.id] = read
+            info["message_counts"][c.topic] += c.msgcount
+            if wanted is None or c.topic in wanted or c.topic == TRIAL_INFO_TOPIC:
+                readable.append(c)
         for conn, t, data in reader.messages(connections=readable):
             out.append(BagMessage(conn.topic, conn.msgtype, t, reads[conn.id](data)))
     return out
@@ -311,8 +313,8 @@ def _read_stream(path: Path, wanted, info: dict, store, raw: _RawTypes) -> list[
             topic, msgtype, read = channels[rec.channel_id]
             if read is not None:
                 info["message_counts"][topic] += 1
-            if read is not None and (wanted is None or topic in wanted or topic == TRIAL_INFO_TOPIC):
-                out.append(BagMessage(topic, msgtype, rec.log_time, read(rec.data)))
+                if wanted is None or topic in wanted or topic == TRIAL_INFO_TOPIC:
+                    out.append(BagMessage(topic, msgtype, rec.log_time, read(rec.data)))
 
     with path.open("rb") as f:
         try:

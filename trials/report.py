@@ -145,21 +145,6 @@ def _decoder(topic: str):
     return {JOINT_STATES: _joint_state, JOINT_COMMANDS: _stamp, ODOM: _odom}.get(topic)
 
 
-def _decode(topic: str, messages: list) -> list | None:
-    """Each of ``messages`` of ``topic`` decoded or, in its place, its CodecError; None for a topic the
-    report does not decode."""
-    decode = _decoder(topic)
-    if decode is None:
-        return None
-    out = []
-    for m in messages:
-        try:
-            out.append(decode(m))
-        except CodecError as err:
-            out.append(err)
-    return out
-
-
 def _decode_all(streams: dict[str, list[tuple[int, object]]]):
     """Records per topic from trials.bag.read_topics' streams -- ``/joint_states`` and ``/joint_commands``
     as their stamps (ns), and the samples (``joint_samples``), ``/odom`` as msgs_py.odom.OdomSample --;
@@ -171,16 +156,16 @@ def _decode_all(streams: dict[str, list[tuple[int, object]]]):
         if topic in (DIAGNOSTICS, CMD_VEL):
             out[topic] = messages  # as rosbags deserialized them
             continue
-        decoded = _decode(topic, [msg for _, msg in messages])
-        if decoded is None:
+        decode = _decoder(topic)
+        if decode is None:
             continue
         series = out[_SERIES.get(topic, topic)]
-        for (t, _), value in zip(messages, decoded, strict=True):
-            if isinstance(value, CodecError):
+        for t, msg in messages:
+            try:
+                series.append((t, decode(msg)))
+            except CodecError:
                 bad[topic] = bad.get(topic, 0) + 1
                 first_bad.setdefault(topic, t)
-            else:
-                series.append((t, value))
     if out.get(JOINT_STATES):
         samples = out.pop(JOINT_STATES)
         out["joint_samples"] = [sample for _, (sample, _) in samples]
@@ -722,7 +707,8 @@ def _plots(summary: dict, rec: dict, out: Path) -> list[Path]:
         in_ss = np.array([phase_at.get((s.stamp_sec, s.stamp_nanosec), 0) for s in states]) != 0
         if in_ss.any():
             xp, zp, xa, za = np.array([(s.x_p_m, s.z_p_m, s.x_a_m, s.z_a_m) for s in states])[in_ss].T
-            kp, ka = _thin(xp, zp, _cells(fig)), _thin(xa, za, _cells(fig))
+            cells = _cells(fig)
+            kp, ka = _thin(xp, zp, cells), _thin(xa, za, cells)
             ax.plot(xp[kp], zp[kp], ".", ms=1, label="pendulum p_p")
             ax.plot(xa[ka], za[ka], ".", ms=1, label="swing mass p_a")
         ax.set(xlabel="x over the stance foot [m]", ylabel="z [m]", title="SS trajectories (seed 1 Fig 8d)",
