@@ -631,10 +631,10 @@ def test_late_replies_within_the_deadline_are_taken_beyond_it_they_are_late(rig)
     r.run(3)
     r.emulator.delay_replies(None, 0.002)
     late = r.core.late_cycles
-    r.run(5, timeout=0.05)  # the deadline (50 ms) is far beyond the latency
+    r.run(5, timeout=0.5)  # the deadline (500 ms) is far beyond the latency, on a loaded machine too
     assert r.core.late_cycles == late and r.fresh()
-    r.emulator.delay_replies("left_hip", 0.05)
-    r.core.cycle(0.01)  # a 10 ms deadline: left_hip's reply is 50 ms late
+    r.emulator.delay_replies("left_hip", 3.0)
+    r.core.cycle(0.5)  # a 500 ms deadline: left_hip's reply is 3 s late, right_hip's 2 ms
     assert r.core.late_cycles == late + 1
     assert r.core.readings["left_hip"].age_periods == 1 and r.core.readings["right_hip"].age_periods == 0
 

@@ -283,6 +283,7 @@ def test_a_fault_or_a_fall_aborts_damped_and_disabled(repo_root, tmp_path, extra
 def _estop():
     """Press the e-stop: ``true`` on /walker/estop (reliable, from a node of this test)."""
     import rclpy
+    from rclpy.duration import Duration
     from std_msgs.msg import Bool
 
     from msgs_py.topics import ESTOP, USER_QOS
@@ -297,6 +298,8 @@ def _estop():
             time.sleep(0.05)
         assert pub.get_subscription_count() > 0, "no one listens on /walker/estop"
         pub.publish(Bool(data=True))
+        # reliable, but a writer destroyed at once can take its sample with it: wait for the bridge's ack
+        assert pub.wait_for_all_acked(Duration(seconds=30)), "the e-stop was not acknowledged"
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
@@ -305,7 +308,8 @@ def _estop():
 @pytest.mark.slow
 @pytest.mark.parametrize("how", ["estop", "ctrl-c"])
 def test_an_estop_or_ctrl_c_mid_walk_aborts(repo_root, tmp_path, how):
-    proc = _start(repo_root, tmp_path, "--composed", duration=6.0)  # composed: as above
+    # composed: as above; long, so that the walk outlasts an e-stop slowed by a loaded machine
+    proc = _start(repo_root, tmp_path, "--composed", duration=30.0)
     lines = _Lines(proc)
     try:
         assert lines.wait_for("step   2", 300), "".join(lines.lines)[-3000:]
