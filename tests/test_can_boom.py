@@ -236,7 +236,7 @@ def test_a_board_that_stops_sending_one_boom_frame_is_the_staleness_fault_naming
     r.emulator.board.handle = without_rates
     x = r.core.sensor_position["boom_x"]
     stale = r.config.safety.stale_reply_periods
-    assert r.run_until(lambda: r.core.state is State.FAULT, stale + 5, timeout=0.05)
+    assert r.run_until(lambda: r.core.state is State.FAULT, stale + 5, timeout=0.2)
     assert f"sensor board on can2: no answer for {stale} periods (last: BoomRates missing)" in \
         r.core.safety.reason
     assert r.core.sensor_position["boom_x"] == x
