@@ -34,5 +34,11 @@ class CommandNode(WalkerNode):
 
         self.subscribe_record(WalkerPlan, PLAN, PLAN_QOS, on_plan)
         self.subscribe_record(WalkerPhase, PHASE, self.sample_qos, pairs.add_b)
-        self.subscribe_record(WalkerState, STATE, self.sample_qos, pairs.add_a)
+
+        def on_state(state: WalkerState) -> None:
+            self.sample_time(state.stamp_ns)
+            pairs.add_a(state)
+
+        self.subscribe_record(WalkerState, STATE, self.sample_qos, on_state)
+        self.clock_from_samples()
 

@@ -95,6 +95,7 @@ class EnergyPlanner(WalkerNode):
         self.create_service(Trigger, "~/start", self._srv(self.sequencer.request_start))
         self.create_service(SetTargetSpeed, "~/set_target_speed", self._srv_set_target_speed)
         self.last_stop_stride: float | None = None
+        self.clock_from_samples()
 
     def _srv(self, request):
         def handle(_req, response):
@@ -116,6 +117,7 @@ class EnergyPlanner(WalkerNode):
         return StepPlanner(robot, gait)
 
     def _on_state(self, state: WalkerState) -> None:
+        self.sample_time(state.stamp_ns)
         self.state = state
         self._pairs.add_a(state)
 

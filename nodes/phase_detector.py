@@ -45,6 +45,7 @@ class PhaseDetector(WalkerNode):
         self._pub = self.create_record_publisher(WalkerPhase, PHASE, CONTROL_QOS)
         self.subscribe_record(WalkerState, STATE, self.sample_qos, self._on_state)
         self.subscribe_record(WalkerPlan, PLAN, PLAN_QOS, self._on_plan)
+        self.clock_from_samples()
 
     def _apply_config(self, config: NodeConfig) -> None:
         self.tracker.liftoff_fraction = config[GaitParams].liftoff_lean_fraction
@@ -55,6 +56,7 @@ class PhaseDetector(WalkerNode):
                             plan.mode == GaitMode.LAST_STEP)
 
     def _on_state(self, s: WalkerState) -> None:
+        self.sample_time(s.stamp_ns)
         theta = math.atan2(s.x_p_m, s.z_p_m)
         phase, event = self.tracker.update(s.stamp_s, theta, s.double_support)
         if event != Event.NONE:

@@ -15,7 +15,7 @@ from sensor_msgs.msg import JointState
 from gait.estimator import StateEstimator
 from gait.params import EstimatorParams, RobotParams
 from msgs_py.joints import joint_state_from_cdr
-from msgs_py.records import WalkerState
+from msgs_py.records import WalkerState, stamp_ns
 from msgs_py.topics import CONTROL_QOS, JOINT_STATES, STATE, STATE_ESTIMATOR
 from walker_ros.node import NodeConfig, StreamParams, WalkerNode
 from walker_ros.realtime import RealtimeParams
@@ -31,6 +31,7 @@ class StateEstimatorNode(WalkerNode):
         self.published = 0
         self._pub = self.create_record_publisher(WalkerState, STATE, CONTROL_QOS)
         self.create_tapped_subscription(JointState, JOINT_STATES, self._on_joint_states, self.sample_qos)
+        self.clock_from_samples()
 
     @staticmethod
     def _make(config: NodeConfig) -> StateEstimator:
@@ -42,6 +43,7 @@ class StateEstimatorNode(WalkerNode):
         decode_joint_state's checks)."""
         try:
             sample = joint_state_from_cdr(data, JOINT_STATES)
+            self.sample_time(stamp_ns(sample.stamp_sec, sample.stamp_nanosec))
             s = self._estimator.update(sample.position, sample.velocity, sample.effort)
         except (ValueError, ArithmeticError) as err:  # CodecError, a joint missing, an impossible pose
             self.reject(JOINT_STATES, err)

@@ -93,9 +93,8 @@ def test_a_composed_sim_bridge_steps_in_the_chain_and_drives_the_nodes_clocks(ro
     bridge = ros.add(SimBridge(context=ros.context, intra_process=bus, parameter_overrides=sim_time))
     nodes = [ros.add(cls(context=ros.context, intra_process=bus, parameter_overrides=sim_time)) for cls in (
         StateEstimatorNode, PhaseDetector, EnergyPlanner, KickController, SwingGenerator)]
-    for node in (bridge, *nodes):
-        bus.follow_clock(node)
-        assert not any(s.topic_name == "/clock" for s in node.subscriptions)
+    for node in (bridge, *nodes):  # each takes its sim time from the samples (WalkerNode.clock_from_samples)
+        assert not any(s.topic_name == "/clock" for s in node.subscriptions), node.get_name()
     outside = RosProbe()  # another process's view: its own context, over DDS
     try:
         heard = {"js": 0, "kick_controller": 0, "swing_generator": 0}

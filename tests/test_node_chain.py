@@ -4,6 +4,7 @@ the phase sequence DS -> SS I -> II -> III -> DS, and a plan for the next step a
 import math
 
 import pytest
+from rclpy.time import Time
 
 from gait.phase import Event, Phase
 from msgs_py.records import WalkerPhase, WalkerPlan, WalkerState
@@ -59,3 +60,39 @@ def test_phase_sequence_and_plan_at_touchdown(graph):
     touchdown = next(p for p in phases if p.event == Event.TOUCHDOWN)
     assert (plans[1].stamp_sec, plans[1].stamp_nanosec) == (touchdown.stamp_sec, touchdown.stamp_nanosec)
     assert plans[1].step_index == 1 and not plans[1].stance_left
+
+
+def test_the_chain_takes_sim_time_from_its_samples_not_from_clock(ros):
+    """With ``use_sim_time`` every node of the per-sample chain reads the stamp of the newest sample it
+    handled as its time, without a ``/clock`` subscription of its own (one delivery per sample fewer in
+    each process: bench/RESULTS.md, issue 21): a ``/clock`` of another time changes none of them."""
+    from rclpy.parameter import Parameter
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+
+    from msgs_py.joints import JointSample, encode_joint_state
+    from msgs_py.topics import CLOCK, JOINT_STATES, TOPIC_QOS
+    from nodes.kick_controller import KickController
+    from nodes.state_estimator import StateEstimatorNode
+    from nodes.swing_generator import SwingGenerator
+    from tests.test_node_state_estimator import POS
+
+    sim_time = [Parameter("use_sim_time", value=True)]
+    estimator, *chain = nodes = ros.add(*(cls(context=ros.context, parameter_overrides=sim_time) for cls in (
+        StateEstimatorNode, PhaseDetector, EnergyPlanner, KickController, SwingGenerator)))
+    for node in nodes:
+        assert not [s for s in node.subscriptions if s.topic_name == CLOCK], node.get_name()
+    clock = ros.node.create_publisher(Clock, CLOCK, TOPIC_QOS[CLOCK])
+    js = ros.node.create_publisher(JointState, JOINT_STATES, CONTROL_QOS)
+    states = ros.node.create_publisher(message_class(WalkerState), STATE, CONTROL_QOS)
+    assert ros.spin_until(lambda: js.get_subscription_count() and states.get_subscription_count() >= 4)
+    for state in synthetic_step()[:3]:
+        clock.publish(Clock(clock=Time(seconds=99).to_msg()))  # another time: not theirs
+        states.publish(to_msg(state))
+        assert ros.spin_until(lambda t=state.stamp_ns: all(_now_ns(n) == t for n in chain))
+    js.publish(encode_joint_state(JointSample(7, 123, POS, {k: 0.0 for k in POS})))
+    assert ros.spin_until(lambda: _now_ns(estimator) == 7_000_000_123)
+
+
+def _now_ns(node) -> int:
+    return node.get_clock().now().nanoseconds

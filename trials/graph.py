@@ -137,9 +137,6 @@ def run_composed(params_files: Sequence[Path], ros_args: Sequence[str] = (), nod
                 node = getattr(importlib.import_module(module), cls)(intra_process=bus)
                 created.append(node)
                 executor.add_node(node)
-            if bridge is not None:  # sim time from the bridge on the bus, not one /clock event per node
-                for node in created:
-                    bus.follow_clock(node)
             if bus is not None:  # the recording tap's batches (a stop loses the last, at most 10 ms)
                 Tap.start(bus, created[0], tap_topics(bridge is not None))
             # one process: the real-time options of the first node that has them serve them all (a composed

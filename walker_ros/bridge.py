@@ -179,6 +179,7 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
         from the start if ``start_paused``."""
         self.sim = sim
         self._clock_pub = self.create_tapped_publisher(ClockMsg, CLOCK, TOPIC_QOS[CLOCK])
+        self.clock_from_samples()  # its own time is the one it publishes
         self._odom_pub = self.create_tapped_publisher(Odometry, ODOM, CONTROL_QOS)
         self._description_pub = self.create_publisher(String, ROBOT_DESCRIPTION, TOPIC_QOS[ROBOT_DESCRIPTION])
         self._description_pub.publish(String(data=sim.urdf()))  # latched: for RViz, Foxglove, late joiners
@@ -192,6 +193,7 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
         self._odom_pub = self.create_tapped_publisher(Odometry, ODOM, CONTROL_QOS)
         if publish_clock:
             self._clock_pub = self.create_tapped_publisher(ClockMsg, CLOCK, TOPIC_QOS[CLOCK])
+            self.clock_from_samples()
 
     def odometry(self):
         """What ``/odom`` reports (msgs_py.odom.Plant: ``torso_pose``, ``torso_orientation``): the plant's
@@ -392,9 +394,8 @@ class BridgeNode(WalkerNode, metaclass=abc.ABCMeta):
             clock, odom = ground_truth(source, stamp, *self.odom_frames())
             if self._clock_pub is not None:
                 self._clock_pub.publish(clock)
+                self.sample_time(stamp)
             self._odom_pub.publish(odom)
-            if self.intra_process is not None:  # the composed nodes' sim time (IntraProcess.follow_clock)
-                self.intra_process.set_time(stamp)
 
     # -- services --------------------------------------------------------------------------------------
     def _srv_pause(self, request, response):

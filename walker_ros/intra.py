@@ -21,9 +21,9 @@ delivery per message.
 With the sim bridge in the process (``walker graph --composed --with-sim-bridge``), created first, the bus
 also carries the bridge's ``/joint_states`` to the estimator and the controllers' ``/joint_commands`` back
 (raw bytes: :meth:`IntraProcess.publish_raw`, read by msgs_py.joints' codecs), so a sample's whole chain,
-its commands included, runs inside the bridge's publish; the bridge's plant also sets the nodes' sim time
-(:meth:`IntraProcess.follow_clock`). A bus message goes out over DDS only if someone outside the process
-subscribes it (or it is transient local): :meth:`IntraProcess.heard`.
+its commands included, runs inside the bridge's publish (each node takes its sim time from the samples it
+handles: walker_ros.node.WalkerNode.clock_from_samples). A bus message goes out over DDS only if someone
+outside the process subscribes it (or it is transient local): :meth:`IntraProcess.heard`.
 """
 
 from __future__ import annotations
@@ -34,7 +34,6 @@ from collections.abc import Callable
 from typing import Any
 
 from rclpy.qos import DurabilityPolicy
-from rclpy.time import Time
 
 from msgs_py.records import CodecError
 from msgs_py.tap import TAP, TAP_PERIOD_S, TAP_QOS, TAP_TOPICS, TapBatch, pack
@@ -55,7 +54,6 @@ class IntraProcess:
         self._publishers: dict[str, set[str]] = {}  # topic -> the nodes of this process publishing it here
         self._local_dds: dict[str, int] = {}  # topic -> DDS subscriptions of it in this process
         self._held: list[tuple[Any, str, bytes]] = []  # (DDS publisher, topic, bytes), in publish order
-        self._clocks: list[Any] = []  # the ROS clocks of the nodes that take sim time from the bus
         self._depth = 0  # publishes in progress: a callback publishing is a nested publish
         self.tap: Tap | None = None  # the graph's recording tap, once started (Tap.start)
 
@@ -81,27 +79,6 @@ class IntraProcess:
         """The nodes of this process that publish ``topic`` on the bus (a DDS subscriber of the same topic
         in this process ignores their messages: it has them from the bus)."""
         return frozenset(self._publishers.get(topic, ()))
-
-    def follow_clock(self, node) -> None:
-        """``node`` takes sim time from the bus (:meth:`set_time`, a composed bridge's plant) instead of
-        ``/clock`` over DDS, where every sample would be one more event for the process's one executor
-        per node. Only with ``use_sim_time``; a later ``use_sim_time`` change goes back to rclpy's own
-        TimeSource, which subscribes ``/clock`` again (rclpy 7.1 keeps a node's in ``_time_source``)."""
-        source = getattr(node, "_time_source", None)
-        clock_sub = getattr(source, "_clock_sub", None)
-        if clock_sub is None:  # wall time, or an rclpy whose TimeSource this does not know
-            return
-        node.destroy_subscription(clock_sub)
-        source._clock_sub = None
-        self._clocks.append(node.get_clock())
-
-    def set_time(self, stamp_ns: int) -> None:
-        """Sim time ``stamp_ns`` on the clocks of :meth:`follow_clock` (what rclpy's TimeSource does with a
-        ``/clock`` message)."""
-        if self._clocks:
-            now = Time(nanoseconds=stamp_ns)
-            for clock in self._clocks:
-                clock.set_ros_time_override(now)
 
     def note_dds_subscription(self, topic: str) -> None:
         """A node of this process also subscribes ``topic`` over DDS, for other processes' messages (a

@@ -21,6 +21,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.time import Time
 
 from gait.params import RobotParams
 from msgs_py.records import CodecError
@@ -91,6 +92,31 @@ class WalkerNode(Node):
         from rclpy.clock import Clock, ClockType
 
         self.create_timer(1.0, self.publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._sample_clock = None  # clock_from_samples
+
+    # -- sim time --------------------------------------------------------------------------------------
+    def clock_from_samples(self) -> None:
+        """With ``use_sim_time``: this node's time is the stamp of the newest sample it handled
+        (:meth:`sample_time`) instead of ``/clock`` over DDS. The bridge stamps every sample with the sim
+        time it publishes on ``/clock`` beside it, so the two agree; but ``/clock`` would be one more
+        delivery per sample in each process of the chain (six of a separate lockstep tick's 23: the
+        bridge's own and the five nodes'), for a time these nodes read only to stamp their diagnostics.
+        The observers (the trial monitor, the recorder) and users' tools still take ``/clock``. A later
+        ``use_sim_time`` change goes back to rclpy's TimeSource, which subscribes ``/clock`` again (rclpy 7.1
+        keeps a node's in ``_time_source``)."""
+        source = getattr(self, "_time_source", None)
+        clock_sub = getattr(source, "_clock_sub", None)
+        if clock_sub is None:  # wall time, or an rclpy whose TimeSource this does not know
+            return
+        self.destroy_subscription(clock_sub)
+        source._clock_sub = None
+        self._sample_clock = self.get_clock()
+
+    def sample_time(self, stamp_ns: int) -> None:
+        """A sample stamped ``stamp_ns`` is being handled: with :meth:`clock_from_samples`, it is this
+        node's time now (what rclpy's TimeSource does with a ``/clock`` message)."""
+        if self._sample_clock is not None:
+            self._sample_clock.set_ros_time_override(Time(nanoseconds=stamp_ns))
 
     # -- parameters ------------------------------------------------------------------------------------
     def _build(self, changes: dict[str, Any]) -> NodeConfig:
