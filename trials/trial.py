@@ -6,12 +6,13 @@ Processes (:func:`bridge_command`, :func:`graph_command`, :func:`recorder_comman
 processes, or one with ``--composed``), all with ``use_sim_time`` and ROS discovery on this machine only,
 started and stopped by one walker_ros.processes.ProcessGroup. They run this process's interpreter from
 any working directory, with the folder of this process's own code on ``PYTHONPATH``
-(walker_ros.processes.python_env). The monitor (:class:`TrialMonitor`, this process) subscribes the
-walker's phase, state and energy, ``/odom`` and ``/clock`` (msgs_py.topics) with deep queues, so it misses
-nothing in lockstep, and feeds trials.matcher.StepMatcher -- the same per-step summary the ROS-free
-``walker sweep`` writes and ``walker report`` computes from the bag. With ``record``, a recorder process
-(trials.recorder) writes the bag; the monitor publishes the trial metadata on ``/walker/trial_info``
-first, and the sim only starts once the recorder listens to every stream (msgs_py.topics.TRIAL_OBSERVED).
+(walker_ros.processes.python_env). The monitor (:class:`TrialMonitor`, this process) subscribes the walker's
+phase, state and energy and ``/odom`` (whose stamps are its sim time, the ``/clock`` beside them) with deep
+queues (msgs_py.topics), so it misses nothing in lockstep, and feeds trials.matcher.StepMatcher -- the same
+per-step summary the ROS-free ``walker sweep`` writes and ``walker report`` computes from the bag. With
+``record``, a recorder process (trials.recorder) writes the bag; the monitor publishes the trial metadata on
+``/walker/trial_info`` first, and the sim only starts once the recorder listens to every stream
+(msgs_py.topics.TRIAL_OBSERVED).
 Pushes go through the bridge's ``~/push`` service (walker_interfaces/srv/Push: force, duration and start),
 the timed ones asked before the sim runs, so each starts exactly at its sim time, as in the batch runner;
 a push at a step's midstance is asked when the monitor sees the midstance (the sim may be up to the
@@ -48,7 +49,6 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
-from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, UInt8MultiArray
 from std_srvs.srv import SetBool, Trigger
 from walker_interfaces.msg import TrialInfo
@@ -58,13 +58,11 @@ from gait.phase import Event, Phase
 from gait.planner import GaitMode
 from gait.steps import StopWatch
 from gait.terrain import Terrain
-from msgs_py.joints import stamp_from_cdr
 from msgs_py.odom import odom_from_cdr
-from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState, stamp_ns
+from msgs_py.records import EnergyStatus, WalkerPhase, WalkerPlan, WalkerState
 from msgs_py.stamps import StreamProgress
 from msgs_py.tap import tap_topics, unpack
 from msgs_py.topics import (
-    CLOCK,
     CMD_VEL,
     DIAGNOSTICS,
     DIAGNOSTICS_QOS,
@@ -330,7 +328,7 @@ class TrialMonitor(Node):
         self.acks = ObserverAcks(self, self.progress)
         self.latest: dict[str, object] = {}
         self.procs: tuple[subprocess.Popen, ...] = ()  # the trial's children, once started
-        self.sim_t = -1.0  # the last /clock, s
+        self.sim_t = -1.0  # the sim time of the last /odom (the /clock beside it), s
         self.matcher = StepMatcher(cfg.speed, until_s=cfg.duration_s, terrain=Terrain.parse(cfg.terrain))
         self.steps = self.matcher.log
         self.result = TrialResult(cfg.speed, cfg.duration_s, self.steps.steps, pushes=list(cfg.pushes),
@@ -344,10 +342,12 @@ class TrialMonitor(Node):
         # every stream read raw; from a composed graph, the ones its tap carries come in its batches
         # (msgs_py.tap), so that the graph's loop pays no delivery per sample to this process
         self.tapped = frozenset(tap_topics(cfg.bridge_composed)) if cfg.composed else frozenset()
+        # the sim time is /odom's stamp: the bridge puts each sample's on /clock and /odom alike, so one
+        # subscription less (a delivery per sample) does for both
         self._readers = {STATE: self._on_state, ENERGY: self._on_energy, ODOM: self._on_odom,
-                         PHASE: self._on_phase, CLOCK: self._on_clock}
+                         PHASE: self._on_phase}
         types = {STATE: message_class(WalkerState), ENERGY: message_class(EnergyStatus), ODOM: Odometry,
-                 PHASE: message_class(WalkerPhase), CLOCK: Clock}
+                 PHASE: message_class(WalkerPhase)}
         for topic, reader in self._readers.items():
             if topic not in self.tapped:
                 self.create_subscription(types[topic], topic, reader, deep, raw=True)
@@ -404,12 +404,8 @@ class TrialMonitor(Node):
         odom = odom_from_cdr(data, ODOM)
         self.latest["odom"] = odom
         self.matcher.odom(*divmod(odom.stamp_ns, 1_000_000_000), odom.velocity[0])
+        self.sim_t = odom.stamp_ns * 1e-9
         self._seen(ODOM, odom.stamp_ns)
-
-    def _on_clock(self, data: bytes) -> None:
-        sec, nanosec = stamp_from_cdr(data)
-        self.sim_t = sec + nanosec * 1e-9
-        self._seen(CLOCK, stamp_ns(sec, nanosec))
 
     def _on_tap(self, data: bytes) -> None:
         """A batch of the composed graph's tap: each message it carries of a stream read here, in order;

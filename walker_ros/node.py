@@ -97,11 +97,11 @@ class WalkerNode(Node):
     # -- sim time --------------------------------------------------------------------------------------
     def clock_from_samples(self) -> None:
         """With ``use_sim_time``: this node's time is the stamp of the newest sample it handled
-        (:meth:`sample_time`) instead of ``/clock`` over DDS. The bridge stamps every sample with the sim
-        time it publishes on ``/clock`` beside it, so the two agree; but ``/clock`` would be one more
-        delivery per sample in each process of the chain (six of a separate lockstep tick's 23: the
-        bridge's own and the five nodes'), for a time these nodes read only to stamp their diagnostics.
-        The observers (the trial monitor, the recorder) and users' tools still take ``/clock``. A later
+        (:meth:`sample_time`) instead of ``/clock`` over DDS. The bridge stamps every sample with the sim time
+        it publishes on ``/clock`` beside it, so the two agree; but ``/clock`` would be one more delivery per
+        sample in each process of the chain (six of a separate lockstep tick's 23: the bridge's own and the
+        five nodes'), for a time these nodes read only to stamp their diagnostics. The recorder and users'
+        tools still take ``/clock`` (the trial monitor reads the same times off ``/odom``). A later
         ``use_sim_time`` change goes back to rclpy's TimeSource, which subscribes ``/clock`` again (rclpy 7.1
         keeps a node's in ``_time_source``)."""
         source = getattr(self, "_time_source", None)
