@@ -75,7 +75,6 @@ def test_the_chain_takes_sim_time_from_its_samples_not_from_clock(ros):
     from nodes.kick_controller import KickController
     from nodes.state_estimator import StateEstimatorNode
     from nodes.swing_generator import SwingGenerator
-    from tests.test_node_state_estimator import POS
 
     sim_time = [Parameter("use_sim_time", value=True)]
     estimator, *chain = nodes = ros.add(*(cls(context=ros.context, parameter_overrides=sim_time) for cls in (
@@ -90,7 +89,9 @@ def test_the_chain_takes_sim_time_from_its_samples_not_from_clock(ros):
         clock.publish(Clock(clock=Time(seconds=99).to_msg()))  # another time: not theirs
         states.publish(to_msg(state))
         assert ros.spin_until(lambda t=state.stamp_ns: all(_now_ns(n) == t for n in chain))
-    js.publish(encode_joint_state(JointSample(7, 123, POS, {k: 0.0 for k in POS})))
+    standing = {"boom_x": 1.0, "boom_z": 0.45, "boom_pitch": 0.0, "left_hip": 0.2, "right_hip": -0.2,
+                "left_leg": 0.0, "right_leg": 0.0, "left_spring": 0.0, "right_spring": 0.01}
+    js.publish(encode_joint_state(JointSample(7, 123, standing, dict.fromkeys(standing, 0.0))))
     assert ros.spin_until(lambda: _now_ns(estimator) == 7_000_000_123)
 
 
