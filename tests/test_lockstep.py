@@ -125,3 +125,16 @@ def test_the_slowest_of_several_observers_sets_the_pace():
     stepped_to(gate, 17)
     assert gate.due(0.5, 10.0) > 0 and gate.behind == ("walker_trial_monitor",)
     assert gate.values()["waiting now for observers"] == "walker_trial_monitor"
+
+
+def test_the_sources_heard_from_are_on_diagnostics():
+    """``commands heard from``: every source that has sent a command, in the gate's order -- what
+    ``walker trial --realtime`` waits for before it lets the plant run (a realtime plant does not wait for
+    commands, and the controllers' publishers may not have found the bridge yet when the monitor hears
+    their streams)."""
+    gate, _ = make(observers=())
+    assert gate.values()["commands heard from"] == ""
+    gate.receive("swing_generator", 0)
+    assert gate.values()["commands heard from"] == "swing_generator"
+    gate.receive("kick_controller", 0)
+    assert gate.values()["commands heard from"] == "kick_controller, swing_generator"

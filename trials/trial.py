@@ -64,6 +64,7 @@ from msgs_py.stamps import StreamProgress
 from msgs_py.tap import tap_topics, unpack
 from msgs_py.topics import (
     CMD_VEL,
+    COMMAND_SOURCES,
     DIAGNOSTICS,
     DIAGNOSTICS_QOS,
     ENERGY,
@@ -459,14 +460,17 @@ class TrialMonitor(Node):
 
     # -- the trial, in order: wait_until_up, start_walking, walk, wind_down, finish
     def wait_until_up(self, procs: Sequence[subprocess.Popen], recorder_topics: Sequence[str] | None) -> None:
-        """Spin until every stream is heard and (``recorder_topics``) the recorder listens to those topics;
-        RuntimeError when a child exits or after STARTUP_TIMEOUT_S."""
+        """Spin until every stream is heard, (``recorder_topics``) the recorder listens to those topics and,
+        for a realtime plant, the bridge has had a command from every controller; RuntimeError when a child
+        exits or after STARTUP_TIMEOUT_S. A lockstep bridge waits for the controllers' commands itself; a
+        realtime plant runs without them once unpaused, and the controllers' streams can reach this monitor
+        before their ``/joint_commands`` reach the bridge: the sim robot then fell limp, 0.67 s in."""
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
 
         def listening() -> bool:
             return recorder_topics is None or all(recorder_subscribes(self, t) for t in recorder_topics)
 
-        while not (all(k in self.latest for k in STREAMS) and listening()):
+        while not (all(k in self.latest for k in STREAMS) and listening() and not self.unheard_sources()):
             if self.ctrl_c.pressed:  # nothing is armed yet: stop at once
                 raise KeyboardInterrupt
             self.spinner.spin_once(timeout_sec=0.1)
@@ -475,8 +479,17 @@ class TrialMonitor(Node):
                 missing = [k for k in STREAMS if k not in self.latest]
                 if not listening():
                     missing.append("the recorder's subscriptions")
+                missing.extend(f"a command from {s} at /{self.bridge_name}" for s in self.unheard_sources())
                 raise RuntimeError(f"the graph did not come up within {STARTUP_TIMEOUT_S:.0f} s "
                                    f"(nothing heard of: {', '.join(missing)})")
+
+    def unheard_sources(self) -> list[str]:
+        """A realtime plant's (not the robot's) controllers whose commands the bridge has not had yet, by
+        its last ``/diagnostics`` status (``commands heard from``); none in lockstep."""
+        if not self.cfg.realtime or self.cfg.robot == "can":
+            return []
+        heard = self.diagnostics.get(f"/{self.bridge_name}", {}).get("commands heard from")
+        return [s for s in COMMAND_SOURCES if heard is None or s not in heard.split(", ")]
 
     def _trigger(self, client, what: str) -> Trigger.Response:
         """``client``'s Trigger answer; RuntimeError when the service is not there or does not answer."""

@@ -175,6 +175,7 @@ class CommandGate:
         p50, p99 = self.quantile(0.5), self.quantile(0.99)
         return {"lockstep timeouts": str(self.timeouts), "waiting now for": ", ".join(self.missing),
                 "sources not waited for": ", ".join(sorted(self.silent)),
+                "commands heard from": ", ".join(s for s in self.sources if s in self.latest),
                 "commands dropped": str(self.dropped),
                 "samples skipped": ", ".join(f"{k} {v}" for k, v in sorted(self.skipped.items())),
                 "latency p50 periods": "" if p50 is None else str(p50),
