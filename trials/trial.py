@@ -49,7 +49,7 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
-from std_msgs.msg import Float64, UInt8MultiArray
+from std_msgs.msg import Float64, Header, UInt8MultiArray
 from std_srvs.srv import SetBool, Trigger
 from walker_interfaces.msg import TrialInfo
 from walker_interfaces.srv import Push as PushSrv
@@ -69,6 +69,8 @@ from msgs_py.topics import (
     DIAGNOSTICS_QOS,
     ENERGY,
     ENERGY_PLANNER,
+    OBSERVED,
+    OBSERVED_QOS,
     OBSERVER_QOS,
     ODOM,
     PHASE,
@@ -461,8 +463,9 @@ class TrialMonitor(Node):
     # -- the trial, in order: wait_until_up, start_walking, walk, wind_down, finish
     def wait_until_up(self, procs: Sequence[subprocess.Popen], recorder_topics: Sequence[str] | None) -> None:
         """Spin until every stream is heard, (``recorder_topics``) the recorder listens to those topics and,
-        for a realtime plant, the bridge has had a command from every controller; RuntimeError when a child
-        exits or after STARTUP_TIMEOUT_S. A lockstep bridge waits for the controllers' commands itself; a
+        in lockstep, has acknowledged a sample (:meth:`_wait_until_up`), and, for a realtime plant, the
+        bridge has had a command from every controller; RuntimeError when a child exits or after
+        STARTUP_TIMEOUT_S. A lockstep bridge waits for the controllers' commands itself; a
         realtime plant runs without them once unpaused, and the controllers' streams can reach this monitor
         before their ``/joint_commands`` reach the bridge: the sim robot then fell limp, 0.67 s in."""
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
@@ -470,7 +473,30 @@ class TrialMonitor(Node):
         def listening() -> bool:
             return recorder_topics is None or all(recorder_subscribes(self, t) for t in recorder_topics)
 
-        while not (all(k in self.latest for k in STREAMS) and listening() and not self.unheard_sources()):
+        acked_by: set[str] = set()  # a recorded lockstep trial: who has acknowledged on /walker/observed
+        watch = None
+        if self.cfg.record is not None and not self.cfg.realtime:
+            watch = self.create_subscription(Header, OBSERVED, lambda m: acked_by.add(m.frame_id),
+                                             OBSERVED_QOS)
+
+        def recorder_acknowledged() -> bool:
+            return watch is None or RECORDER in acked_by
+
+        try:
+            self._wait_until_up(procs, deadline, listening, recorder_acknowledged)
+        finally:
+            if watch is not None:  # 200 acknowledgements a sim second later on: not the monitor's business
+                self.destroy_subscription(watch)
+
+    def _wait_until_up(self, procs, deadline: float, listening, recorder_acknowledged) -> None:
+        """:meth:`wait_until_up`'s loop. The recorder acknowledges once it is matched to every publisher it
+        records from the start and has heard each command source (trials.recorder.Recorder.matched): while
+        the bridge is paused it republishes its sample and the controllers answer each again. Unpaused
+        before that, a lockstep plant waits for the recorder, and a recorder that had missed a source's
+        answer to sample 0 never got another: the bridge's observer timeout (10 s), then the walk without
+        the recorder's pace (a fresh-clone CI run)."""
+        while not (all(k in self.latest for k in STREAMS) and listening() and not self.unheard_sources()
+                   and recorder_acknowledged()):
             if self.ctrl_c.pressed:  # nothing is armed yet: stop at once
                 raise KeyboardInterrupt
             self.spinner.spin_once(timeout_sec=0.1)
@@ -480,6 +506,8 @@ class TrialMonitor(Node):
                 if not listening():
                     missing.append("the recorder's subscriptions")
                 missing.extend(f"a command from {s} at /{self.bridge_name}" for s in self.unheard_sources())
+                if not recorder_acknowledged():
+                    missing.append(f"the recorder's acknowledgement on {OBSERVED}")
                 raise RuntimeError(f"the graph did not come up within {STARTUP_TIMEOUT_S:.0f} s "
                                    f"(nothing heard of: {', '.join(missing)})")
 
