@@ -12,7 +12,8 @@ queues (msgs_py.topics), so it misses nothing in lockstep, and feeds trials.matc
 per-step summary the ROS-free ``walker sweep`` writes and ``walker report`` computes from the bag. With
 ``record``, a recorder process (trials.recorder) writes the bag; the monitor publishes the trial metadata on
 ``/walker/trial_info`` first, and the sim only starts once the recorder listens to every stream
-(msgs_py.topics.TRIAL_OBSERVED).
+(msgs_py.topics.TRIAL_OBSERVED) and, in lockstep, has acknowledged a sample
+(:meth:`TrialMonitor.wait_until_up`).
 Pushes go through the bridge's ``~/push`` service (walker_interfaces/srv/Push: force, duration and start),
 the timed ones asked before the sim runs, so each starts exactly at its sim time, as in the batch runner;
 a push at a step's midstance is asked when the monitor sees the midstance (the sim may be up to the
