@@ -464,11 +464,18 @@ class TrialMonitor(Node):
     # -- the trial, in order: wait_until_up, start_walking, walk, wind_down, finish
     def wait_until_up(self, procs: Sequence[subprocess.Popen], recorder_topics: Sequence[str] | None) -> None:
         """Spin until every stream is heard, (``recorder_topics``) the recorder listens to those topics and,
-        in lockstep, has acknowledged a sample (:meth:`_wait_until_up`), and, for a realtime plant, the
-        bridge has had a command from every controller; RuntimeError when a child exits or after
-        STARTUP_TIMEOUT_S. A lockstep bridge waits for the controllers' commands itself; a
-        realtime plant runs without them once unpaused, and the controllers' streams can reach this monitor
-        before their ``/joint_commands`` reach the bridge: the sim robot then fell limp, 0.67 s in."""
+        in lockstep, has acknowledged a sample, and, for a realtime plant, the bridge has had a command from
+        every controller (:meth:`unheard_sources`); RuntimeError when a child exits or after
+        STARTUP_TIMEOUT_S.
+
+        The recorder acknowledges once it is matched to every publisher it records from the start and has
+        heard each command source (trials.recorder.Recorder.matched): while the bridge is paused it
+        republishes its sample and the controllers answer each again. Unpaused before that, a lockstep plant
+        waits for the recorder, and a recorder that had missed a source's answer to sample 0 never got
+        another: the bridge's observer timeout (10 s), then the walk without the recorder's pace (a
+        fresh-clone CI run). A lockstep bridge waits for the controllers' commands itself; a realtime plant
+        runs without them once unpaused, and the controllers' streams can reach this monitor before their
+        ``/joint_commands`` reach the bridge: the sim robot then fell limp, 0.67 s in."""
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
 
         def listening() -> bool:
@@ -484,41 +491,33 @@ class TrialMonitor(Node):
             return watch is None or RECORDER in acked_by
 
         try:
-            self._wait_until_up(procs, deadline, listening, recorder_acknowledged)
+            while not (all(k in self.latest for k in STREAMS) and listening() and not self.unheard_sources()
+                       and recorder_acknowledged()):
+                if self.ctrl_c.pressed:  # nothing is armed yet: stop at once
+                    raise KeyboardInterrupt
+                self.spinner.spin_once(timeout_sec=0.1)
+                _check_alive(procs)
+                if time.monotonic() > deadline:
+                    missing = [k for k in STREAMS if k not in self.latest]
+                    if not listening():
+                        missing.append("the recorder's subscriptions")
+                    missing.extend(f"a command from {source} at /{self.bridge_name}"
+                                   for source in self.unheard_sources())
+                    if not recorder_acknowledged():
+                        missing.append(f"the recorder's acknowledgement on {OBSERVED}")
+                    raise RuntimeError(f"the graph did not come up within {STARTUP_TIMEOUT_S:.0f} s "
+                                       f"(nothing heard of: {', '.join(missing)})")
         finally:
             if watch is not None:  # 200 acknowledgements a sim second later on: not the monitor's business
                 self.destroy_subscription(watch)
-
-    def _wait_until_up(self, procs, deadline: float, listening, recorder_acknowledged) -> None:
-        """:meth:`wait_until_up`'s loop. The recorder acknowledges once it is matched to every publisher it
-        records from the start and has heard each command source (trials.recorder.Recorder.matched): while
-        the bridge is paused it republishes its sample and the controllers answer each again. Unpaused
-        before that, a lockstep plant waits for the recorder, and a recorder that had missed a source's
-        answer to sample 0 never got another: the bridge's observer timeout (10 s), then the walk without
-        the recorder's pace (a fresh-clone CI run)."""
-        while not (all(k in self.latest for k in STREAMS) and listening() and not self.unheard_sources()
-                   and recorder_acknowledged()):
-            if self.ctrl_c.pressed:  # nothing is armed yet: stop at once
-                raise KeyboardInterrupt
-            self.spinner.spin_once(timeout_sec=0.1)
-            _check_alive(procs)
-            if time.monotonic() > deadline:
-                missing = [k for k in STREAMS if k not in self.latest]
-                if not listening():
-                    missing.append("the recorder's subscriptions")
-                missing.extend(f"a command from {s} at /{self.bridge_name}" for s in self.unheard_sources())
-                if not recorder_acknowledged():
-                    missing.append(f"the recorder's acknowledgement on {OBSERVED}")
-                raise RuntimeError(f"the graph did not come up within {STARTUP_TIMEOUT_S:.0f} s "
-                                   f"(nothing heard of: {', '.join(missing)})")
 
     def unheard_sources(self) -> list[str]:
         """A realtime plant's (not the robot's) controllers whose commands the bridge has not had yet, by
         its last ``/diagnostics`` status (``commands heard from``); none in lockstep."""
         if not self.cfg.realtime or self.cfg.robot == "can":
             return []
-        heard = self.diagnostics.get(f"/{self.bridge_name}", {}).get("commands heard from")
-        return [s for s in COMMAND_SOURCES if heard is None or s not in heard.split(", ")]
+        heard = self.diagnostics.get(f"/{self.bridge_name}", {}).get("commands heard from", "").split(", ")
+        return [s for s in COMMAND_SOURCES if s not in heard]
 
     def _trigger(self, client, what: str) -> Trigger.Response:
         """``client``'s Trigger answer; RuntimeError when the service is not there or does not answer."""
